@@ -1,1 +1,172 @@
-fn main() {}
+//! Project tasks.
+//!
+//! `cargo xtask fmu`  builds the model crates and writes `target/fmu/<model>.fmu`.
+//! `cargo xtask test` packages the FMUs, then runs the Rust and Python test suites.
+
+use anyhow::{bail, Context, Result};
+use std::ffi::{c_char, CStr};
+use std::fs;
+use std::io::Write;
+use std::path::{Path, PathBuf};
+use std::process::Command;
+
+/// An FMU this workspace ships: its cargo package, its model identifier and its folder.
+struct Fmu {
+    package: &'static str,
+    identifier: &'static str,
+    folder: &'static str,
+}
+
+const FMUS: [Fmu; 2] = [
+    Fmu {
+        package: "pendulum-fmu",
+        identifier: "pendulum",
+        folder: "models/pendulum",
+    },
+    Fmu {
+        package: "hopper-fmu",
+        identifier: "hopper",
+        folder: "models/hopper",
+    },
+];
+
+fn workspace_root() -> PathBuf {
+    Path::new(env!("CARGO_MANIFEST_DIR"))
+        .parent()
+        .expect("xtask lives in the workspace")
+        .to_path_buf()
+}
+
+fn target_dir(root: &Path) -> PathBuf {
+    std::env::var_os("CARGO_TARGET_DIR")
+        .map(PathBuf::from)
+        .unwrap_or_else(|| root.join("target"))
+}
+
+fn cargo(root: &Path, args: &[&str]) -> Result<()> {
+    let cargo = std::env::var("CARGO").unwrap_or_else(|_| "cargo".into());
+    let status = Command::new(cargo)
+        .args(args)
+        .current_dir(root)
+        .status()
+        .context("running cargo")?;
+    if !status.success() {
+        bail!("cargo {} failed", args.join(" "));
+    }
+    Ok(())
+}
+
+/// Reads the modelDescription.xml that the built library itself implements.
+fn model_description(library: &Path) -> Result<String> {
+    // SAFETY: the library is one of ours, built just now; the symbol returns a static C string.
+    unsafe {
+        let lib = libloading::Library::new(library)
+            .with_context(|| format!("loading {}", library.display()))?;
+        let describe: libloading::Symbol<unsafe extern "C" fn() -> *const c_char> = lib
+            .get(b"fmi2exportModelDescription")
+            .context("the library exports no model description")?;
+        Ok(CStr::from_ptr(describe()).to_str()?.to_owned())
+    }
+}
+
+/// Adds every file under `dir` to the archive under `prefix`, in sorted order.
+fn add_tree(
+    zip: &mut zip::ZipWriter<fs::File>,
+    dir: &Path,
+    prefix: &str,
+    options: zip::write::SimpleFileOptions,
+) -> Result<()> {
+    let mut entries: Vec<_> = fs::read_dir(dir)?.collect::<Result<_, _>>()?;
+    entries.sort_by_key(|e| e.file_name());
+    for entry in entries {
+        let name = format!("{prefix}{}", entry.file_name().to_string_lossy());
+        if entry.file_type()?.is_dir() {
+            zip.add_directory(format!("{name}/"), options)?;
+            add_tree(zip, &entry.path(), &format!("{name}/"), options)?;
+        } else {
+            zip.start_file(name, options)?;
+            zip.write_all(&fs::read(entry.path())?)?;
+        }
+    }
+    Ok(())
+}
+
+/// Writes `target/fmu/<identifier>.fmu` (through a temporary file, so a failed run leaves the old one).
+fn package(root: &Path, fmu: &Fmu) -> Result<PathBuf> {
+    let target = target_dir(root);
+    let library = target
+        .join("release")
+        .join(format!("lib{}.so", fmu.identifier));
+    let xml = model_description(&library)?;
+    let out_dir = target.join("fmu");
+    fs::create_dir_all(&out_dir)?;
+    let out = out_dir.join(format!("{}.fmu", fmu.identifier));
+    let partial = out_dir.join(format!(".{}.fmu.partial", fmu.identifier));
+    let mut zip = zip::ZipWriter::new(fs::File::create(&partial)?);
+    // Fixed timestamps: the same sources give the same archive.
+    let options = zip::write::SimpleFileOptions::default()
+        .compression_method(zip::CompressionMethod::Deflated)
+        .last_modified_time(zip::DateTime::default());
+    zip.start_file("modelDescription.xml", options)?;
+    zip.write_all(xml.as_bytes())?;
+    zip.add_directory("binaries/", options)?;
+    zip.add_directory("binaries/linux64/", options)?;
+    zip.start_file(format!("binaries/linux64/{}.so", fmu.identifier), options)?;
+    zip.write_all(&fs::read(&library)?)?;
+    zip.add_directory("resources/", options)?;
+    let resources = root.join(fmu.folder).join("resources");
+    if resources.is_dir() {
+        add_tree(&mut zip, &resources, "resources/", options)?;
+    }
+    zip.finish()?;
+    fs::rename(&partial, &out)?;
+    Ok(out)
+}
+
+/// Builds and packages the FMUs named in `only` (all of them when empty).
+fn fmu(root: &Path, only: &[String]) -> Result<()> {
+    if let Some(unknown) = only
+        .iter()
+        .find(|name| !FMUS.iter().any(|f| f.identifier == name.as_str()))
+    {
+        bail!("no FMU named '{unknown}' (known: pendulum, hopper)");
+    }
+    let chosen: Vec<&Fmu> = FMUS
+        .iter()
+        .filter(|f| only.is_empty() || only.iter().any(|n| n == f.identifier))
+        .collect();
+    let mut args = vec!["build", "--release"];
+    for fmu in &chosen {
+        args.extend(["-p", fmu.package]);
+    }
+    cargo(root, &args)?;
+    for fmu in chosen {
+        let out = package(root, fmu)?;
+        println!("wrote {}", out.display());
+    }
+    Ok(())
+}
+
+fn test(root: &Path) -> Result<()> {
+    fmu(root, &[])?;
+    cargo(root, &["test", "--release", "--workspace"])?;
+    let status = Command::new("python3")
+        .args(["-m", "pytest", "-q", "tests/python"])
+        .current_dir(root)
+        .status()
+        .context("running pytest (pip install -r tests/python/requirements.txt)")?;
+    if !status.success() {
+        bail!("the Python tests failed");
+    }
+    Ok(())
+}
+
+fn main() -> Result<()> {
+    let root = workspace_root();
+    let args: Vec<String> = std::env::args().skip(1).collect();
+    match args.first().map(String::as_str) {
+        Some("fmu") => fmu(&root, &args[1..]),
+        Some("test") => test(&root),
+        _ => bail!("usage: cargo xtask <fmu [NAME...] | test>\n  fmu   write target/fmu/{{pendulum,hopper}}.fmu\n  test  package the FMUs and run every test"),
+    }
+}

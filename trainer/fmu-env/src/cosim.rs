@@ -1,0 +1,329 @@
+//! The FMI calls the environment makes, through the `fmi` crate, for FMI 2.0 and 3.0 alike.
+//!
+//! [`Import`] owns the extracted FMU (its temporary folder) and checks, before the first
+//! instantiation, that the binary for this platform exists and exports every function the
+//! environment calls (the `fmi` crate would panic on a missing one). [`Instance`] is one
+//! co-simulation instance; its methods return [`CallError`] naming the failing FMI function.
+
+use std::path::Path;
+
+use fmi::fmi2::import::Fmi2Import;
+use fmi::fmi2::instance::{CoSimulation as _, Common as _, InstanceCS as Fmi2Instance};
+use fmi::fmi2::Fmi2Error;
+use fmi::fmi3::import::Fmi3Import;
+use fmi::fmi3::instance::InstanceCS as Fmi3Instance;
+use fmi::fmi3::{CoSimulation as _, Fmi3Error, Fmi3Model as _, GetSet as _};
+use fmi::traits::{FmiImport, FmiInstance};
+use tempfile::TempDir;
+
+use crate::model::{FmiVersion, ModelInfo};
+use crate::{EnvError, FmiStatus};
+
+/// A failed FMI call: which function, which status.
+#[derive(Debug, Clone, Copy)]
+pub(crate) struct CallError {
+    pub function: &'static str,
+    pub status: FmiStatus,
+}
+
+/// A typed value to set on one variable (parameters and the seed).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub(crate) enum ScalarValue {
+    Real(f64),
+    Int32(i32),
+    Int64(i64),
+    UInt32(u32),
+    UInt64(u64),
+    Boolean(bool),
+}
+
+/// An extracted FMU whose binary is known to load and to export what the environment calls.
+pub(crate) enum Import {
+    V2(Fmi2Import),
+    V3(Fmi3Import),
+}
+
+/// One co-simulation instance.
+pub(crate) enum Instance {
+    V2(Fmi2Instance),
+    V3(Fmi3Instance),
+}
+
+impl Import {
+    /// Takes over the extracted FMU in `dir` and checks its binary.
+    pub fn open(dir: TempDir, xml: &str, model: &ModelInfo) -> Result<Import, EnvError> {
+        let malformed = |e: fmi::Error| EnvError::MalformedModelDescription(e.to_string());
+        let import = match model.fmi_version {
+            FmiVersion::V2 => Import::V2(Fmi2Import::new(dir, xml).map_err(malformed)?),
+            FmiVersion::V3 => Import::V3(Fmi3Import::new(dir, xml).map_err(malformed)?),
+        };
+        import.check_binary(&model.model_identifier)?;
+        Ok(import)
+    }
+
+    /// Creates a new instance (`fmi2Instantiate` / `fmi3InstantiateCoSimulation`).
+    pub fn instantiate(&self, name: &str, model: &ModelInfo) -> Result<Instance, EnvError> {
+        let (created, function) = match self {
+            Import::V2(import) => (
+                import.instantiate_cs(name, false, false).map(Instance::V2),
+                "fmi2Instantiate",
+            ),
+            Import::V3(import) => (
+                import
+                    .instantiate_cs(name, false, false, false, false, &[])
+                    .map(Instance::V3),
+                "fmi3InstantiateCoSimulation",
+            ),
+        };
+        created.map_err(|e| match e {
+            fmi::Error::Instantiation => EnvError::Instantiation {
+                function,
+                guid: model.guid.clone(),
+            },
+            other => EnvError::LibraryLoad {
+                library: model.model_identifier.clone(),
+                reason: other.to_string(),
+            },
+        })
+    }
+
+    fn check_binary(&self, model_identifier: &str) -> Result<(), EnvError> {
+        let (root, relative) = match self {
+            Import::V2(import) => (import.archive_path(), import.shared_lib_path(model_identifier)),
+            Import::V3(import) => (import.archive_path(), import.shared_lib_path(model_identifier)),
+        };
+        let relative = relative.map_err(|e| EnvError::NoBinary {
+            expected: e.to_string(),
+            found: binaries_in(root),
+        })?;
+        let library = relative.display().to_string();
+        if !root.join(&relative).is_file() {
+            return Err(EnvError::NoBinary {
+                expected: library,
+                found: binaries_in(root),
+            });
+        }
+        let load_error = |e: fmi::Error| EnvError::LibraryLoad {
+            library: library.clone(),
+            reason: e.to_string(),
+        };
+        let exported: Vec<(&'static str, bool)> = match self {
+            Import::V2(import) => {
+                let b = import.binding(model_identifier).map_err(load_error)?;
+                vec![
+                    ("fmi2Instantiate", b.fmi2Instantiate.is_ok()),
+                    ("fmi2FreeInstance", b.fmi2FreeInstance.is_ok()),
+                    ("fmi2SetupExperiment", b.fmi2SetupExperiment.is_ok()),
+                    ("fmi2EnterInitializationMode", b.fmi2EnterInitializationMode.is_ok()),
+                    ("fmi2ExitInitializationMode", b.fmi2ExitInitializationMode.is_ok()),
+                    ("fmi2Reset", b.fmi2Reset.is_ok()),
+                    ("fmi2GetReal", b.fmi2GetReal.is_ok()),
+                    ("fmi2SetReal", b.fmi2SetReal.is_ok()),
+                    ("fmi2GetBoolean", b.fmi2GetBoolean.is_ok()),
+                    ("fmi2SetBoolean", b.fmi2SetBoolean.is_ok()),
+                    ("fmi2SetInteger", b.fmi2SetInteger.is_ok()),
+                    ("fmi2DoStep", b.fmi2DoStep.is_ok()),
+                    ("fmi2GetBooleanStatus", b.fmi2GetBooleanStatus.is_ok()),
+                ]
+            }
+            Import::V3(import) => {
+                let b = import.binding(model_identifier).map_err(load_error)?;
+                vec![
+                    ("fmi3InstantiateCoSimulation", b.fmi3InstantiateCoSimulation.is_ok()),
+                    ("fmi3FreeInstance", b.fmi3FreeInstance.is_ok()),
+                    ("fmi3EnterInitializationMode", b.fmi3EnterInitializationMode.is_ok()),
+                    ("fmi3ExitInitializationMode", b.fmi3ExitInitializationMode.is_ok()),
+                    ("fmi3Reset", b.fmi3Reset.is_ok()),
+                    ("fmi3GetFloat64", b.fmi3GetFloat64.is_ok()),
+                    ("fmi3SetFloat64", b.fmi3SetFloat64.is_ok()),
+                    ("fmi3GetBoolean", b.fmi3GetBoolean.is_ok()),
+                    ("fmi3SetBoolean", b.fmi3SetBoolean.is_ok()),
+                    ("fmi3SetInt32", b.fmi3SetInt32.is_ok()),
+                    ("fmi3SetInt64", b.fmi3SetInt64.is_ok()),
+                    ("fmi3SetUInt32", b.fmi3SetUInt32.is_ok()),
+                    ("fmi3SetUInt64", b.fmi3SetUInt64.is_ok()),
+                    ("fmi3DoStep", b.fmi3DoStep.is_ok()),
+                ]
+            }
+        };
+        match exported.into_iter().find(|(_, ok)| !ok) {
+            Some((function, _)) => Err(EnvError::MissingFunction { library, function }),
+            None => Ok(()),
+        }
+    }
+}
+
+/// Files under `binaries/` of an extracted FMU, for the "no binary for this platform" message.
+fn binaries_in(root: &Path) -> Vec<String> {
+    let mut found = Vec::new();
+    let Ok(platforms) = std::fs::read_dir(root.join("binaries")) else {
+        return found;
+    };
+    for platform in platforms.flatten() {
+        let platform_name = platform.file_name().to_string_lossy().into_owned();
+        match std::fs::read_dir(platform.path()) {
+            Ok(files) => found.extend(files.flatten().map(|f| {
+                format!("binaries/{platform_name}/{}", f.file_name().to_string_lossy())
+            })),
+            Err(_) => found.push(format!("binaries/{platform_name}")),
+        }
+    }
+    found.sort();
+    found
+}
+
+/// The FMI status carried by an fmi-crate error, for both versions.
+trait Status {
+    fn status(self) -> FmiStatus;
+}
+
+impl Status for Fmi2Error {
+    fn status(self) -> FmiStatus {
+        match self {
+            Fmi2Error::Discard => FmiStatus::Discard,
+            Fmi2Error::Fatal => FmiStatus::Fatal,
+            Fmi2Error::Error | Fmi2Error::TypesPlatformMismatch(_) => FmiStatus::Error,
+        }
+    }
+}
+
+impl Status for Fmi3Error {
+    fn status(self) -> FmiStatus {
+        match self {
+            Fmi3Error::Discard => FmiStatus::Discard,
+            Fmi3Error::Error => FmiStatus::Error,
+            Fmi3Error::Fatal => FmiStatus::Fatal,
+        }
+    }
+}
+
+/// An fmi-crate result as `Result<(), CallError>` naming the FMI function.
+fn check<T, E: Status>(result: Result<T, E>, function: &'static str) -> Result<(), CallError> {
+    result.map(|_| ()).map_err(|e| CallError {
+        function,
+        status: e.status(),
+    })
+}
+
+impl Instance {
+    /// Sets one variable of any supported type.
+    pub fn set_scalar(&mut self, vr: u32, value: ScalarValue) -> Result<(), CallError> {
+        match self {
+            Instance::V2(i) => match value {
+                ScalarValue::Real(v) => check(i.set_real(&[vr], &[v]), "fmi2SetReal"),
+                ScalarValue::Boolean(v) => {
+                    check(i.set_boolean(&[vr], &[v as i32]), "fmi2SetBoolean")
+                }
+                ScalarValue::Int32(v) => check(i.set_integer(&[vr], &[v]), "fmi2SetInteger"),
+                // FMI 2.0 has no 64-bit or unsigned integers; the roles never bind them.
+                ScalarValue::Int64(_) | ScalarValue::UInt32(_) | ScalarValue::UInt64(_) => {
+                    Err(CallError {
+                        function: "fmi2SetInteger",
+                        status: FmiStatus::Error,
+                    })
+                }
+            },
+            Instance::V3(i) => match value {
+                ScalarValue::Real(v) => check(i.set_float64(&[vr], &[v]), "fmi3SetFloat64"),
+                ScalarValue::Boolean(v) => {
+                    check(i.set_boolean(&[vr], &[v]), "fmi3SetBoolean")
+                }
+                ScalarValue::Int32(v) => check(i.set_int32(&[vr], &[v]), "fmi3SetInt32"),
+                ScalarValue::Int64(v) => check(i.set_int64(&[vr], &[v]), "fmi3SetInt64"),
+                ScalarValue::UInt32(v) => check(i.set_uint32(&[vr], &[v]), "fmi3SetUInt32"),
+                ScalarValue::UInt64(v) => check(i.set_uint64(&[vr], &[v]), "fmi3SetUInt64"),
+            },
+        }
+    }
+
+    /// Sets real (Float64) variables.
+    pub fn set_reals(&mut self, vrs: &[u32], values: &[f64]) -> Result<(), CallError> {
+        match self {
+            Instance::V2(i) => check(i.set_real(vrs, values), "fmi2SetReal"),
+            Instance::V3(i) => check(i.set_float64(vrs, values), "fmi3SetFloat64"),
+        }
+    }
+
+    /// Reads real (Float64) variables.
+    pub fn get_reals(&mut self, vrs: &[u32], values: &mut [f64]) -> Result<(), CallError> {
+        if vrs.is_empty() {
+            return Ok(());
+        }
+        match self {
+            Instance::V2(i) => check(i.get_real(vrs, values), "fmi2GetReal"),
+            Instance::V3(i) => check(i.get_float64(vrs, values), "fmi3GetFloat64"),
+        }
+    }
+
+    /// Reads Boolean variables.
+    pub fn get_booleans(&mut self, vrs: &[u32], values: &mut [bool]) -> Result<(), CallError> {
+        if vrs.is_empty() {
+            return Ok(());
+        }
+        match self {
+            Instance::V2(i) => {
+                let mut raw = vec![0; vrs.len()];
+                check(i.get_boolean(vrs, &mut raw), "fmi2GetBoolean")?;
+                for (value, raw) in values.iter_mut().zip(raw) {
+                    *value = raw != 0;
+                }
+                Ok(())
+            }
+            Instance::V3(i) => check(i.get_boolean(vrs, values), "fmi3GetBoolean"),
+        }
+    }
+
+    /// `fmi2SetupExperiment` + `fmi2EnterInitializationMode` / `fmi3EnterInitializationMode`.
+    pub fn enter_initialization(&mut self, start_time: f64) -> Result<(), CallError> {
+        match self {
+            Instance::V2(i) => check(FmiInstance::enter_initialization_mode(i, None, start_time, None), "fmi2EnterInitializationMode"),
+            Instance::V3(i) => check(FmiInstance::enter_initialization_mode(i, None, start_time, None), "fmi3EnterInitializationMode"),
+        }
+    }
+
+    /// `fmi2ExitInitializationMode` / `fmi3ExitInitializationMode`.
+    pub fn exit_initialization(&mut self) -> Result<(), CallError> {
+        match self {
+            Instance::V2(i) => check(FmiInstance::exit_initialization_mode(i), "fmi2ExitInitializationMode"),
+            Instance::V3(i) => check(FmiInstance::exit_initialization_mode(i), "fmi3ExitInitializationMode"),
+        }
+    }
+
+    /// `fmi2Reset` / `fmi3Reset`.
+    pub fn reset(&mut self) -> Result<(), CallError> {
+        match self {
+            Instance::V2(i) => check(FmiInstance::reset(i), "fmi2Reset"),
+            Instance::V3(i) => check(FmiInstance::reset(i), "fmi3Reset"),
+        }
+    }
+
+    /// One communication step from `time` to `time + step_size`; `Ok(true)` when the FMU asks to
+    /// end the simulation (FMI 3.0 `terminateSimulation`, FMI 2.0 `fmi2Discard` with the
+    /// `fmi2Terminated` status set).
+    pub fn do_step(&mut self, time: f64, step_size: f64) -> Result<bool, CallError> {
+        match self {
+            Instance::V2(i) => match i.do_step(time, step_size, true) {
+                Ok(_) => Ok(false),
+                Err(Fmi2Error::Discard) if matches!(i.terminated(), Ok(true)) => Ok(true),
+                Err(e) => Err(CallError {
+                    function: "fmi2DoStep",
+                    status: e.status(),
+                }),
+            },
+            Instance::V3(i) => {
+                let (mut event_needed, mut terminate, mut early_return) = (false, false, false);
+                let mut last_successful_time = time;
+                check(i.do_step(
+                        time,
+                        step_size,
+                        true,
+                        &mut event_needed,
+                        &mut terminate,
+                        &mut early_return,
+                        &mut last_successful_time,
+                    ), "fmi3DoStep")?;
+                Ok(terminate)
+            }
+        }
+    }
+}

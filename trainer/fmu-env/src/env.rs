@@ -1,0 +1,393 @@
+//! [`FmuEnv`]: one FMU instance in the gymnasium shape, `reset(seed) -> obs` and
+//! `step(action) -> (obs, reward, terminated, truncated)`.
+//!
+//! Time of step k is `t_k = t0 + k * h` (computed, never accumulated), so step 10^6 happens at
+//! exactly the time the FMU's own clock would name.
+
+use std::path::{Path, PathBuf};
+
+use crate::archive;
+use crate::binding::{Binding, ResetMode};
+use crate::cosim::{CallError, Import, Instance};
+use crate::model::ModelInfo;
+use crate::roles::{seed_value, Roles};
+use crate::EnvError;
+
+/// Path, inside an FMU, of the binding it carries for itself.
+pub const FMU_BINDING_PATH: &str = "resources/rl_binding.toml";
+
+/// Shape of the environment: what the learner sees.
+#[derive(Debug, Clone, PartialEq)]
+pub struct EnvSpec {
+    /// Observation variable names, in observation-vector order.
+    pub observation_names: Vec<String>,
+    /// Action variable names, in action-vector order.
+    pub action_names: Vec<String>,
+    /// FMU input value that action -1 maps to, per action.
+    pub action_low: Vec<f64>,
+    /// FMU input value that action +1 maps to, per action.
+    pub action_high: Vec<f64>,
+    /// Communication step size h.
+    pub step_size: f64,
+    /// Simulation time at reset, t0.
+    pub start_time: f64,
+    /// Steps after which `truncated` is true.
+    pub max_episode_steps: Option<usize>,
+    /// `modelName` of the FMU.
+    pub model_name: String,
+    /// `fmiVersion` of the FMU.
+    pub fmi_version: String,
+}
+
+/// The result of one step.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Step {
+    /// Observation after the step.
+    pub observation: Vec<f32>,
+    /// Reward of the step.
+    pub reward: f64,
+    /// The task ended (the MDP reached a terminal state).
+    pub terminated: bool,
+    /// The episode was cut by the time limit (or by a failure, see `failure`).
+    pub truncated: bool,
+    /// Set only by [`crate::VecEnv`]: the FMU step failed with this reason, the instance was
+    /// re-created, this transition is not real (do not learn from it) and the env needs a reset.
+    pub failure: Option<String>,
+}
+
+/// Counters of what an environment has done, for logs and the benchmark.
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq)]
+pub struct EnvStats {
+    /// Calls to `reset` that succeeded.
+    pub resets: u64,
+    /// Resets done with `fmi2Reset` / `fmi3Reset`.
+    pub fmi_resets: u64,
+    /// Instances created after the first (reset fallback, `reset = "reinstantiate"`, recover).
+    pub reinstantiations: u64,
+    /// Resets where the FMU refused `fmi2Reset` / `fmi3Reset`.
+    pub refused_resets: u64,
+    /// Steps that succeeded.
+    pub steps: u64,
+}
+
+/// Where the binding in use came from.
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub enum BindingSource {
+    /// Given by the caller.
+    Caller,
+    /// The FMU's own `resources/rl_binding.toml`.
+    Fmu,
+    /// Default rules only.
+    Defaults,
+}
+
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+enum EpisodeState {
+    /// Instantiated, never initialised.
+    Fresh,
+    /// Between reset and the end of the episode.
+    Running,
+    /// Terminated or truncated.
+    Over,
+    /// The last FMI call failed; the next reset re-instantiates.
+    Failed,
+}
+
+/// One FMU instance as an RL environment. Not `Send`: the FMU lives on the thread that made it.
+pub struct FmuEnv {
+    // Field order is drop order: the instance goes before the import that owns its files.
+    instance: Option<Instance>,
+    import: Import,
+    model: ModelInfo,
+    roles: Roles,
+    spec: EnvSpec,
+    binding_source: BindingSource,
+    instance_name: String,
+    state: EpisodeState,
+    steps_done: usize,
+    reals: Vec<f64>,
+    booleans: Vec<bool>,
+    inputs: Vec<f64>,
+    action_vrs: Vec<u32>,
+    observation: Vec<f32>,
+    stats: EnvStats,
+}
+
+impl FmuEnv {
+    /// Loads the FMU at `fmu` and creates one instance. `binding: None` uses the FMU's
+    /// `resources/rl_binding.toml` if it has one, else the default rules.
+    pub fn load(fmu: &Path, binding: Option<&Binding>) -> Result<FmuEnv, EnvError> {
+        let dir = archive::extract(fmu)?;
+        let xml = std::fs::read_to_string(dir.path().join("modelDescription.xml"))
+            .map_err(|_| EnvError::MissingModelDescription)?;
+        let model = ModelInfo::parse(&xml)?;
+        let fmu_binding_path = dir.path().join(FMU_BINDING_PATH);
+        let (binding, binding_source) = match binding {
+            Some(binding) => (binding.clone(), BindingSource::Caller),
+            None if fmu_binding_path.is_file() => (
+                Binding::from_toml_file(&fmu_binding_path).map_err(|e| {
+                    EnvError::Binding(format!("the FMU's {FMU_BINDING_PATH}: {e}"))
+                })?,
+                BindingSource::Fmu,
+            ),
+            None => (Binding::default(), BindingSource::Defaults),
+        };
+        let roles = Roles::resolve(&model, &binding)?;
+        let import = Import::open(dir, &xml, &model)?;
+        let instance_name = instance_name(fmu, &model);
+        let instance = import.instantiate(&instance_name, &model)?;
+        let spec = EnvSpec {
+            observation_names: roles.observation_names(),
+            action_names: roles.actions.iter().map(|a| a.name.clone()).collect(),
+            action_low: roles.actions.iter().map(|a| a.low).collect(),
+            action_high: roles.actions.iter().map(|a| a.high).collect(),
+            step_size: roles.step_size,
+            start_time: roles.start_time,
+            max_episode_steps: roles.max_episode_steps,
+            model_name: model.model_name.clone(),
+            fmi_version: model.fmi_version_string.clone(),
+        };
+        Ok(FmuEnv {
+            instance: Some(instance),
+            import,
+            reals: vec![0.0; roles.readout.real_vrs.len()],
+            booleans: vec![false; roles.readout.boolean_vrs.len()],
+            inputs: vec![0.0; roles.actions.len()],
+            action_vrs: roles.actions.iter().map(|a| a.value_reference).collect(),
+            observation: vec![0.0; roles.observations.len()],
+            model,
+            roles,
+            spec,
+            binding_source,
+            instance_name,
+            state: EpisodeState::Fresh,
+            steps_done: 0,
+            stats: EnvStats::default(),
+        })
+    }
+
+    /// The environment's shape.
+    pub fn spec(&self) -> &EnvSpec {
+        &self.spec
+    }
+
+    /// The parsed model description.
+    pub fn model(&self) -> &ModelInfo {
+        &self.model
+    }
+
+    /// Where the binding in use came from.
+    pub fn binding_source(&self) -> &BindingSource {
+        &self.binding_source
+    }
+
+    /// What the environment has done so far.
+    pub fn stats(&self) -> EnvStats {
+        self.stats
+    }
+
+    /// Simulation time now: `t0 + k * h` after k steps.
+    pub fn time(&self) -> f64 {
+        self.roles.start_time + self.steps_done as f64 * self.roles.step_size
+    }
+
+    /// Starts an episode: back to the initial state (fmi reset, or a fresh instance when the FMU
+    /// refuses or the binding asks for it), parameters and `seed` set, initialisation run.
+    pub fn reset(&mut self, seed: u64) -> Result<Vec<f32>, EnvError> {
+        let observation = self.try_reset(seed);
+        self.state = match observation {
+            Ok(_) => EpisodeState::Running,
+            Err(_) => EpisodeState::Failed,
+        };
+        observation
+    }
+
+    /// One step: scale `action` from [-1, 1] to the input ranges, set them, advance by h, read.
+    pub fn step(&mut self, action: &[f32]) -> Result<Step, EnvError> {
+        match self.state {
+            EpisodeState::Running => {}
+            EpisodeState::Fresh => return Err(usage("step before reset: call reset first")),
+            EpisodeState::Over => {
+                return Err(usage(
+                    "the episode is over (terminated or truncated): call reset",
+                ))
+            }
+            EpisodeState::Failed => {
+                return Err(usage("the last FMU call failed: call reset or recover"))
+            }
+        }
+        if action.len() != self.roles.actions.len() {
+            return Err(usage(&format!(
+                "action has {} values, the environment has {} actions",
+                action.len(),
+                self.roles.actions.len()
+            )));
+        }
+        if let Some(bad) = action.iter().position(|a| !a.is_finite()) {
+            return Err(usage(&format!(
+                "action {} (`{}`) is {}",
+                bad, self.roles.actions[bad].name, action[bad]
+            )));
+        }
+        let step = self.try_step(action);
+        self.state = match &step {
+            Ok(s) if s.terminated || s.truncated => EpisodeState::Over,
+            Ok(_) => EpisodeState::Running,
+            Err(_) => EpisodeState::Failed,
+        };
+        step
+    }
+
+    /// Frees the instance and creates a fresh one (after a failed step); call `reset` next.
+    pub fn recover(&mut self) -> Result<(), EnvError> {
+        self.instance = None;
+        self.state = EpisodeState::Failed;
+        let instance = self.import.instantiate(&self.instance_name, &self.model)?;
+        self.instance = Some(instance);
+        self.state = EpisodeState::Fresh;
+        self.stats.reinstantiations += 1;
+        Ok(())
+    }
+
+    /// The observation of the last successful reset or step.
+    pub fn last_observation(&self) -> &[f32] {
+        &self.observation
+    }
+
+    fn try_reset(&mut self, seed: u64) -> Result<Vec<f32>, EnvError> {
+        let time = self.roles.start_time;
+        match (self.state, self.roles.reset_mode) {
+            (EpisodeState::Fresh, _) => {}
+            (EpisodeState::Running | EpisodeState::Over, ResetMode::Fmi) => {
+                match live(&mut self.instance)?.reset() {
+                    Ok(()) => self.stats.fmi_resets += 1,
+                    Err(_) => {
+                        self.stats.refused_resets += 1;
+                        self.recover()?;
+                    }
+                }
+            }
+            (EpisodeState::Running | EpisodeState::Over, ResetMode::Reinstantiate)
+            | (EpisodeState::Failed, _) => self.recover()?,
+        }
+        let instance = live(&mut self.instance)?;
+        for (variable, value) in &self.roles.parameters {
+            instance
+                .set_scalar(variable.value_reference, *value)
+                .map_err(|e| fmi_error(e, time))?;
+        }
+        if let Some(variable) = &self.roles.seed {
+            let value = seed_value(&variable.var_type, seed);
+            instance
+                .set_scalar(variable.value_reference, value)
+                .map_err(|e| fmi_error(e, time))?;
+        }
+        instance
+            .enter_initialization(time)
+            .map_err(|e| fmi_error(e, time))?;
+        instance
+            .exit_initialization()
+            .map_err(|e| fmi_error(e, time))?;
+        self.steps_done = 0;
+        self.read_outputs()?;
+        self.stats.resets += 1;
+        Ok(self.observation.clone())
+    }
+
+    fn try_step(&mut self, action: &[f32]) -> Result<Step, EnvError> {
+        // Scale [-1, 1] to [low, high]: u = low + (a + 1) / 2 * (high - low).
+        for ((input, &a), variable) in self.inputs.iter_mut().zip(action).zip(&self.roles.actions) {
+            let a = f64::from(a).clamp(-1.0, 1.0);
+            *input = variable.low + (a + 1.0) * 0.5 * (variable.high - variable.low);
+        }
+        let time = self.time();
+        let step_size = self.roles.step_size;
+        let instance = live(&mut self.instance)?;
+        instance
+            .set_reals(&self.action_vrs, &self.inputs)
+            .map_err(|e| fmi_error(e, time))?;
+        let fmu_terminates = instance
+            .do_step(time, step_size)
+            .map_err(|e| fmi_error(e, time))?;
+        self.steps_done += 1;
+        self.read_outputs()?;
+        let reward = self.roles.reward.number(&self.reals, &self.booleans)?;
+        if !reward.is_finite() {
+            return Err(EnvError::NonFinite {
+                variable: "reward".into(),
+                value: reward,
+                time: self.time(),
+            });
+        }
+        let terminated = fmu_terminates
+            || match &self.roles.terminated {
+                Some(signal) => signal.boolean(&self.reals, &self.booleans)?,
+                None => false,
+            };
+        let truncated = self
+            .roles
+            .max_episode_steps
+            .is_some_and(|max| self.steps_done >= max);
+        self.stats.steps += 1;
+        Ok(Step {
+            observation: self.observation.clone(),
+            reward,
+            terminated,
+            truncated,
+            failure: None,
+        })
+    }
+
+    /// Reads every bound variable, checks it is finite and fills the observation.
+    fn read_outputs(&mut self) -> Result<(), EnvError> {
+        let time = self.time();
+        let instance = live(&mut self.instance)?;
+        let readout = &self.roles.readout;
+        instance
+            .get_reals(&readout.real_vrs, &mut self.reals)
+            .and_then(|()| instance.get_booleans(&readout.boolean_vrs, &mut self.booleans))
+            .map_err(|e| fmi_error(e, time))?;
+        if let Some(i) = self.reals.iter().position(|v| !v.is_finite()) {
+            return Err(EnvError::NonFinite {
+                variable: self.roles.readout.real_names[i].clone(),
+                value: self.reals[i],
+                time,
+            });
+        }
+        for (o, &slot) in self.observation.iter_mut().zip(&self.roles.observations) {
+            *o = self.reals[slot] as f32;
+        }
+        Ok(())
+    }
+
+    /// Description of the resolved roles, for `inspect`.
+    pub(crate) fn roles(&self) -> &Roles {
+        &self.roles
+    }
+}
+
+fn instance_name(fmu: &Path, model: &ModelInfo) -> String {
+    PathBuf::from(fmu)
+        .file_stem()
+        .map(|s| s.to_string_lossy().into_owned())
+        .unwrap_or_else(|| model.model_name.clone())
+}
+
+/// The instance, or an error if re-creating it failed.
+fn live(instance: &mut Option<Instance>) -> Result<&mut Instance, EnvError> {
+    instance
+        .as_mut()
+        .ok_or_else(|| usage("the FMU instance could not be re-created: call recover"))
+}
+
+fn fmi_error(e: CallError, time: f64) -> EnvError {
+    EnvError::FmiCall {
+        function: e.function,
+        status: e.status,
+        time,
+    }
+}
+
+fn usage(message: &str) -> EnvError {
+    EnvError::Usage(message.to_owned())
+}

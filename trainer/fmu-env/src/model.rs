@@ -1,0 +1,306 @@
+//! What the environment needs from `modelDescription.xml`, read the same way for FMI 2.0 and 3.0.
+//!
+//! The `fmi` crate parses the description too (it needs it to instantiate), but its FMI 2.0 schema
+//! drops the `min`/`max` of `Real` variables, which the action scaling needs; this reader keeps them
+//! and also resolves them through `declaredType`.
+
+use roxmltree::{Document, Node};
+
+use crate::EnvError;
+
+/// Major FMI version of an FMU.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum FmiVersion {
+    /// FMI 2.0.
+    V2,
+    /// FMI 3.0.
+    V3,
+}
+
+/// Causality of a variable (FMI 2.0 and 3.0 share these names).
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Causality {
+    /// `parameter`.
+    Parameter,
+    /// `calculatedParameter`.
+    CalculatedParameter,
+    /// `structuralParameter` (FMI 3.0).
+    StructuralParameter,
+    /// `input`.
+    Input,
+    /// `output`.
+    Output,
+    /// `local` (the default).
+    Local,
+    /// `independent` (time).
+    Independent,
+}
+
+/// Type of a variable, as far as the environment can read or set it.
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub enum VarType {
+    /// FMI 2.0 `Real`, FMI 3.0 `Float64`.
+    Real,
+    /// FMI 2.0 `Integer`, FMI 3.0 `Int32`.
+    Int32,
+    /// FMI 3.0 `Int64`.
+    Int64,
+    /// FMI 3.0 `UInt32`.
+    UInt32,
+    /// FMI 3.0 `UInt64`.
+    UInt64,
+    /// `Boolean`.
+    Boolean,
+    /// Any other type (String, Enumeration, Float32, Int8, Binary, Clock, ...): listed, not bound.
+    Other(String),
+}
+
+/// One model variable.
+#[derive(Debug, Clone)]
+pub struct Variable {
+    /// Its unique name.
+    pub name: String,
+    /// Its value reference.
+    pub value_reference: u32,
+    /// Its causality.
+    pub causality: Causality,
+    /// Its type.
+    pub var_type: VarType,
+    /// Declared minimum (own attribute, else from its declared type).
+    pub min: Option<f64>,
+    /// Declared maximum (own attribute, else from its declared type).
+    pub max: Option<f64>,
+    /// Start value as written in the XML.
+    pub start: Option<String>,
+}
+
+/// `DefaultExperiment` of the model description.
+#[derive(Debug, Clone, Copy, Default)]
+pub struct DefaultExperiment {
+    /// `startTime`.
+    pub start_time: Option<f64>,
+    /// `stopTime`.
+    pub stop_time: Option<f64>,
+    /// `stepSize`.
+    pub step_size: Option<f64>,
+}
+
+/// The parts of a model description that the environment uses.
+#[derive(Debug, Clone)]
+pub struct ModelInfo {
+    /// Major FMI version.
+    pub fmi_version: FmiVersion,
+    /// `fmiVersion` as written.
+    pub fmi_version_string: String,
+    /// `modelName`.
+    pub model_name: String,
+    /// `guid` (FMI 2.0) or `instantiationToken` (FMI 3.0).
+    pub guid: String,
+    /// `generationTool`.
+    pub generation_tool: Option<String>,
+    /// `modelIdentifier` of the CoSimulation interface (the shared library's name).
+    pub model_identifier: String,
+    /// `canBeInstantiatedOnlyOncePerProcess`.
+    pub only_one_instance: bool,
+    /// `DefaultExperiment`.
+    pub default_experiment: DefaultExperiment,
+    /// All variables, in declaration order.
+    pub variables: Vec<Variable>,
+}
+
+impl ModelInfo {
+    /// Reads a model description; errors name what is missing or wrong.
+    pub fn parse(xml: &str) -> Result<ModelInfo, EnvError> {
+        let malformed = EnvError::MalformedModelDescription;
+        let doc = Document::parse(xml).map_err(|e| malformed(e.to_string()))?;
+        let root = doc.root_element();
+        if root.tag_name().name() != "fmiModelDescription" {
+            return Err(malformed(format!(
+                "the root element is <{}>, not <fmiModelDescription>",
+                root.tag_name().name()
+            )));
+        }
+        let fmi_version_string = required_attribute(root, "fmiVersion")?.to_owned();
+        let fmi_version = match fmi_version_string.split('.').next() {
+            Some("2") => FmiVersion::V2,
+            Some("3") => FmiVersion::V3,
+            _ => return Err(EnvError::UnsupportedFmiVersion(fmi_version_string)),
+        };
+        let guid_attribute = match fmi_version {
+            FmiVersion::V2 => "guid",
+            FmiVersion::V3 => "instantiationToken",
+        };
+        let Some(co_simulation) = child(root, "CoSimulation") else {
+            return Err(EnvError::NotCoSimulation {
+                model_exchange: child(root, "ModelExchange").is_some(),
+            });
+        };
+        let default_experiment = child(root, "DefaultExperiment")
+            .map(|node| -> Result<DefaultExperiment, EnvError> {
+                Ok(DefaultExperiment {
+                    start_time: number_attribute(node, "startTime")?,
+                    stop_time: number_attribute(node, "stopTime")?,
+                    step_size: number_attribute(node, "stepSize")?,
+                })
+            })
+            .transpose()?
+            .unwrap_or_default();
+        let type_definitions = child(root, "TypeDefinitions");
+        let variables = match child(root, "ModelVariables") {
+            Some(list) => list
+                .children()
+                .filter(Node::is_element)
+                .map(|node| read_variable(fmi_version, node, type_definitions))
+                .collect::<Result<Vec<_>, _>>()?,
+            None => Vec::new(),
+        };
+        Ok(ModelInfo {
+            fmi_version,
+            fmi_version_string,
+            model_name: required_attribute(root, "modelName")?.to_owned(),
+            guid: required_attribute(root, guid_attribute)?.to_owned(),
+            generation_tool: root.attribute("generationTool").map(str::to_owned),
+            model_identifier: required_attribute(co_simulation, "modelIdentifier")?.to_owned(),
+            only_one_instance: co_simulation.attribute("canBeInstantiatedOnlyOncePerProcess")
+                == Some("true"),
+            default_experiment,
+            variables,
+        })
+    }
+
+    /// The variable called `name`.
+    pub fn variable(&self, name: &str) -> Option<&Variable> {
+        self.variables.iter().find(|v| v.name == name)
+    }
+}
+
+/// Reads a `<ScalarVariable>` (FMI 2.0) or a typed variable element such as `<Float64>` (FMI 3.0).
+fn read_variable(
+    version: FmiVersion,
+    node: Node,
+    type_definitions: Option<Node>,
+) -> Result<Variable, EnvError> {
+    // FMI 2.0 puts type and range on a child element (<Real min=.. max=..>); FMI 3.0 on the node.
+    let typed = match version {
+        FmiVersion::V2 => node
+            .children()
+            .find(Node::is_element)
+            .ok_or_else(|| {
+                EnvError::MalformedModelDescription(format!(
+                    "ScalarVariable `{}` has no type element",
+                    node.attribute("name").unwrap_or("?")
+                ))
+            })?,
+        FmiVersion::V3 => node,
+    };
+    let var_type = match (version, typed.tag_name().name()) {
+        (_, "Real") | (FmiVersion::V3, "Float64") => VarType::Real,
+        (FmiVersion::V2, "Integer") | (FmiVersion::V3, "Int32") => VarType::Int32,
+        (FmiVersion::V3, "Int64") => VarType::Int64,
+        (FmiVersion::V3, "UInt32") => VarType::UInt32,
+        (FmiVersion::V3, "UInt64") => VarType::UInt64,
+        (_, "Boolean") => VarType::Boolean,
+        (_, other) => VarType::Other(other.to_owned()),
+    };
+    let declared = typed.attribute("declaredType").and_then(|name| {
+        let definition = type_definitions?
+            .children()
+            .find(|d| d.is_element() && d.attribute("name") == Some(name))?;
+        match version {
+            FmiVersion::V2 => definition.children().find(Node::is_element),
+            FmiVersion::V3 => Some(definition),
+        }
+    });
+    let range_attribute = |attribute: &str| -> Result<Option<f64>, EnvError> {
+        match number_attribute(typed, attribute)? {
+            Some(value) => Ok(Some(value)),
+            None => declared.map_or(Ok(None), |d| number_attribute(d, attribute)),
+        }
+    };
+    Ok(Variable {
+        name: required_attribute(node, "name")?.to_owned(),
+        value_reference: required_attribute(node, "valueReference")?
+            .parse()
+            .map_err(|e| {
+                EnvError::MalformedModelDescription(format!("valueReference: {e}"))
+            })?,
+        causality: read_causality(node)?,
+        var_type,
+        min: range_attribute("min")?,
+        max: range_attribute("max")?,
+        start: typed.attribute("start").map(str::to_owned),
+    })
+}
+
+fn read_causality(node: Node) -> Result<Causality, EnvError> {
+    Ok(match node.attribute("causality").unwrap_or("local") {
+        "parameter" => Causality::Parameter,
+        "calculatedParameter" => Causality::CalculatedParameter,
+        "structuralParameter" => Causality::StructuralParameter,
+        "input" => Causality::Input,
+        "output" => Causality::Output,
+        "local" => Causality::Local,
+        "independent" => Causality::Independent,
+        other => {
+            return Err(EnvError::MalformedModelDescription(format!(
+                "variable `{}` has unknown causality `{other}`",
+                node.attribute("name").unwrap_or("?")
+            )))
+        }
+    })
+}
+
+fn child<'a, 'input>(node: Node<'a, 'input>, name: &str) -> Option<Node<'a, 'input>> {
+    node.children()
+        .find(|c| c.is_element() && c.tag_name().name() == name)
+}
+
+fn required_attribute<'a>(node: Node<'a, '_>, name: &str) -> Result<&'a str, EnvError> {
+    node.attribute(name).ok_or_else(|| {
+        EnvError::MalformedModelDescription(format!(
+            "<{}> has no `{name}` attribute",
+            node.tag_name().name()
+        ))
+    })
+}
+
+fn number_attribute(node: Node, name: &str) -> Result<Option<f64>, EnvError> {
+    node.attribute(name)
+        .map(|text| {
+            text.trim().parse::<f64>().map_err(|_| {
+                EnvError::MalformedModelDescription(format!(
+                    "<{}> attribute {name}=\"{text}\" is not a number",
+                    node.tag_name().name()
+                ))
+            })
+        })
+        .transpose()
+}
+
+impl std::fmt::Display for Causality {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(match self {
+            Causality::Parameter => "parameter",
+            Causality::CalculatedParameter => "calculatedParameter",
+            Causality::StructuralParameter => "structuralParameter",
+            Causality::Input => "input",
+            Causality::Output => "output",
+            Causality::Local => "local",
+            Causality::Independent => "independent",
+        })
+    }
+}
+
+impl std::fmt::Display for VarType {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        match self {
+            VarType::Real => f.write_str("Real"),
+            VarType::Int32 => f.write_str("Int32"),
+            VarType::Int64 => f.write_str("Int64"),
+            VarType::UInt32 => f.write_str("UInt32"),
+            VarType::UInt64 => f.write_str("UInt64"),
+            VarType::Boolean => f.write_str("Boolean"),
+            VarType::Other(name) => f.write_str(name),
+        }
+    }
+}

@@ -1,0 +1,143 @@
+//! Test FMUs built at run time: the C models in tests/c compiled with `cc`, zipped with a
+//! model description written here, in a temporary folder.
+#![allow(dead_code)] // each test file uses a different part of this module
+
+use std::io::Write;
+use std::path::{Path, PathBuf};
+use std::process::Command;
+
+pub const GUID2: &str = "{fmu-env-first-order-2}";
+pub const TOKEN3: &str = "{fmu-env-first-order-3}";
+
+/// Compiles `tests/c/<source>` into a shared library with the given `-D` defines.
+pub fn compile(source: &str, defines: &[&str], out: &Path) -> Vec<u8> {
+    let source = Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/c").join(source);
+    let mut command = Command::new("cc");
+    command.args(["-shared", "-fPIC", "-O2", "-o"]).arg(out).arg(&source);
+    for define in defines {
+        command.arg(format!("-D{define}"));
+    }
+    let status = command.arg("-lm").status().expect("run cc (gcc) to build a test FMU");
+    assert!(status.success(), "cc failed on {}", source.display());
+    std::fs::read(out).unwrap()
+}
+
+/// Writes a zip archive with the given entries.
+pub fn zip(path: &Path, entries: &[(&str, &[u8])]) {
+    let mut writer = zip::ZipWriter::new(std::fs::File::create(path).unwrap());
+    let options = zip::write::SimpleFileOptions::default();
+    for (name, bytes) in entries {
+        writer.start_file(*name, options).unwrap();
+        writer.write_all(bytes).unwrap();
+    }
+    writer.finish().unwrap();
+}
+
+/// modelDescription.xml of the FMI 2.0 first-order model; `cosim` false makes it model-exchange only.
+pub fn description2(fmi_version: &str, guid: &str, cosim: bool) -> String {
+    let interface = if cosim {
+        r#"<CoSimulation modelIdentifier="first_order" canHandleVariableCommunicationStepSize="true"/>"#
+    } else {
+        r#"<ModelExchange modelIdentifier="first_order"/>"#
+    };
+    format!(
+        r#"<?xml version="1.0" encoding="UTF-8"?>
+<fmiModelDescription fmiVersion="{fmi_version}" modelName="FirstOrder" guid="{guid}" generationTool="fmu-env tests" numberOfEventIndicators="0">
+  {interface}
+  <DefaultExperiment startTime="0" stopTime="2" stepSize="0.1"/>
+  <ModelVariables>
+    <ScalarVariable name="u" valueReference="0" causality="input" variability="continuous"><Real start="0" min="-3" max="1"/></ScalarVariable>
+    <ScalarVariable name="x" valueReference="1" causality="output" variability="continuous" initial="calculated"><Real/></ScalarVariable>
+    <ScalarVariable name="y" valueReference="2" causality="output" variability="continuous" initial="calculated"><Real/></ScalarVariable>
+    <ScalarVariable name="reward" valueReference="3" causality="output" variability="continuous" initial="calculated"><Real/></ScalarVariable>
+    <ScalarVariable name="terminated" valueReference="4" causality="output" variability="discrete" initial="calculated"><Boolean/></ScalarVariable>
+    <ScalarVariable name="last_comm_point" valueReference="5" causality="local" variability="continuous" initial="calculated"><Real/></ScalarVariable>
+    <ScalarVariable name="tau" valueReference="6" causality="parameter" variability="fixed" initial="exact"><Real start="1"/></ScalarVariable>
+    <ScalarVariable name="seed" valueReference="7" causality="parameter" variability="fixed" initial="exact"><Integer start="0"/></ScalarVariable>
+  </ModelVariables>
+  <ModelStructure>
+    <Outputs><Unknown index="2"/><Unknown index="3"/><Unknown index="4"/><Unknown index="5"/></Outputs>
+  </ModelStructure>
+</fmiModelDescription>
+"#
+    )
+}
+
+/// The FMI 2.0 first-order FMU compiled with `defines`, written to `dir/<name>.fmu`.
+pub fn first_order2(dir: &Path, name: &str, defines: &[&str]) -> PathBuf {
+    first_order2_with(dir, name, defines, &description2("2.0", GUID2, true), &[])
+}
+
+/// Like [`first_order2`] with a given description and extra archive entries.
+pub fn first_order2_with(
+    dir: &Path,
+    name: &str,
+    defines: &[&str],
+    description: &str,
+    extra: &[(&str, &[u8])],
+) -> PathBuf {
+    let library = compile("first_order_fmi2.c", defines, &dir.join(format!("{name}.so")));
+    let mut entries: Vec<(&str, &[u8])> = vec![
+        ("modelDescription.xml", description.as_bytes()),
+        ("binaries/linux64/first_order.so", &library),
+    ];
+    entries.extend_from_slice(extra);
+    let path = dir.join(format!("{name}.fmu"));
+    zip(&path, &entries);
+    path
+}
+
+/// The FMI 3.0 first-order FMU, with `resources/rl_binding.toml` = `binding` when given.
+pub fn first_order3(dir: &Path, binding: Option<&str>) -> PathBuf {
+    let description = format!(
+        r#"<?xml version="1.0" encoding="UTF-8"?>
+<fmiModelDescription fmiVersion="3.0" modelName="FirstOrder3" instantiationToken="{TOKEN3}" generationTool="fmu-env tests">
+  <CoSimulation modelIdentifier="first_order3" canHandleVariableCommunicationStepSize="true"/>
+  <DefaultExperiment startTime="0.5" stopTime="1.5" stepSize="0.25"/>
+  <ModelVariables>
+    <Float64 name="u" valueReference="0" causality="input" variability="continuous" start="0" min="-3" max="1"/>
+    <Float64 name="x" valueReference="1" causality="output" variability="continuous" initial="calculated"/>
+    <Float64 name="tau" valueReference="6" causality="parameter" variability="fixed" initial="exact" start="1"/>
+    <UInt64 name="seed" valueReference="7" causality="parameter" variability="fixed" initial="exact" start="0"/>
+  </ModelVariables>
+  <ModelStructure>
+    <Output valueReference="1"/>
+  </ModelStructure>
+</fmiModelDescription>
+"#
+    );
+    let library = compile("first_order_fmi3.c", &[], &dir.join("first_order3.so"));
+    let mut entries: Vec<(&str, &[u8])> = vec![
+        ("modelDescription.xml", description.as_bytes()),
+        ("binaries/x86_64-linux/first_order3.so", &library),
+    ];
+    if let Some(binding) = binding {
+        entries.push(("resources/rl_binding.toml", binding.as_bytes()));
+    }
+    let path = dir.join("first_order3.fmu");
+    zip(&path, &entries);
+    path
+}
+
+/// x after one exact step of the first-order lag: u + (x - u) exp(-h / tau).
+pub fn lag(x: f64, u: f64, h: f64, tau: f64) -> f64 {
+    u + (x - u) * (-h / tau).exp()
+}
+
+/// Initial state the models derive from the seed: (seed mod 1000) / 1000 - 0.5.
+pub fn x0(seed: u64) -> f64 {
+    ((seed as u32) % 1000) as f64 / 1000.0 - 0.5
+}
+
+/// `target/fmu/<name>` of the workspace, built by `cargo xtask fmu`; a missing file fails the test.
+pub fn workspace_fmu(name: &str) -> PathBuf {
+    let path = Path::new(env!("CARGO_MANIFEST_DIR"))
+        .join("../../target/fmu")
+        .join(name);
+    assert!(
+        path.is_file(),
+        "{} is missing: run `cargo xtask fmu` first (CI does)",
+        path.display()
+    );
+    path
+}

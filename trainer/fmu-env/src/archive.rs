@@ -68,7 +68,7 @@ fn check_entries(archive: &mut zip::ZipArchive<File>) -> Result<(), EnvError> {
     let mut declared: u64 = 0;
     for index in 0..archive.len() {
         let entry = archive.by_index_raw(index).map_err(extract_error)?;
-        if entry.enclosed_name().is_none() {
+        if !is_contained(entry.name()) || entry.enclosed_name().is_none() {
             return Err(unsafe_entry(entry.name()));
         }
         if entry.is_symlink() {
@@ -86,6 +86,16 @@ fn check_entries(archive: &mut zip::ZipArchive<File>) -> Result<(), EnvError> {
         });
     }
     Ok(())
+}
+
+/// A relative name without `..` components, drive letters or NUL bytes. (The zip crate's
+/// `enclosed_name` alone would accept `/etc/x` as `etc/x`; an FMU has no business with either.)
+fn is_contained(name: &str) -> bool {
+    let components: Vec<&str> = name.split(['/', '\\']).collect();
+    !name.starts_with(['/', '\\'])
+        && !name.contains('\0')
+        && !components[0].contains(':')
+        && !components.contains(&"..")
 }
 
 /// Copies at most `budget` bytes; more is an [`EnvError::ArchiveTooLarge`].

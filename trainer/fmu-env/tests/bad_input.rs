@@ -1,0 +1,294 @@
+//! The bad-input corpus: broken and hostile FMUs, generated here at run time. Each must give an
+//! error naming the problem (no panic), and nothing may be written outside the temporary folder.
+
+mod common;
+
+use std::path::{Path, PathBuf};
+
+use common::{compile, description2, first_order2, first_order2_with, zip, GUID2};
+use fmu_env::{EnvError, FmuEnv};
+
+fn load_error(fmu: &Path) -> EnvError {
+    match FmuEnv::load(fmu, None) {
+        Ok(_) => panic!("{} loaded", fmu.display()),
+        Err(e) => e,
+    }
+}
+
+fn assert_mentions(error: &EnvError, expected: &str) {
+    assert!(
+        error.to_string().contains(expected),
+        "`{error}` does not mention `{expected}`"
+    );
+}
+
+fn library(dir: &Path, defines: &[&str]) -> Vec<u8> {
+    compile("first_order_fmi2.c", defines, &dir.join("lib.so"))
+}
+
+/// A path in the system temp folder that an escaping entry would create.
+fn escape_target(tag: &str) -> PathBuf {
+    std::env::temp_dir().join(format!("fmu-env-escape-{tag}-{}", std::process::id()))
+}
+
+#[test]
+fn missing_file() {
+    let error = load_error(Path::new("/nonexistent/model.fmu"));
+    assert!(matches!(error, EnvError::Io { .. }), "{error:?}");
+    assert_mentions(&error, "cannot read /nonexistent/model.fmu");
+}
+
+#[test]
+fn not_a_zip() {
+    let dir = tempfile::tempdir().unwrap();
+    let fmu = dir.path().join("text.fmu");
+    std::fs::write(&fmu, "this is not an FMU").unwrap();
+    let error = load_error(&fmu);
+    assert!(matches!(error, EnvError::NotZip { .. }), "{error:?}");
+    assert_mentions(&error, "not a zip archive");
+}
+
+#[test]
+fn empty_zip() {
+    let dir = tempfile::tempdir().unwrap();
+    let fmu = dir.path().join("empty.fmu");
+    zip(&fmu, &[]);
+    let error = load_error(&fmu);
+    assert!(matches!(error, EnvError::MissingModelDescription), "{error:?}");
+    assert_mentions(&error, "no modelDescription.xml");
+}
+
+#[test]
+fn no_model_description() {
+    let dir = tempfile::tempdir().unwrap();
+    let fmu = dir.path().join("no-md.fmu");
+    let lib = library(dir.path(), &[]);
+    zip(&fmu, &[("binaries/linux64/first_order.so", &lib)]);
+    assert!(matches!(load_error(&fmu), EnvError::MissingModelDescription));
+}
+
+#[test]
+fn malformed_xml() {
+    let dir = tempfile::tempdir().unwrap();
+    let fmu = dir.path().join("bad-xml.fmu");
+    zip(&fmu, &[("modelDescription.xml", b"<fmiModelDescription fmiVersion=\"2.0\"><ModelVariables>")]);
+    let error = load_error(&fmu);
+    assert!(matches!(error, EnvError::MalformedModelDescription(_)), "{error:?}");
+    assert_mentions(&error, "malformed modelDescription.xml");
+}
+
+#[test]
+fn not_a_number_in_the_description() {
+    let dir = tempfile::tempdir().unwrap();
+    let description = description2("2.0", GUID2, true).replace("stepSize=\"0.1\"", "stepSize=\"fast\"");
+    let fmu = first_order2_with(dir.path(), "nan-attr", &[], &description, &[]);
+    assert_mentions(&load_error(&fmu), "stepSize=\"fast\" is not a number");
+}
+
+#[test]
+fn fmi_1_0() {
+    let dir = tempfile::tempdir().unwrap();
+    let fmu = first_order2_with(dir.path(), "fmi1", &[], &description2("1.0", GUID2, true), &[]);
+    let error = load_error(&fmu);
+    assert!(matches!(error, EnvError::UnsupportedFmiVersion(ref v) if v == "1.0"), "{error:?}");
+    assert_mentions(&error, "unsupported FMI version `1.0`");
+}
+
+#[test]
+fn unknown_fmi_version() {
+    let dir = tempfile::tempdir().unwrap();
+    let fmu = first_order2_with(dir.path(), "fmi4", &[], &description2("4.0", GUID2, true), &[]);
+    assert_mentions(&load_error(&fmu), "unsupported FMI version `4.0`");
+}
+
+#[test]
+fn model_exchange_only() {
+    let dir = tempfile::tempdir().unwrap();
+    let fmu = first_order2_with(dir.path(), "me", &[], &description2("2.0", GUID2, false), &[]);
+    let error = load_error(&fmu);
+    assert!(matches!(error, EnvError::NotCoSimulation { model_exchange: true }), "{error:?}");
+    assert_mentions(&error, "model-exchange only");
+}
+
+#[test]
+fn no_binary_for_this_platform() {
+    let dir = tempfile::tempdir().unwrap();
+    let fmu = dir.path().join("windows-only.fmu");
+    let description = description2("2.0", GUID2, true);
+    zip(
+        &fmu,
+        &[
+            ("modelDescription.xml", description.as_bytes()),
+            ("binaries/win64/first_order.dll", b"MZ not really a DLL"),
+        ],
+    );
+    let error = load_error(&fmu);
+    assert!(matches!(error, EnvError::NoBinary { .. }), "{error:?}");
+    assert_mentions(&error, "no binary for this platform: expected binaries/linux64/first_order.so");
+    assert_mentions(&error, "binaries/win64/first_order.dll");
+}
+
+#[test]
+fn binary_that_is_not_a_shared_library() {
+    let dir = tempfile::tempdir().unwrap();
+    let fmu = dir.path().join("garbage.fmu");
+    let description = description2("2.0", GUID2, true);
+    zip(
+        &fmu,
+        &[
+            ("modelDescription.xml", description.as_bytes()),
+            ("binaries/linux64/first_order.so", b"\x7fELF but truncated"),
+        ],
+    );
+    let error = load_error(&fmu);
+    assert!(matches!(error, EnvError::LibraryLoad { .. }), "{error:?}");
+    assert_mentions(&error, "cannot load the FMU's binary binaries/linux64/first_order.so");
+}
+
+#[test]
+fn binary_missing_fmi2_do_step() {
+    let dir = tempfile::tempdir().unwrap();
+    let fmu = first_order2(dir.path(), "no-dostep", &["NO_DOSTEP"]);
+    let error = load_error(&fmu);
+    assert!(matches!(error, EnvError::MissingFunction { function: "fmi2DoStep", .. }), "{error:?}");
+    assert_mentions(&error, "does not export fmi2DoStep");
+}
+
+#[test]
+fn wrong_guid() {
+    let dir = tempfile::tempdir().unwrap();
+    let description = description2("2.0", "{not-the-binary's-guid}", true);
+    let fmu = first_order2_with(dir.path(), "guid", &[], &description, &[]);
+    let error = load_error(&fmu);
+    assert!(matches!(error, EnvError::Instantiation { .. }), "{error:?}");
+    assert_mentions(&error, "fmi2Instantiate returned NULL");
+    assert_mentions(&error, "GUID");
+    assert_mentions(&error, "{not-the-binary's-guid}");
+}
+
+#[test]
+fn entry_climbing_out_with_dot_dot() {
+    let dir = tempfile::tempdir().unwrap();
+    let target = escape_target("dotdot");
+    let name = format!("../{}", target.file_name().unwrap().to_string_lossy());
+    let fmu = dir.path().join("zip-slip.fmu");
+    let description = description2("2.0", GUID2, true);
+    zip(&fmu, &[("modelDescription.xml", description.as_bytes()), (&name, b"escaped")]);
+    let error = load_error(&fmu);
+    assert!(matches!(error, EnvError::UnsafeEntry { .. }), "{error:?}");
+    assert_mentions(&error, &format!("entry `{name}`"));
+    assert!(!target.exists(), "{} was written", target.display());
+}
+
+#[test]
+fn entry_with_absolute_path() {
+    let dir = tempfile::tempdir().unwrap();
+    let target = escape_target("absolute");
+    let name = target.to_string_lossy().into_owned();
+    let fmu = dir.path().join("absolute.fmu");
+    let description = description2("2.0", GUID2, true);
+    // The zip writer strips a leading `/`; write `_tmp/...` and patch the `_` into `/`.
+    let placeholder = format!("_{}", &name[1..]);
+    zip(&fmu, &[("modelDescription.xml", description.as_bytes()), (&placeholder, b"escaped")]);
+    let mut bytes = std::fs::read(&fmu).unwrap();
+    let mut patched = 0;
+    while let Some(at) = bytes.windows(placeholder.len()).position(|w| w == placeholder.as_bytes()) {
+        bytes[at] = b'/';
+        patched += 1;
+    }
+    assert_eq!(patched, 2, "local and central headers");
+    std::fs::write(&fmu, bytes).unwrap();
+    let error = load_error(&fmu);
+    assert!(matches!(error, EnvError::UnsafeEntry { .. }), "{error:?}");
+    assert_mentions(&error, "is an absolute path");
+    assert!(!target.exists(), "{} was written", target.display());
+}
+
+#[test]
+fn symlink_entry() {
+    let dir = tempfile::tempdir().unwrap();
+    let fmu = dir.path().join("symlink.fmu");
+    let mut writer = zip::ZipWriter::new(std::fs::File::create(&fmu).unwrap());
+    writer
+        .add_symlink("resources/passwd", "/etc/passwd", zip::write::SimpleFileOptions::default())
+        .unwrap();
+    writer.finish().unwrap();
+    let error = load_error(&fmu);
+    assert!(matches!(error, EnvError::UnsafeEntry { .. }), "{error:?}");
+    assert_mentions(&error, "symbolic link");
+}
+
+#[test]
+fn huge_declared_uncompressed_size() {
+    let dir = tempfile::tempdir().unwrap();
+    let fmu = dir.path().join("bomb.fmu");
+    let description = description2("2.0", GUID2, true);
+    let mut writer = zip::ZipWriter::new(std::fs::File::create(&fmu).unwrap());
+    writer
+        .start_file("modelDescription.xml", zip::write::SimpleFileOptions::default())
+        .unwrap();
+    std::io::Write::write_all(&mut writer, description.as_bytes()).unwrap();
+    writer.finish().unwrap();
+    // Declare ~4 GiB uncompressed in the central directory (offset 24 of its file header).
+    let mut bytes = std::fs::read(&fmu).unwrap();
+    let central = bytes
+        .windows(4)
+        .position(|w| w == b"PK\x01\x02")
+        .expect("central directory header");
+    bytes[central + 24..central + 28].copy_from_slice(&0xFFFF_FFF0u32.to_le_bytes());
+    std::fs::write(&fmu, bytes).unwrap();
+    let error = load_error(&fmu);
+    assert!(matches!(error, EnvError::ArchiveTooLarge { declared: 0xFFFF_FFF0, .. }), "{error:?}");
+    assert_mentions(&error, "too large: it declares 4294967280 bytes uncompressed");
+}
+
+#[test]
+fn do_step_returning_fmi2_error() {
+    let dir = tempfile::tempdir().unwrap();
+    let mut env = FmuEnv::load(&first_order2(dir.path(), "err", &["STEP_ERROR_AT=1"]), None).unwrap();
+    env.reset(0).unwrap();
+    let error = env.step(&[0.0]).unwrap_err();
+    assert!(
+        matches!(error, EnvError::FmiCall { function: "fmi2DoStep", status: fmu_env::FmiStatus::Error, .. }),
+        "{error:?}"
+    );
+    assert!(error.is_recoverable());
+    assert_mentions(&error, "fmi2DoStep returned Error at t = 0");
+}
+
+#[test]
+fn outputs_that_are_nan() {
+    let dir = tempfile::tempdir().unwrap();
+    // NaN from the first step: already the observation after reset is NaN-free (steps = 0), the
+    // first step's is not.
+    let mut env = FmuEnv::load(&first_order2(dir.path(), "nan", &["NAN_AT=1"]), None).unwrap();
+    env.reset(0).unwrap();
+    let error = env.step(&[0.0]).unwrap_err();
+    assert!(matches!(error, EnvError::NonFinite { .. }), "{error:?}");
+    assert_mentions(&error, "non-finite value for `x` (NaN)");
+}
+
+#[test]
+fn input_without_range() {
+    let dir = tempfile::tempdir().unwrap();
+    let description = description2("2.0", GUID2, true).replace(" min=\"-3\" max=\"1\"", "");
+    let fmu = first_order2_with(dir.path(), "no-range", &[], &description, &[]);
+    let error = load_error(&fmu);
+    assert!(matches!(error, EnvError::Binding(_)), "{error:?}");
+    assert_mentions(&error, "input `u` has no declared min/max");
+}
+
+#[test]
+fn broken_carried_binding() {
+    let dir = tempfile::tempdir().unwrap();
+    let fmu = first_order2_with(
+        dir.path(),
+        "bad-binding",
+        &[],
+        &description2("2.0", GUID2, true),
+        &[("resources/rl_binding.toml", b"observations = 3")],
+    );
+    let error = load_error(&fmu);
+    assert_mentions(&error, "the FMU's resources/rl_binding.toml");
+    assert_mentions(&error, "invalid type");
+}

@@ -1,1 +1,30 @@
-//! sac
+//! Soft Actor-Critic on the CPU, knowing nothing of FMI.
+//!
+//! The networks are hand-written MLPs (`mlp`) whose forward and backward passes are explicit
+//! matrix products over the `gemm` crate (`matmul`), trained by Adam (`adam`). The SAC variants
+//! (`sac`: learned temperature, twin target Q, the default; `sac2018`: value network, fixed
+//! temperature) each show their equations top to bottom. `training` runs the loop against any
+//! [`Environment`]; `checkpoint` saves and restores all of it bit-exactly.
+
+pub mod actor;
+pub mod adam;
+pub mod agent;
+pub mod avx512;
+pub mod bench;
+pub mod checkpoint;
+pub mod config;
+pub mod critics;
+pub mod matmul;
+pub mod mlp;
+pub mod network;
+pub mod replay;
+pub mod sac;
+pub mod sac2018;
+pub mod squashed_gaussian;
+pub mod temperature;
+pub mod training;
+
+pub use agent::{Agent, Losses};
+pub use checkpoint::CheckpointError;
+pub use config::{Algorithm, Alpha, Config, ConfigError};
+pub use training::{Environment, EpisodeEnd, Outcome, StepReport, Trainer};

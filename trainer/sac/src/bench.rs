@@ -1,0 +1,98 @@
+//! Update throughput: gradient steps per second with a given configuration, against the
+//! machine's sgemm measured in the same run.
+
+use crate::config::Config;
+use crate::matmul::{kernel, matmul_with, Kernel, Mat};
+use crate::replay::{Batch, ReplayBuffer};
+use crate::sac::Sac;
+use rand::{Rng, SeedableRng};
+use rand_chacha::ChaCha8Rng;
+use std::time::Instant;
+
+/// The result of [`update_throughput`].
+#[derive(Clone, Copy, Debug)]
+pub struct UpdateThroughput {
+    /// Gradient steps per second (minibatch sampling included).
+    pub updates_per_s: f64,
+    /// Floating-point operations of one update.
+    pub flops_per_update: f64,
+    /// Achieved GFLOP/s of the update.
+    pub update_gflops: f64,
+    /// The product kernel used.
+    pub kernel: Kernel,
+    /// GFLOP/s of the `batch x hidden x hidden` product with that kernel, same threads.
+    pub sgemm_gflops: f64,
+    /// The same with the `gemm` crate.
+    pub gemm_crate_gflops: f64,
+}
+
+/// Times `updates` SAC updates on random transitions of the given dimensions.
+pub fn update_throughput(
+    config: &Config,
+    obs_dim: usize,
+    action_dim: usize,
+    updates: usize,
+) -> UpdateThroughput {
+    crate::matmul::set_threads(config.threads);
+    let mut rng = ChaCha8Rng::seed_from_u64(config.seed);
+    let mut sac = Sac::new(config, obs_dim, action_dim, &mut rng);
+    let mut buffer = ReplayBuffer::new(10_000, obs_dim, action_dim);
+    for _ in 0..10_000 {
+        let mut v = |n: usize| {
+            (0..n)
+                .map(|_| rng.random_range(-1.0..1.0))
+                .collect::<Vec<f32>>()
+        };
+        let (o, a, o2) = (v(obs_dim), v(action_dim), v(obs_dim));
+        buffer.push(&o, &a, rng.random_range(-1.0..1.0), &o2, false);
+    }
+    let mut batch = Batch::default();
+    let mut run = |n: usize, rng: &mut ChaCha8Rng| {
+        for _ in 0..n {
+            buffer.sample(config.batch_size, rng, &mut batch);
+            sac.update(&batch, rng);
+        }
+    };
+    run(updates.div_ceil(10), &mut rng); // warm caches and buffers
+    let start = Instant::now();
+    run(updates, &mut rng);
+    let updates_per_s = updates as f64 / start.elapsed().as_secs_f64();
+    let flops_per_update =
+        Sac::new(config, obs_dim, action_dim, &mut rng).update_flops(config.batch_size);
+    UpdateThroughput {
+        updates_per_s,
+        flops_per_update,
+        update_gflops: updates_per_s * flops_per_update / 1e9,
+        kernel: kernel(),
+        sgemm_gflops: sgemm_gflops(kernel(), config.hidden[0], config.batch_size),
+        gemm_crate_gflops: sgemm_gflops(Kernel::Gemm, config.hidden[0], config.batch_size),
+    }
+}
+
+/// GFLOP/s of `[batch x n] x [n x n]` products (the hidden-layer shape) on this machine.
+pub fn sgemm_gflops(kernel: Kernel, n: usize, batch: usize) -> f64 {
+    let a = vec![0.5f32; batch * n];
+    let b = vec![0.25f32; n * n];
+    let mut c = vec![0.0f32; batch * n];
+    let reps = 2000;
+    for _ in 0..reps / 10 {
+        matmul_with(
+            kernel,
+            &mut c,
+            false,
+            Mat::new(&a, batch, n),
+            Mat::new(&b, n, n).t(),
+        );
+    }
+    let start = Instant::now();
+    for _ in 0..reps {
+        matmul_with(
+            kernel,
+            &mut c,
+            false,
+            Mat::new(&a, batch, n),
+            Mat::new(&b, n, n).t(),
+        );
+    }
+    2.0 * (batch * n * n) as f64 * reps as f64 / start.elapsed().as_secs_f64() / 1e9
+}

@@ -1,0 +1,206 @@
+//! An ensemble of soft Q-functions Q_k(s, a) (two for clipped double-Q, one for the ablation),
+//! with optional Polyak-averaged target copies Q̄_k.
+
+use crate::adam::polyak;
+use crate::mlp::Activations;
+use crate::network::Network;
+use rand::Rng;
+use serde::{Deserialize, Serialize};
+
+/// The critics, their target copies (empty when the algorithm bootstraps from a value network
+/// instead) and reusable buffers.
+#[derive(Clone, Debug, Serialize, Deserialize)]
+pub struct Critics {
+    nets: Vec<Network>,
+    targets: Vec<Vec<f32>>,
+    obs_dim: usize,
+    action_dim: usize,
+    #[serde(skip)]
+    work: Work,
+}
+
+#[derive(Clone, Debug, Default)]
+struct Work {
+    input: Vec<f32>,
+    acts: Vec<Activations>,
+    output_grad: Vec<f32>,
+    input_grad: Vec<f32>,
+}
+
+impl Critics {
+    /// `count` critics `[obs ‖ action] -> hidden.. -> 1`, with target copies if `with_targets`.
+    pub fn new(
+        count: usize,
+        obs_dim: usize,
+        action_dim: usize,
+        hidden: &[usize],
+        lr: f32,
+        with_targets: bool,
+        rng: &mut impl Rng,
+    ) -> Critics {
+        let sizes: Vec<usize> = std::iter::once(obs_dim + action_dim)
+            .chain(hidden.iter().copied())
+            .chain([1])
+            .collect();
+        let nets: Vec<Network> = (0..count).map(|_| Network::new(&sizes, lr, rng)).collect();
+        let targets = if with_targets {
+            nets.iter().map(|n| n.params.clone()).collect()
+        } else {
+            vec![]
+        };
+        Critics {
+            nets,
+            targets,
+            obs_dim,
+            action_dim,
+            work: Work::default(),
+        }
+    }
+
+    /// The online networks.
+    pub fn networks(&self) -> &[Network] {
+        &self.nets
+    }
+
+    /// Floating-point operations of one forward pass of all critics over `batch` rows.
+    pub fn forward_flops(&self, batch: usize) -> f64 {
+        self.nets.iter().map(|n| n.mlp.forward_flops(batch)).sum()
+    }
+
+    /// Writes the rows `[s ‖ a]` into the shared input buffer.
+    fn pack(&mut self, obs: &[f32], actions: &[f32], batch: usize) {
+        let (o, a) = (self.obs_dim, self.action_dim);
+        let input = &mut self.work.input;
+        input.clear();
+        for row in 0..batch {
+            input.extend_from_slice(&obs[row * o..(row + 1) * o]);
+            input.extend_from_slice(&actions[row * a..(row + 1) * a]);
+        }
+        self.work
+            .acts
+            .resize_with(self.nets.len(), Activations::default);
+    }
+
+    /// Runs every critic (online, or target copies with `target`) on the packed input.
+    fn forward_all(&mut self, batch: usize, target: bool) {
+        let Work { input, acts, .. } = &mut self.work;
+        for (k, net) in self.nets.iter().enumerate() {
+            match target {
+                true => net
+                    .mlp
+                    .forward(&self.targets[k], input, batch, &mut acts[k]),
+                false => net.forward(input, batch, &mut acts[k]),
+            }
+        }
+    }
+
+    /// Row-wise minimum over the critics of the last forward pass.
+    fn min_into(&self, out: &mut Vec<f32>) {
+        out.clear();
+        out.extend_from_slice(self.work.acts[0].output());
+        for acts in &self.work.acts[1..] {
+            out.iter_mut()
+                .zip(acts.output())
+                .for_each(|(m, &q)| *m = m.min(q));
+        }
+    }
+
+    /// min_k Q̄_k(s, a) over the target copies, one value per row.
+    pub fn target_min(&mut self, obs: &[f32], actions: &[f32], batch: usize, out: &mut Vec<f32>) {
+        assert!(
+            !self.targets.is_empty(),
+            "these critics have no target copies"
+        );
+        self.pack(obs, actions, batch);
+        self.forward_all(batch, true);
+        self.min_into(out);
+    }
+
+    /// min_k Q_k(s, a) over the online critics, one value per row.
+    pub fn online_min(&mut self, obs: &[f32], actions: &[f32], batch: usize, out: &mut Vec<f32>) {
+        self.pack(obs, actions, batch);
+        self.forward_all(batch, false);
+        self.min_into(out);
+    }
+
+    /// min_k Q_k(s, a) and its gradient with respect to the actions, ∂ min_k Q_k / ∂a (`batch x A`),
+    /// flowing through the critic attaining the minimum in each row. No weight gradients.
+    pub fn min_and_action_grad(
+        &mut self,
+        obs: &[f32],
+        actions: &[f32],
+        batch: usize,
+        q_min: &mut Vec<f32>,
+        action_grad: &mut Vec<f32>,
+    ) {
+        self.online_min(obs, actions, batch, q_min);
+        let (o, a) = (self.obs_dim, self.action_dim);
+        action_grad.clear();
+        action_grad.resize(batch * a, 0.0);
+        let Work {
+            input,
+            acts,
+            output_grad,
+            input_grad,
+        } = &mut self.work;
+        input_grad.resize(batch * (o + a), 0.0);
+        for (k, net) in self.nets.iter().enumerate() {
+            output_grad.clear();
+            // each row's gradient goes to the first critic attaining the minimum
+            output_grad.extend((0..batch).map(|row| {
+                let first_min = (0..k).all(|j| acts[j].output()[row] != q_min[row]);
+                f32::from(acts[k].output()[row] == q_min[row] && first_min)
+            }));
+            if output_grad.iter().all(|&g| g == 0.0) {
+                continue;
+            }
+            net.input_grad(input, &mut acts[k], output_grad, input_grad);
+            for row in 0..batch {
+                let from = &input_grad[row * (o + a) + o..(row + 1) * (o + a)];
+                action_grad[row * a..(row + 1) * a]
+                    .iter_mut()
+                    .zip(from)
+                    .for_each(|(g, d)| *g += d);
+            }
+        }
+    }
+
+    /// One Adam step on each critic for J_Q = Σ_k ½ mean_b (Q_k(s_b, a_b) - y_b)²; returns J_Q.
+    pub fn regress(&mut self, obs: &[f32], actions: &[f32], y: &[f32], batch: usize) -> f32 {
+        self.pack(obs, actions, batch);
+        self.forward_all(batch, false);
+        let Work {
+            input,
+            acts,
+            output_grad,
+            ..
+        } = &mut self.work;
+        let mut loss = 0.0;
+        for (net, acts) in self.nets.iter_mut().zip(acts.iter_mut()) {
+            output_grad.clear();
+            // ∂J/∂Q_k(s_b, a_b) = (Q_k - y_b) / B
+            output_grad.extend(
+                acts.output()
+                    .iter()
+                    .zip(y)
+                    .map(|(q, y)| (q - y) / batch as f32),
+            );
+            loss += acts
+                .output()
+                .iter()
+                .zip(y)
+                .map(|(q, y)| 0.5 * (q - y) * (q - y))
+                .sum::<f32>()
+                / batch as f32;
+            net.backward_and_step(input, acts, output_grad);
+        }
+        loss
+    }
+
+    /// Q̄_k ← τ Q_k + (1 - τ) Q̄_k for each critic.
+    pub fn update_targets(&mut self, tau: f32) {
+        for (target, net) in self.targets.iter_mut().zip(&self.nets) {
+            polyak(target, &net.params, tau);
+        }
+    }
+}

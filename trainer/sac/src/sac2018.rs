@@ -1,0 +1,142 @@
+//! SAC as first published (Haarnoja et al. 2018a, "Soft Actor-Critic: Off-Policy Maximum
+//! Entropy Deep Reinforcement Learning with a Stochastic Actor") and as in the report: a state
+//! value network V_ψ with a Polyak-averaged target V_ψ̄, twin Q with the minimum, fixed α.
+
+use crate::actor::Actor;
+use crate::adam::polyak;
+use crate::agent::Losses;
+use crate::config::{Alpha, Config};
+use crate::critics::Critics;
+use crate::mlp::Activations;
+use crate::network::Network;
+use crate::replay::Batch;
+use rand::Rng;
+use serde::{Deserialize, Serialize};
+
+/// Actor, critics (no target copies), value network and its target.
+#[derive(Clone, Debug, Serialize, Deserialize)]
+pub struct Sac2018 {
+    /// π_φ.
+    pub actor: Actor,
+    critics: Critics,
+    value: Network,
+    value_target: Vec<f32>,
+    alpha: f32,
+    gamma: f32,
+    tau: f32,
+    target_update_interval: u64,
+    updates: u64,
+    #[serde(skip)]
+    work: Work,
+}
+
+#[derive(Clone, Debug, Default)]
+struct Work {
+    value_acts: Activations,
+    q: Vec<f32>,
+    y: Vec<f32>,
+    value_grad: Vec<f32>,
+    action_grad: Vec<f32>,
+    log_prob_grad: Vec<f32>,
+}
+
+impl Sac2018 {
+    /// Fresh networks for the given dimensions.
+    pub fn new(config: &Config, obs_dim: usize, action_dim: usize, rng: &mut impl Rng) -> Sac2018 {
+        let lr = config.learning_rate;
+        let Alpha::Fixed(alpha) = config.alpha else {
+            panic!("sac2018 needs a fixed alpha (Config::validate)")
+        };
+        let value_sizes: Vec<usize> = std::iter::once(obs_dim)
+            .chain(config.hidden.iter().copied())
+            .chain([1])
+            .collect();
+        let value = Network::new(&value_sizes, lr, rng);
+        Sac2018 {
+            actor: Actor::new(obs_dim, action_dim, &config.hidden, lr, rng),
+            critics: Critics::new(
+                config.critics,
+                obs_dim,
+                action_dim,
+                &config.hidden,
+                lr,
+                false,
+                rng,
+            ),
+            value_target: value.params.clone(),
+            value,
+            alpha,
+            gamma: config.gamma,
+            tau: config.tau,
+            target_update_interval: config.target_update_interval,
+            updates: 0,
+            work: Work::default(),
+        }
+    }
+
+    /// One gradient step on every network from a minibatch.
+    pub fn update(&mut self, batch: &Batch, rng: &mut impl Rng) -> Losses {
+        let (b, alpha) = (batch.size, self.alpha);
+        let Work {
+            value_acts,
+            q,
+            y,
+            value_grad,
+            action_grad,
+            log_prob_grad,
+        } = &mut self.work;
+
+        // ã ~ π(·|s) reparameterised, and min_k Q_k(s, ã) with its gradient in ã (no weight gradients)
+        let sample = self.actor.sample(&batch.obs, b, rng);
+        self.critics
+            .min_and_action_grad(&batch.obs, &sample.actions, b, q, action_grad);
+        let log_probs = sample.log_prob.clone();
+
+        // Value loss (eq. 5): J_V = ½ E[(V_ψ(s) - (min_k Q_k(s, ã) - α log π(ã|s)))²]
+        self.value.forward(&batch.obs, b, value_acts);
+        value_grad.clear();
+        let mut value_loss = 0.0;
+        for (i, v) in value_acts.output().iter().enumerate() {
+            let residual = v - (q[i] - alpha * log_probs[i]);
+            value_loss += 0.5 * residual * residual / b as f32;
+            value_grad.push(residual / b as f32);
+        }
+        self.value
+            .backward_and_step(&batch.obs, value_acts, value_grad);
+
+        // Critic loss (eqs. 7-8): J_Q = Σ_k ½ E[(Q_k(s, a) - y)²],  y = r + γ (1 - d) V_ψ̄(s')
+        self.value
+            .mlp
+            .forward(&self.value_target, &batch.next_obs, b, value_acts);
+        y.clear();
+        y.extend(
+            value_acts
+                .output()
+                .iter()
+                .enumerate()
+                .map(|(i, v)| batch.rewards[i] + self.gamma * (1.0 - batch.terminated[i]) * v),
+        );
+        let critic_loss = self.critics.regress(&batch.obs, &batch.actions, y, b);
+
+        // Policy loss (eq. 12, reparameterised): J_π = E[α log π(ã|s) - min_k Q_k(s, ã)]
+        let actor_loss = (0..b).map(|i| alpha * log_probs[i] - q[i]).sum::<f32>() / b as f32;
+        action_grad.iter_mut().for_each(|g| *g = -*g / b as f32);
+        log_prob_grad.clear();
+        log_prob_grad.resize(b, alpha / b as f32);
+        self.actor.step(&batch.obs, action_grad, log_prob_grad);
+
+        // Target value network: ψ̄ ← τ ψ + (1 - τ) ψ̄
+        self.updates += 1;
+        if self.updates % self.target_update_interval == 0 {
+            polyak(&mut self.value_target, &self.value.params, self.tau);
+        }
+        Losses {
+            critic: critic_loss,
+            actor: actor_loss,
+            value: Some(value_loss),
+            temperature: None,
+            alpha,
+            entropy: -log_probs.iter().sum::<f32>() / b as f32,
+        }
+    }
+}

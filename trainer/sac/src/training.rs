@@ -1,0 +1,257 @@
+//! The training loop: act, step the environment while the learner updates, store, repeat.
+
+use crate::agent::{Agent, Losses};
+use crate::config::Config;
+use crate::matmul;
+use crate::replay::{Batch, ReplayBuffer};
+use rand::{Rng, SeedableRng};
+use rand_chacha::ChaCha8Rng;
+use serde::{Deserialize, Serialize};
+use std::collections::VecDeque;
+
+/// What the environment reports after one step.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Outcome {
+    /// s'.
+    pub observation: Vec<f32>,
+    /// r.
+    pub reward: f64,
+    /// The episode ended in a terminal state: the target does not bootstrap from s'.
+    pub terminated: bool,
+    /// The episode was cut (time limit): the target still bootstraps from s'.
+    pub truncated: bool,
+}
+
+/// The learner's view of an environment: actions in [-1, 1]^|A|, observations as f32.
+///
+/// A step is split in two so that the environment can advance (on its own thread) while the
+/// learner takes its gradient step; an environment without threads may do all the work in
+/// `finish_step`.
+pub trait Environment {
+    /// Why a call failed.
+    type Error;
+    /// Starts an episode; `seed` sets its initial-state noise.
+    fn reset(&mut self, seed: u64) -> Result<Vec<f32>, Self::Error>;
+    /// Hands the environment an action.
+    fn start_step(&mut self, action: &[f32]) -> Result<(), Self::Error>;
+    /// Waits for the step started last.
+    fn finish_step(&mut self) -> Result<Outcome, Self::Error>;
+}
+
+/// One finished episode.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct EpisodeEnd {
+    /// Episodes finished so far, this one included.
+    pub index: u64,
+    /// Undiscounted return.
+    pub ret: f64,
+    /// Steps.
+    pub length: u64,
+    /// Mean return of the last 30 episodes, this one included (the report's curve).
+    pub running_mean: f64,
+}
+
+/// What one `Trainer::step` did.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct StepReport {
+    /// Environment steps taken so far.
+    pub step: u64,
+    /// The last gradient step's measurements, if learning has started.
+    pub losses: Option<Losses>,
+    /// The episode that this step ended, if any.
+    pub episode: Option<EpisodeEnd>,
+}
+
+#[derive(Clone, Debug, Serialize, Deserialize)]
+struct Episode {
+    obs: Vec<f32>,
+    ret: f64,
+    length: u64,
+}
+
+/// Episodes averaged by the running mean.
+pub const RUNNING_MEAN_EPISODES: usize = 30;
+/// Seeds of evaluation episodes are `EVAL_SEED_BASE + i`, apart from training episode seeds.
+pub const EVAL_SEED_BASE: u64 = 1_000_000_000;
+/// An evaluation episode longer than this ends there (for environments without a time limit).
+pub const EVAL_MAX_STEPS: u64 = 100_000;
+
+/// The whole state of a run: everything a checkpoint holds.
+#[derive(Clone, Debug, Serialize, Deserialize)]
+pub struct Trainer {
+    /// The effective configuration.
+    pub config: Config,
+    agent: Agent,
+    buffer: ReplayBuffer,
+    rng: ChaCha8Rng,
+    steps: u64,
+    episodes: u64,
+    episode: Option<Episode>,
+    recent_returns: VecDeque<f64>,
+    #[serde(skip)]
+    batch: Batch,
+}
+
+impl Trainer {
+    /// A fresh run for an environment with the given dimensions.
+    pub fn new(config: Config, obs_dim: usize, action_dim: usize) -> Trainer {
+        let mut rng = ChaCha8Rng::seed_from_u64(config.seed);
+        let agent = Agent::new(&config, obs_dim, action_dim, &mut rng);
+        let buffer = ReplayBuffer::new(config.buffer_size, obs_dim, action_dim);
+        matmul::set_threads(config.threads);
+        Trainer {
+            config,
+            agent,
+            buffer,
+            rng,
+            steps: 0,
+            episodes: 0,
+            episode: None,
+            recent_returns: VecDeque::new(),
+            batch: Batch::default(),
+        }
+    }
+
+    /// Restores buffers a checkpoint does not hold.
+    pub(crate) fn after_load(mut self) -> Trainer {
+        self.buffer = self.buffer.reserved();
+        matmul::set_threads(self.config.threads);
+        self
+    }
+
+    /// The learner.
+    pub fn agent(&self) -> &Agent {
+        &self.agent
+    }
+
+    /// Environment steps taken.
+    pub fn steps(&self) -> u64 {
+        self.steps
+    }
+
+    /// Whether `config.total_steps` have been taken.
+    pub fn finished(&self) -> bool {
+        self.steps >= self.config.total_steps
+    }
+
+    /// No episode is under way (a checkpoint taken now resumes bit-identically).
+    pub fn at_episode_boundary(&self) -> bool {
+        self.episode.is_none()
+    }
+
+    /// Mean return of the last 30 episodes, if any finished.
+    pub fn running_mean(&self) -> Option<f64> {
+        let n = self.recent_returns.len();
+        (n > 0).then(|| self.recent_returns.iter().sum::<f64>() / n as f64)
+    }
+
+    /// Drops the episode under way (after the environment failed); the next step resets.
+    pub fn abandon_episode(&mut self) {
+        self.episode = None;
+    }
+
+    fn episode_seed(&self) -> u64 {
+        (self
+            .config
+            .seed
+            .wrapping_mul(1_000_003)
+            .wrapping_add(self.episodes))
+            % EVAL_SEED_BASE
+    }
+
+    /// One environment step, and `gradient_steps` updates once warm-up is over. The update runs
+    /// between `start_step` and `finish_step`, on the transitions stored before this step.
+    pub fn step<E: Environment>(&mut self, env: &mut E) -> Result<StepReport, E::Error> {
+        if self.episode.is_none() {
+            let obs = env.reset(self.episode_seed())?;
+            self.episode = Some(Episode {
+                obs,
+                ret: 0.0,
+                length: 0,
+            });
+        }
+        let obs = &self.episode.as_ref().expect("episode started").obs;
+        let warming_up = self.steps < self.config.warmup_steps;
+        let action: Vec<f32> = if warming_up {
+            (0..self.buffer_action_dim())
+                .map(|_| self.rng.random_range(-1.0..=1.0))
+                .collect()
+        } else {
+            self.agent
+                .act(obs, self.config.stochastic_acting, &mut self.rng)
+        };
+        env.start_step(&action)?;
+        let mut losses = None;
+        if !warming_up && !self.buffer.is_empty() {
+            for _ in 0..self.config.gradient_steps {
+                self.buffer
+                    .sample(self.config.batch_size, &mut self.rng, &mut self.batch);
+                losses = Some(self.agent.update(&self.batch, &mut self.rng));
+            }
+        }
+        let outcome = env.finish_step()?;
+        self.steps += 1;
+        let episode = self.episode.as_mut().expect("episode started");
+        self.buffer.push(
+            &episode.obs,
+            &action,
+            outcome.reward as f32,
+            &outcome.observation,
+            outcome.terminated,
+        );
+        episode.ret += outcome.reward;
+        episode.length += 1;
+        episode.obs = outcome.observation;
+        let mut ended = None;
+        if outcome.terminated || outcome.truncated {
+            let Episode { ret, length, .. } = self.episode.take().expect("episode started");
+            self.episodes += 1;
+            self.recent_returns.push_back(ret);
+            if self.recent_returns.len() > RUNNING_MEAN_EPISODES {
+                self.recent_returns.pop_front();
+            }
+            let running_mean = self.running_mean().expect("one episode finished");
+            ended = Some(EpisodeEnd {
+                index: self.episodes,
+                ret,
+                length,
+                running_mean,
+            });
+        }
+        Ok(StepReport {
+            step: self.steps,
+            losses,
+            episode: ended,
+        })
+    }
+
+    fn buffer_action_dim(&self) -> usize {
+        self.agent.actor().action_dim()
+    }
+
+    /// Returns of `episodes` episodes with the deterministic policy tanh(μ(s)), seeds
+    /// `EVAL_SEED_BASE + i`; training state (including the RNG) is untouched.
+    pub fn evaluate<E: Environment>(
+        &mut self,
+        env: &mut E,
+        episodes: usize,
+    ) -> Result<Vec<f64>, E::Error> {
+        let mut returns = Vec::with_capacity(episodes);
+        let mut actor = self.agent.actor().clone();
+        for i in 0..episodes {
+            let mut obs = env.reset(EVAL_SEED_BASE + i as u64)?;
+            let mut ret = 0.0;
+            for _ in 0..EVAL_MAX_STEPS {
+                env.start_step(&actor.mean(&obs, 1))?;
+                let outcome = env.finish_step()?;
+                ret += outcome.reward;
+                obs = outcome.observation;
+                if outcome.terminated || outcome.truncated {
+                    break;
+                }
+            }
+            returns.push(ret);
+        }
+        Ok(returns)
+    }
+}

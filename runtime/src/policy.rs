@@ -1,0 +1,268 @@
+//! A validated policy borrowing its file's bytes, and `act()`: the SAC actor's mean action.
+//!
+//! ```text
+//! x_0 = (obs - mean) / std                       (if the file normalises observations)
+//! x_l = act_l(W_l x_(l-1) + b_l)                 l = 1..L, see `dense`
+//! a   = (high/2 + low/2) + (high/2 - low/2) x_L  the affine map of [-1, 1] onto [low, high]
+//! ```
+
+use crate::dense::Dense;
+use crate::error::{ActError, LoadError};
+use crate::format::{
+    Activation, CHECKSUM, FLAG_NAMES, FLAG_NORMALISATION, FORMAT_VERSION, KNOWN_FLAGS, MAGIC,
+    MAX_LAYERS, MAX_WIDTH,
+};
+use crate::names::{self, Names};
+use crate::reader::{f32_at, LeF32, Reader};
+
+/// Per-observation normalisation `(obs - mean) / std`, borrowed from the file.
+#[derive(Clone, Copy, Debug)]
+pub struct Normalisation<'a> {
+    /// Subtracted from each observation.
+    pub mean: &'a [LeF32],
+    /// Divides each centred observation.
+    pub std: &'a [LeF32],
+}
+
+/// A policy file that passed every check; evaluating it needs no allocation and cannot panic.
+#[derive(Clone, Copy, Debug)]
+pub struct Policy<'a> {
+    layer_count: usize,
+    layers: [Dense<'a>; MAX_LAYERS],
+    action_low: &'a [LeF32],
+    action_high: &'a [LeF32],
+    normalisation: Option<Normalisation<'a>>,
+    names: Option<&'a [u8]>,
+}
+
+impl<'a> Policy<'a> {
+    /// Parses and validates a policy file: every size bounded, the CRC-32 verified, every
+    /// parameter finite. Borrows `bytes`; allocates nothing.
+    pub fn parse(bytes: &'a [u8]) -> Result<Policy<'a>, LoadError> {
+        let mut reader = Reader::new(bytes);
+        let found = reader.array::<4>()?;
+        if found != MAGIC {
+            return Err(LoadError::BadMagic { found });
+        }
+        let version = reader.u16()?;
+        if version != FORMAT_VERSION {
+            return Err(LoadError::UnsupportedVersion {
+                found: version,
+                supported: FORMAT_VERSION,
+            });
+        }
+        let flags = reader.u16()?;
+        if flags & !KNOWN_FLAGS != 0 {
+            return Err(LoadError::UnknownFlags { flags });
+        }
+        let count = reader.u32()?;
+        let layer_count = usize::try_from(count).unwrap_or(usize::MAX);
+        if layer_count == 0 || layer_count > MAX_LAYERS {
+            return Err(LoadError::BadLayerCount {
+                count,
+                max: MAX_LAYERS,
+            });
+        }
+
+        let mut widths = [0usize; MAX_LAYERS + 1];
+        for (index, slot) in widths.iter_mut().take(layer_count + 1).enumerate() {
+            let width = reader.u32()?;
+            *slot = usize::try_from(width).unwrap_or(usize::MAX);
+            if *slot == 0 || *slot > MAX_WIDTH {
+                return Err(LoadError::BadLayerWidth {
+                    index,
+                    width,
+                    max: MAX_WIDTH,
+                });
+            }
+        }
+        let observation_size = widths[0];
+        let action_size = widths.get(layer_count).copied().unwrap_or(0);
+        let mut activation_codes = [0u32; MAX_LAYERS];
+        for code in activation_codes.iter_mut().take(layer_count) {
+            *code = reader.u32()?;
+        }
+
+        let action_low = reader.f32s(action_size)?;
+        let action_high = reader.f32s(action_size)?;
+        let normalisation = if flags & FLAG_NORMALISATION != 0 {
+            Some(Normalisation {
+                mean: reader.f32s(observation_size)?,
+                std: reader.f32s(observation_size)?,
+            })
+        } else {
+            None
+        };
+        let mut layers = [Dense::EMPTY; MAX_LAYERS];
+        for (layer, io) in layers.iter_mut().zip(widths.windows(2)).take(layer_count) {
+            let (inputs, outputs) = (io[0], io[1]);
+            layer.inputs = inputs;
+            layer.outputs = outputs;
+            layer.weights = reader.f32s(inputs * outputs)?;
+            layer.bias = reader.f32s(outputs)?;
+        }
+        let names = if flags & FLAG_NAMES != 0 {
+            Some(names::take_section(
+                &mut reader,
+                observation_size + action_size,
+            )?)
+        } else {
+            None
+        };
+
+        let body = reader.since(0);
+        let stored = reader.u32()?;
+        if reader.remaining() != 0 {
+            return Err(LoadError::TrailingBytes {
+                extra: reader.remaining(),
+            });
+        }
+        let computed = CHECKSUM.checksum(body);
+        if stored != computed {
+            return Err(LoadError::ChecksumMismatch { stored, computed });
+        }
+
+        for (index, (layer, &code)) in layers
+            .iter_mut()
+            .zip(&activation_codes)
+            .take(layer_count)
+            .enumerate()
+        {
+            layer.activation = Activation::from_code(code)
+                .ok_or(LoadError::UnknownActivation { layer: index, code })?;
+            let parameters = layer.weights.iter().chain(layer.bias);
+            if let Some(parameter) = parameters.map(f32_at).position(|v| !v.is_finite()) {
+                return Err(LoadError::NonFiniteParameter {
+                    layer: index,
+                    index: parameter,
+                });
+            }
+        }
+        for (index, (low, high)) in action_low
+            .iter()
+            .map(f32_at)
+            .zip(action_high.iter().map(f32_at))
+            .enumerate()
+        {
+            if !(low.is_finite() && high.is_finite() && low <= high) {
+                return Err(LoadError::BadActionRange { index });
+            }
+        }
+        if let Some(n) = normalisation {
+            for (index, (mean, std)) in n
+                .mean
+                .iter()
+                .map(f32_at)
+                .zip(n.std.iter().map(f32_at))
+                .enumerate()
+            {
+                if !(mean.is_finite() && std.is_finite() && std > 0.0) {
+                    return Err(LoadError::BadNormalisation { index });
+                }
+            }
+        }
+        if let Some(section) = names {
+            names::validate(section)?;
+        }
+
+        Ok(Policy {
+            layer_count,
+            layers,
+            action_low,
+            action_high,
+            normalisation,
+            names,
+        })
+    }
+
+    /// The mean action for `observation`, written to `action` (lengths and finiteness checked first).
+    pub fn act(&self, observation: &[f32], action: &mut [f32]) -> Result<(), ActError> {
+        let expected = self.observation_size();
+        if observation.len() != expected {
+            return Err(ActError::ObservationLength {
+                expected,
+                found: observation.len(),
+            });
+        }
+        let expected = self.action_size();
+        if action.len() != expected {
+            return Err(ActError::ActionLength {
+                expected,
+                found: action.len(),
+            });
+        }
+        if let Some(index) = observation.iter().position(|v| !v.is_finite()) {
+            return Err(ActError::NonFiniteObservation { index });
+        }
+
+        let (mut front, mut back) = ([0.0f32; MAX_WIDTH], [0.0f32; MAX_WIDTH]);
+        let (mut x, mut y) = (&mut front, &mut back);
+        match self.normalisation {
+            Some(n) => {
+                for ((x, obs), (mean, std)) in
+                    x.iter_mut().zip(observation).zip(n.mean.iter().zip(n.std))
+                {
+                    *x = (obs - f32_at(mean)) / f32_at(std);
+                }
+            }
+            None => {
+                for (x, obs) in x.iter_mut().zip(observation) {
+                    *x = *obs;
+                }
+            }
+        }
+        for layer in self.layers() {
+            layer.forward(x, y);
+            core::mem::swap(&mut x, &mut y);
+        }
+        for ((a, x), (low, high)) in action
+            .iter_mut()
+            .zip(x.iter())
+            .zip(self.action_low.iter().zip(self.action_high))
+        {
+            let (half_low, half_high) = (0.5 * f32_at(low), 0.5 * f32_at(high));
+            *a = (half_high + half_low) + (half_high - half_low) * x;
+        }
+        Ok(())
+    }
+
+    /// Values in an observation.
+    pub fn observation_size(&self) -> usize {
+        self.layers[0].inputs
+    }
+
+    /// Values in an action.
+    pub fn action_size(&self) -> usize {
+        self.layers().last().map_or(0, |layer| layer.outputs)
+    }
+
+    /// The linear layers, input first.
+    pub fn layers(&self) -> impl Iterator<Item = &Dense<'a>> {
+        self.layers.iter().take(self.layer_count)
+    }
+
+    /// `(low, high)` of each action: the FMU input range that tanh's `[-1, 1]` maps onto.
+    pub fn action_ranges(&self) -> impl Iterator<Item = (f32, f32)> + 'a {
+        self.action_low
+            .iter()
+            .map(f32_at)
+            .zip(self.action_high.iter().map(f32_at))
+    }
+
+    /// The observation normalisation, if the file has one.
+    pub fn normalisation(&self) -> Option<Normalisation<'a>> {
+        self.normalisation
+    }
+
+    /// The observation names (FMU variables), if the file has them.
+    pub fn observation_names(&self) -> Option<impl Iterator<Item = &'a str>> {
+        let count = self.observation_size();
+        self.names.map(|section| Names::new(section).take(count))
+    }
+
+    /// The action names (FMU variables), if the file has them.
+    pub fn action_names(&self) -> Option<impl Iterator<Item = &'a str>> {
+        let skip = self.observation_size();
+        self.names.map(|section| Names::new(section).skip(skip))
+    }
+}

@@ -1,0 +1,72 @@
+//! The same bits with `-C target-cpu=native` (AVX-512 and FMA available here) as with the
+//! baseline target: a small program using only this crate is built twice and run on the golden cases.
+
+use std::path::{Path, PathBuf};
+use std::process::{Command, Stdio};
+
+mod support;
+
+/// Builds `tests/bits_probe/main.rs` against this crate with `rustflags`, into its own target dir.
+fn build_probe(name: &str, rustflags: &str) -> PathBuf {
+    let manifest_dir = Path::new(env!("CARGO_MANIFEST_DIR"));
+    let root = Path::new(env!("CARGO_TARGET_TMPDIR")).join("bits-probe");
+    std::fs::create_dir_all(&root).unwrap();
+    let manifest = format!(
+        "[package]\nname = \"bits-probe\"\nversion = \"0.0.0\"\nedition = \"2021\"\n\n\
+         [[bin]]\nname = \"bits_probe\"\npath = {main:?}\n\n\
+         [dependencies]\npolicy-runtime = {{ path = {runtime:?} }}\n\n[workspace]\n",
+        main = manifest_dir.join("tests/bits_probe/main.rs"),
+        runtime = manifest_dir,
+    );
+    std::fs::write(root.join("Cargo.toml"), manifest).unwrap();
+    let target_dir = root.join(format!("target-{name}"));
+    let status = Command::new(env!("CARGO"))
+        .args([
+            "build",
+            "--release",
+            "--offline",
+            "--quiet",
+            "--manifest-path",
+        ])
+        .arg(root.join("Cargo.toml"))
+        .arg("--target-dir")
+        .arg(&target_dir)
+        .env("RUSTFLAGS", rustflags)
+        .env_remove("CARGO_ENCODED_RUSTFLAGS")
+        .env_remove("CARGO_BUILD_RUSTFLAGS")
+        .env_remove("CARGO_TARGET_DIR")
+        .status()
+        .unwrap();
+    assert!(
+        status.success(),
+        "building the probe with RUSTFLAGS={rustflags:?} failed"
+    );
+    target_dir.join("release/bits_probe")
+}
+
+fn run_probe(binary: &Path) -> String {
+    let data = support::data_dir();
+    let output = Command::new(binary)
+        .arg(data.join("golden.fpol"))
+        .stdin(std::fs::File::open(data.join("golden_observations.txt")).unwrap())
+        .stderr(Stdio::inherit())
+        .output()
+        .unwrap();
+    assert!(output.status.success());
+    String::from_utf8(output.stdout).unwrap()
+}
+
+#[test]
+fn native_and_baseline_builds_give_the_golden_bits() {
+    let golden = std::fs::read_to_string(support::data_dir().join("golden_actions.txt")).unwrap();
+    let baseline = run_probe(&build_probe("baseline", ""));
+    let native = run_probe(&build_probe("native", "-C target-cpu=native"));
+    assert_eq!(
+        baseline, golden,
+        "baseline build differs from the golden bits"
+    );
+    assert_eq!(
+        native, golden,
+        "target-cpu=native build differs from the golden bits"
+    );
+}

@@ -310,7 +310,7 @@ impl Scalar for Fmi2Real {
         let outside = min.is_some_and(|m| self < m) || max.is_some_and(|m| self > m);
         Ok(outside.then(|| {
             format!(
-                "'{}' = {self} is outside its range [{min:?}, {max:?}]; the model clips it",
+                "'{}' = {self} is outside its declared range [{min:?}, {max:?}]",
                 var.name
             )
         }))

@@ -15,6 +15,7 @@ use fmi2_export::{Causality, Model, ModelDescription, Values, Variable};
 use rand::{Rng, SeedableRng};
 use rand_pcg::Pcg64Mcg;
 use std::cell::RefCell;
+use std::f64::consts::PI;
 use std::path::Path;
 use std::rc::Rc;
 use std::sync::OnceLock;
@@ -28,18 +29,20 @@ pub mod vr {
     pub const SEED: u32 = 3;
     /// Parameter: half-width of the initial joint-angle noise.
     pub const NOISE_SCALE: u32 = 4;
+    /// Parameters: thigh, leg, foot angles the noise is added to (consecutive).
+    pub const INITIAL_ANGLES: u32 = 5;
     /// Outputs: the 15 observations (consecutive references).
-    pub const OBSERVATIONS: u32 = 5;
+    pub const OBSERVATIONS: u32 = 8;
     /// Output: reward of the last step.
-    pub const REWARD: u32 = 20;
+    pub const REWARD: u32 = 23;
     /// Output: whether the task ended the episode.
-    pub const TERMINATED: u32 = 21;
+    pub const TERMINATED: u32 = 24;
     /// Outputs: alive, progress, electricity, joints-at-limit reward components.
-    pub const REWARD_COMPONENTS: u32 = 22;
+    pub const REWARD_COMPONENTS: u32 = 25;
     /// Outputs: torso x, torso z, torso pitch (consecutive).
-    pub const TORSO: u32 = 26;
+    pub const TORSO: u32 = 29;
     /// Outputs: thigh, leg, foot joint angles (consecutive).
-    pub const JOINT_ANGLES: u32 = 29;
+    pub const JOINT_ANGLES: u32 = 32;
 }
 
 /// pybullet's loadMJCF flags: URDF_USE_SELF_COLLISION | ..._EXCLUDE_ALL_PARENTS | URDF_GOOGLEY_UNDEFINED_COLORS.
@@ -112,6 +115,8 @@ pub struct Hopper {
     initial_z: f64,
     potential: f64,
     foot_contact: bool,
+    /// Bullet states of snapshots the host freed, removed at the next save.
+    released_states: Rc<RefCell<Vec<i32>>>,
 }
 
 /// Everything an fmi2GetFMUstate snapshot holds: a Bullet saved state and the episode bookkeeping.
@@ -237,7 +242,10 @@ impl Model for Hopper {
                 Variable::real_input("leg_torque", "Knee motor command; torque = 75 N.m x clip(command, -1, 1)", -1.0, 1.0, None),
                 Variable::real_input("foot_torque", "Ankle motor command; torque = 75 N.m x clip(command, -1, 1)", -1.0, 1.0, None),
                 Variable::integer_parameter("seed", "Seed of the initial joint-angle noise; advanced by one on every fmi2Reset", 0),
-                Variable::real_parameter("noise_scale", "Initial thigh, knee and ankle angles ~ U(-noise_scale, noise_scale) [rad]", 0.1, 0.0, 1.0),
+                Variable::real_parameter("noise_scale", "Initial thigh, knee and ankle angles get U(-noise_scale, noise_scale) added [rad]", 0.1, 0.0, 1.0),
+                Variable::real_parameter("initial.thigh_angle", "Hip angle at reset before the noise [rad]", 0.0, -PI, PI),
+                Variable::real_parameter("initial.leg_angle", "Knee angle at reset before the noise [rad]", 0.0, -PI, PI),
+                Variable::real_parameter("initial.foot_angle", "Ankle angle at reset before the noise [rad]", 0.0, -PI, PI),
             ];
             variables.extend(OBSERVATION_VARIABLES.iter().map(|&(name, description)| real_output(name, description, None)));
             variables.extend([
@@ -324,12 +332,13 @@ impl Model for Hopper {
         }
         let mut rng = Pcg64Mcg::seed_from_u64(values.integer(vr::SEED) as u32 as u64);
         self.physics.restore_state(self.start_state)?;
-        for (joint, &index) in self.motors.iter().zip(&self.motor_indices) {
-            let angle = if scale > 0.0 {
+        for (i, (joint, &index)) in self.motors.iter().zip(&self.motor_indices).enumerate() {
+            let noise = if scale > 0.0 {
                 rng.random_range(-scale..scale)
             } else {
                 0.0
             };
+            let angle = values.real(vr::INITIAL_ANGLES + i as u32) + noise;
             self.physics.reset_joint(self.robot, index, angle, 0.0)?;
             self.physics.disable_motor(self.robot, joint)?;
         }
@@ -363,7 +372,6 @@ impl Model for Hopper {
 
     fn after_reset(previous: &Values, fresh: &mut Values) {
         fresh.set_integer(vr::SEED, previous.integer(vr::SEED).wrapping_add(1));
-        fresh.set_real(vr::NOISE_SCALE, previous.real(vr::NOISE_SCALE));
     }
 
     fn save(&self) -> Result<Snapshot, String> {
@@ -390,3 +398,26 @@ impl Model for Hopper {
 }
 
 fmi2_export::export_fmu!(Hopper);
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn value_references_name_their_variables() {
+        let d = Hopper::description();
+        let name = |r: u32| d.variables[r as usize].name;
+        assert_eq!(name(vr::COMMANDS), "thigh_torque");
+        assert_eq!(name(vr::SEED), "seed");
+        assert_eq!(name(vr::NOISE_SCALE), "noise_scale");
+        assert_eq!(name(vr::INITIAL_ANGLES), "initial.thigh_angle");
+        assert_eq!(name(vr::OBSERVATIONS), "obs.height_change");
+        assert_eq!(name(vr::OBSERVATIONS + 14), "obs.foot_contact");
+        assert_eq!(name(vr::REWARD), "reward");
+        assert_eq!(name(vr::TERMINATED), "terminated");
+        assert_eq!(name(vr::REWARD_COMPONENTS), "reward.alive");
+        assert_eq!(name(vr::TORSO), "torso.x");
+        assert_eq!(name(vr::JOINT_ANGLES + 2), "joint.foot_angle");
+        assert_eq!(d.variables.len(), vr::JOINT_ANGLES as usize + 3);
+    }
+}

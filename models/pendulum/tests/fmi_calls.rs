@@ -260,7 +260,7 @@ fn non_finite_inputs_are_discarded_with_a_message() {
         assert_eq!(x, 0.5, "the discarded value must not be taken");
         let big = 7.0;
         assert_eq!(fmi2SetReal(c, &vr::TORQUE, 1, &big), Fmi2Status::Warning);
-        assert!(last_message().contains("outside its range"));
+        assert!(last_message().contains("outside its declared range"));
         assert_eq!(fmi2DoStep(c, 0.0, 0.05, 1), Fmi2Status::Ok);
         fmi2FreeInstance(c);
     }

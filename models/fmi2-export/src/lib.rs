@@ -11,6 +11,8 @@ pub mod api;
 pub mod description;
 pub mod instance;
 pub mod state;
+#[cfg(feature = "testing")]
+pub mod testing;
 pub mod types;
 pub mod xml;
 

@@ -1,50 +1,14 @@
 //! The FMI 2.0 export layer, driven through the exported C functions of the Pendulum FMU.
 
+use fmi2_export::testing::{last_message, recording_callbacks as callbacks};
 use fmi2_export::types::{
-    Fmi2CallbackFunctions, Fmi2Component, Fmi2FmuState, Fmi2Status, FMI2_CO_SIMULATION,
-    FMI2_MODEL_EXCHANGE,
+    Fmi2Component, Fmi2FmuState, Fmi2Status, FMI2_CO_SIMULATION, FMI2_MODEL_EXCHANGE,
 };
 use fmi2_export::Model;
 use pendulum::fmi2_exports::*;
 use pendulum::{vr, Pendulum};
-use std::cell::RefCell;
-use std::ffi::{c_char, c_void, CStr, CString};
+use std::ffi::{CStr, CString};
 use std::ptr::{null, null_mut};
-
-thread_local! {
-    static MESSAGES: RefCell<Vec<String>> = const { RefCell::new(Vec::new()) };
-}
-
-/// A logger that records the message; the layer always logs with format "%s" and one argument,
-/// so a non-variadic function with that argument reads it correctly on x86-64 System V.
-extern "C" fn record(
-    _env: *mut c_void,
-    _name: *const c_char,
-    _status: Fmi2Status,
-    _category: *const c_char,
-    _format: *const c_char,
-    message: *const c_char,
-) {
-    let text = unsafe { CStr::from_ptr(message) }
-        .to_string_lossy()
-        .into_owned();
-    MESSAGES.with(|m| m.borrow_mut().push(text));
-}
-
-fn callbacks() -> Fmi2CallbackFunctions {
-    Fmi2CallbackFunctions {
-        // SAFETY: see `record`.
-        logger: Some(unsafe { std::mem::transmute::<*const (), _>(record as *const ()) }),
-        allocate_memory: None,
-        free_memory: None,
-        step_finished: None,
-        component_environment: null_mut(),
-    }
-}
-
-fn last_message() -> String {
-    MESSAGES.with(|m| m.borrow().last().cloned().unwrap_or_default())
-}
 
 fn guid() -> CString {
     CString::new(Pendulum::description().guid()).unwrap()

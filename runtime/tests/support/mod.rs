@@ -1,6 +1,8 @@
 //! Deterministic policies and observations for the tests and benches (no RNG crate: SplitMix64).
 #![allow(dead_code)] // each test binary uses its own part
 
+pub mod candle_actor;
+
 use std::path::PathBuf;
 
 use policy_runtime::{Activation, LayerDef, NamesDef, NormalisationDef, PolicyDef};

@@ -3,6 +3,7 @@
 Both drivers offer the same three calls: reset(seed or joint angles), step(action) returning
 (observation, reward components, terminated), so the parity tests read as one loop.
 """
+import contextlib
 import importlib.util
 import pathlib
 import shutil
@@ -86,55 +87,88 @@ class PybulletHopper:
         self.env.close()
 
 
-class FmuHopper:
-    """Our hopper.fmu, driven as any FMI 2.0 host would."""
+class FmuSession:
+    """One FMU instance driven through FMPy, by variable name."""
 
     def __init__(self, fmu_path):
         self.dir = tempfile.mkdtemp()
         md = read_model_description(str(fmu_path))
         self.vr = {v.name: v.valueReference for v in md.modelVariables}
+        self.types = {v.name: v.type for v in md.modelVariables}
         extract(str(fmu_path), self.dir)
         self.fmu = FMU2Slave(guid=md.guid, unzipDirectory=self.dir,
-                             modelIdentifier=md.coSimulation.modelIdentifier, instanceName="hopper")
+                             modelIdentifier=md.coSimulation.modelIdentifier, instanceName="test")
         self.fmu.instantiate()
-        self.obs_refs = [self.vr[v.name] for v in md.modelVariables if v.name.startswith("obs.")]
-        self.component_refs = [self.vr[f"reward.{c}"] for c in COMPONENTS]
-        self.input_refs = [self.vr[n] for n in ("thigh_torque", "leg_torque", "foot_torque")]
         self.time = 0.0
-        self.steps = 0
         self.fresh = True
 
-    def reset(self, seed=0, angles=None, noise_scale=0.1):
+    def start(self, seed, **parameters):
         if not self.fresh:
             self.fmu.reset()
         self.fresh = False
         self.fmu.setupExperiment(startTime=0.0)
         self.fmu.setInteger([self.vr["seed"]], [seed])
-        if angles is not None:
-            noise_scale = 0.0
-            names = ("initial.thigh_angle", "initial.leg_angle", "initial.foot_angle")
-            self.fmu.setReal([self.vr[n] for n in names], list(angles))
-        self.fmu.setReal([self.vr["noise_scale"]], [noise_scale])
+        for name, value in parameters.items():
+            self.fmu.setReal([self.vr[name]], [value])
         self.fmu.enterInitializationMode()
         self.fmu.exitInitializationMode()
-        self.steps = 0
-        return np.asarray(self.fmu.getReal(self.obs_refs))
+        self.time = 0.0
 
-    def angles(self):
-        return self.fmu.getReal([self.vr[n] for n in ("joint.thigh_angle", "joint.leg_angle", "joint.foot_angle")])
+    def get(self, *names):
+        return self.fmu.getReal([self.vr[n] for n in names])
 
-    def step(self, action):
-        self.fmu.setReal(self.input_refs, [float(a) for a in action])
-        self.fmu.doStep(currentCommunicationPoint=self.steps * 0.0165, communicationStepSize=0.0165)
-        self.steps += 1
-        obs = np.asarray(self.fmu.getReal(self.obs_refs))
-        components = np.asarray(self.fmu.getReal(self.component_refs))
-        return obs, components, bool(self.fmu.getBoolean([self.vr["terminated"]])[0])
-
-    def torso(self):
-        return np.asarray(self.fmu.getReal([self.vr["torso.x"], self.vr["torso.z"]]))
+    def step(self, inputs, h):
+        self.fmu.setReal([self.vr[n] for n in inputs], list(inputs.values()))
+        self.fmu.doStep(currentCommunicationPoint=self.time, communicationStepSize=h)
+        self.time += h
 
     def close(self):
         self.fmu.terminate()
         self.fmu.freeInstance()
         shutil.rmtree(self.dir, ignore_errors=True)
+
+
+@contextlib.contextmanager
+def fmu_session(fmu_path):
+    session = FmuSession(fmu_path)
+    try:
+        yield session
+    finally:
+        session.close()
+
+
+class FmuHopper:
+    """Our hopper.fmu, driven as any FMI 2.0 host would."""
+
+    ANGLES = ("joint.thigh_angle", "joint.leg_angle", "joint.foot_angle")
+
+    def __init__(self, fmu_path):
+        self.session = FmuSession(fmu_path)
+        names = self.session.vr
+        self.observations = [n for n in names if n.startswith("obs.")]
+        self.components = [f"reward.{c}" for c in COMPONENTS]
+
+    def reset(self, seed=0, angles=None, noise_scale=0.1):
+        parameters = {"noise_scale": noise_scale}
+        if angles is not None:
+            parameters = {"noise_scale": 0.0, **dict(zip(("initial.thigh_angle", "initial.leg_angle", "initial.foot_angle"), angles))}
+        self.session.start(seed, **parameters)
+        self.steps = 0
+        return np.asarray(self.session.get(*self.observations))
+
+    def angles(self):
+        return self.session.get(*self.ANGLES)
+
+    def step(self, action):
+        commands = dict(zip(("thigh_torque", "leg_torque", "foot_torque"), (float(a) for a in action)))
+        # Time as k * h, never accumulated.
+        self.session.time = self.steps * 0.0165
+        self.session.step(commands, 0.0165)
+        self.steps += 1
+        obs = np.asarray(self.session.get(*self.observations))
+        components = np.asarray(self.session.get(*self.components))
+        terminated = bool(self.session.fmu.getBoolean([self.session.vr["terminated"]])[0])
+        return obs, components, terminated
+
+    def close(self):
+        self.session.close()

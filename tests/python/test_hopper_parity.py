@@ -1,12 +1,14 @@
 """hopper.fmu against pybullet 3.2.7's HopperBulletEnv-v0 (the oracle of the task).
 
-Tolerances: the FMU drives Bullet 3.26 (vendored by rsbullet_sys) through the same C API
-calls as pybullet_envs, in double precision like pybullet's wheels; the observation is
-float32 in both. Over the first 50 steps the two agree to float32 rounding of the
-observation (1e-6 relative) until contacts start; we allow 1e-4 absolute per observation
-and reward component, which is ~100 float32 ulps at |x| ~ 1, far below any behavioural
-difference, and report the worst error seen. Chaotic contact dynamics make long
-trajectories drift apart; that drift is reported, not asserted.
+The FMU drives Bullet 3.26 (vendored by rsbullet_sys) through the same C API calls, in the
+same order, as pybullet_envs does with pybullet 3.2.7's Bullet, both in double precision, and
+rounds to float32 where pybullet_envs does. Measured here the two are bit-identical for
+1000 steps. The asserted tolerance, 1e-4 absolute per observation and reward component
+(~100 float32 ulps at |x| ~ 1), is what the task promises across Bullet versions and
+compilers: a different float order in Bullet (3.26 vs 3.2.7 solver changes, another
+compiler's contraction choices) shows up first as last-bit differences that chaotic contact
+dynamics then amplify over hundreds of steps, which is why long-run drift is reported, not
+asserted.
 """
 import numpy as np
 import pytest

@@ -160,3 +160,12 @@ fn nan_commands_are_discarded_and_partial_steps_refused() {
     assert_eq!(h.do_step(0.0, DT * 3.0), Fmi2Status::Ok);
     assert!(!h.get_boolean(vr::TERMINATED));
 }
+
+#[test]
+fn the_rl_binding_lists_the_fifteen_observations_in_order() {
+    let text = std::fs::read_to_string(resources().join("rl_binding.toml")).unwrap();
+    let listed: Vec<&str> = text.lines().filter_map(|l| l.trim().strip_prefix('"')?.split('"').next()).collect();
+    let d = <Hopper as fmi2_export::Model>::description();
+    let declared: Vec<&str> = (vr::OBSERVATIONS..vr::OBSERVATIONS + 15).map(|r| d.variables[r as usize].name).collect();
+    assert_eq!(listed, declared);
+}

@@ -1,0 +1,16 @@
+#!/usr/bin/env bash
+# Installs what building and testing need on a fresh Debian machine (run as root):
+# cmake for Bullet's build, libclang for the fmi crate's bindgen, valgrind and a C/C++ compiler
+# for the C ABI tests, and the Python test tools (FMPy, pybullet, gymnasium, pytest).
+set -euo pipefail
+if command -v apt-get >/dev/null; then
+    missing=""
+    for pkg in cmake libclang-dev valgrind gcc g++ pkg-config; do
+        dpkg -s "$pkg" >/dev/null 2>&1 || missing="$missing $pkg"
+    done
+    if [ -n "$missing" ]; then
+        apt-get update -qq
+        DEBIAN_FRONTEND=noninteractive apt-get install -y -qq $missing
+    fi
+fi
+python3 -m pip install -q --disable-pip-version-check -r "$(dirname "$0")/../tests/python/requirements.txt"

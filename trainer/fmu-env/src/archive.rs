@@ -104,7 +104,9 @@ fn copy_limited(from: &mut impl Read, to: &mut File, budget: u64) -> Result<u64,
     let mut buffer = [0u8; 64 * 1024];
     let mut written = 0u64;
     loop {
-        let n = limited.read(&mut buffer).map_err(|e| EnvError::Extract(e.to_string()))?;
+        let n = limited
+            .read(&mut buffer)
+            .map_err(|e| EnvError::Extract(e.to_string()))?;
         if n == 0 {
             return Ok(written);
         }
@@ -115,7 +117,8 @@ fn copy_limited(from: &mut impl Read, to: &mut File, budget: u64) -> Result<u64,
                 limit: MAX_UNCOMPRESSED_BYTES,
             });
         }
-        to.write_all(&buffer[..n]).map_err(|e| EnvError::Extract(e.to_string()))?;
+        to.write_all(&buffer[..n])
+            .map_err(|e| EnvError::Extract(e.to_string()))?;
     }
 }
 

@@ -43,10 +43,10 @@ pub(crate) enum Import {
     V3(Fmi3Import),
 }
 
-/// One co-simulation instance.
+/// One co-simulation instance (boxed: the fmi crate's instances hold their whole binding table).
 pub(crate) enum Instance {
-    V2(Fmi2Instance),
-    V3(Fmi3Instance),
+    V2(Box<Fmi2Instance>),
+    V3(Box<Fmi3Instance>),
 }
 
 impl Import {
@@ -65,13 +65,15 @@ impl Import {
     pub fn instantiate(&self, name: &str, model: &ModelInfo) -> Result<Instance, EnvError> {
         let (created, function) = match self {
             Import::V2(import) => (
-                import.instantiate_cs(name, false, false).map(Instance::V2),
+                import
+                    .instantiate_cs(name, false, false)
+                    .map(|i| Instance::V2(Box::new(i))),
                 "fmi2Instantiate",
             ),
             Import::V3(import) => (
                 import
                     .instantiate_cs(name, false, false, false, false, &[])
-                    .map(Instance::V3),
+                    .map(|i| Instance::V3(Box::new(i))),
                 "fmi3InstantiateCoSimulation",
             ),
         };
@@ -89,8 +91,14 @@ impl Import {
 
     fn check_binary(&self, model_identifier: &str) -> Result<(), EnvError> {
         let (root, relative) = match self {
-            Import::V2(import) => (import.archive_path(), import.shared_lib_path(model_identifier)),
-            Import::V3(import) => (import.archive_path(), import.shared_lib_path(model_identifier)),
+            Import::V2(import) => (
+                import.archive_path(),
+                import.shared_lib_path(model_identifier),
+            ),
+            Import::V3(import) => (
+                import.archive_path(),
+                import.shared_lib_path(model_identifier),
+            ),
         };
         let relative = relative.map_err(|e| EnvError::NoBinary {
             expected: e.to_string(),
@@ -114,8 +122,14 @@ impl Import {
                     ("fmi2Instantiate", b.fmi2Instantiate.is_ok()),
                     ("fmi2FreeInstance", b.fmi2FreeInstance.is_ok()),
                     ("fmi2SetupExperiment", b.fmi2SetupExperiment.is_ok()),
-                    ("fmi2EnterInitializationMode", b.fmi2EnterInitializationMode.is_ok()),
-                    ("fmi2ExitInitializationMode", b.fmi2ExitInitializationMode.is_ok()),
+                    (
+                        "fmi2EnterInitializationMode",
+                        b.fmi2EnterInitializationMode.is_ok(),
+                    ),
+                    (
+                        "fmi2ExitInitializationMode",
+                        b.fmi2ExitInitializationMode.is_ok(),
+                    ),
                     ("fmi2Reset", b.fmi2Reset.is_ok()),
                     ("fmi2GetReal", b.fmi2GetReal.is_ok()),
                     ("fmi2SetReal", b.fmi2SetReal.is_ok()),
@@ -129,10 +143,19 @@ impl Import {
             Import::V3(import) => {
                 let b = import.binding(model_identifier).map_err(load_error)?;
                 vec![
-                    ("fmi3InstantiateCoSimulation", b.fmi3InstantiateCoSimulation.is_ok()),
+                    (
+                        "fmi3InstantiateCoSimulation",
+                        b.fmi3InstantiateCoSimulation.is_ok(),
+                    ),
                     ("fmi3FreeInstance", b.fmi3FreeInstance.is_ok()),
-                    ("fmi3EnterInitializationMode", b.fmi3EnterInitializationMode.is_ok()),
-                    ("fmi3ExitInitializationMode", b.fmi3ExitInitializationMode.is_ok()),
+                    (
+                        "fmi3EnterInitializationMode",
+                        b.fmi3EnterInitializationMode.is_ok(),
+                    ),
+                    (
+                        "fmi3ExitInitializationMode",
+                        b.fmi3ExitInitializationMode.is_ok(),
+                    ),
                     ("fmi3Reset", b.fmi3Reset.is_ok()),
                     ("fmi3GetFloat64", b.fmi3GetFloat64.is_ok()),
                     ("fmi3SetFloat64", b.fmi3SetFloat64.is_ok()),
@@ -163,7 +186,10 @@ fn binaries_in(root: &Path) -> Vec<String> {
         let platform_name = platform.file_name().to_string_lossy().into_owned();
         match std::fs::read_dir(platform.path()) {
             Ok(files) => found.extend(files.flatten().map(|f| {
-                format!("binaries/{platform_name}/{}", f.file_name().to_string_lossy())
+                format!(
+                    "binaries/{platform_name}/{}",
+                    f.file_name().to_string_lossy()
+                )
             })),
             Err(_) => found.push(format!("binaries/{platform_name}")),
         }
@@ -225,9 +251,7 @@ impl Instance {
             },
             Instance::V3(i) => match value {
                 ScalarValue::Real(v) => check(i.set_float64(&[vr], &[v]), "fmi3SetFloat64"),
-                ScalarValue::Boolean(v) => {
-                    check(i.set_boolean(&[vr], &[v]), "fmi3SetBoolean")
-                }
+                ScalarValue::Boolean(v) => check(i.set_boolean(&[vr], &[v]), "fmi3SetBoolean"),
                 ScalarValue::Int32(v) => check(i.set_int32(&[vr], &[v]), "fmi3SetInt32"),
                 ScalarValue::Int64(v) => check(i.set_int64(&[vr], &[v]), "fmi3SetInt64"),
                 ScalarValue::UInt32(v) => check(i.set_uint32(&[vr], &[v]), "fmi3SetUInt32"),
@@ -276,24 +300,36 @@ impl Instance {
     /// `fmi2SetupExperiment` + `fmi2EnterInitializationMode` / `fmi3EnterInitializationMode`.
     pub fn enter_initialization(&mut self, start_time: f64) -> Result<(), CallError> {
         match self {
-            Instance::V2(i) => check(FmiInstance::enter_initialization_mode(i, None, start_time, None), "fmi2EnterInitializationMode"),
-            Instance::V3(i) => check(FmiInstance::enter_initialization_mode(i, None, start_time, None), "fmi3EnterInitializationMode"),
+            Instance::V2(i) => check(
+                FmiInstance::enter_initialization_mode(&mut **i, None, start_time, None),
+                "fmi2EnterInitializationMode",
+            ),
+            Instance::V3(i) => check(
+                FmiInstance::enter_initialization_mode(&mut **i, None, start_time, None),
+                "fmi3EnterInitializationMode",
+            ),
         }
     }
 
     /// `fmi2ExitInitializationMode` / `fmi3ExitInitializationMode`.
     pub fn exit_initialization(&mut self) -> Result<(), CallError> {
         match self {
-            Instance::V2(i) => check(FmiInstance::exit_initialization_mode(i), "fmi2ExitInitializationMode"),
-            Instance::V3(i) => check(FmiInstance::exit_initialization_mode(i), "fmi3ExitInitializationMode"),
+            Instance::V2(i) => check(
+                FmiInstance::exit_initialization_mode(&mut **i),
+                "fmi2ExitInitializationMode",
+            ),
+            Instance::V3(i) => check(
+                FmiInstance::exit_initialization_mode(&mut **i),
+                "fmi3ExitInitializationMode",
+            ),
         }
     }
 
     /// `fmi2Reset` / `fmi3Reset`.
     pub fn reset(&mut self) -> Result<(), CallError> {
         match self {
-            Instance::V2(i) => check(FmiInstance::reset(i), "fmi2Reset"),
-            Instance::V3(i) => check(FmiInstance::reset(i), "fmi3Reset"),
+            Instance::V2(i) => check(FmiInstance::reset(&mut **i), "fmi2Reset"),
+            Instance::V3(i) => check(FmiInstance::reset(&mut **i), "fmi3Reset"),
         }
     }
 
@@ -313,7 +349,8 @@ impl Instance {
             Instance::V3(i) => {
                 let (mut event_needed, mut terminate, mut early_return) = (false, false, false);
                 let mut last_successful_time = time;
-                check(i.do_step(
+                check(
+                    i.do_step(
                         time,
                         step_size,
                         true,
@@ -321,7 +358,9 @@ impl Instance {
                         &mut terminate,
                         &mut early_return,
                         &mut last_successful_time,
-                    ), "fmi3DoStep")?;
+                    ),
+                    "fmi3DoStep",
+                )?;
                 Ok(terminate)
             }
         }

@@ -101,6 +101,7 @@ pub struct FmuEnv {
     model: ModelInfo,
     roles: Roles,
     spec: EnvSpec,
+    binding: Binding,
     binding_source: BindingSource,
     instance_name: String,
     state: EpisodeState,
@@ -125,9 +126,8 @@ impl FmuEnv {
         let (binding, binding_source) = match binding {
             Some(binding) => (binding.clone(), BindingSource::Caller),
             None if fmu_binding_path.is_file() => (
-                Binding::from_toml_file(&fmu_binding_path).map_err(|e| {
-                    EnvError::Binding(format!("the FMU's {FMU_BINDING_PATH}: {e}"))
-                })?,
+                Binding::from_toml_file(&fmu_binding_path)
+                    .map_err(|e| EnvError::Binding(format!("the FMU's {FMU_BINDING_PATH}: {e}")))?,
                 BindingSource::Fmu,
             ),
             None => (Binding::default(), BindingSource::Defaults),
@@ -158,6 +158,7 @@ impl FmuEnv {
             model,
             roles,
             spec,
+            binding,
             binding_source,
             instance_name,
             state: EpisodeState::Fresh,
@@ -174,6 +175,11 @@ impl FmuEnv {
     /// The parsed model description.
     pub fn model(&self) -> &ModelInfo {
         &self.model
+    }
+
+    /// The binding in use (the caller's, the FMU's own, or the default one).
+    pub fn binding(&self) -> &Binding {
+        &self.binding
     }
 
     /// Where the binding in use came from.

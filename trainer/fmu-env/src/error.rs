@@ -51,7 +51,9 @@ pub enum EnvError {
         reason: &'static str,
     },
     /// The archive would unpack to more than the limit (a zip bomb, or not an FMU).
-    #[error("FMU archive too large: it declares {declared} bytes uncompressed, the limit is {limit}")]
+    #[error(
+        "FMU archive too large: it declares {declared} bytes uncompressed, the limit is {limit}"
+    )]
     ArchiveTooLarge {
         /// Bytes declared (or found while extracting).
         declared: u64,

@@ -26,7 +26,10 @@ fn describe_model(env: &FmuEnv, fmu: &Path, lines: &mut Vec<String>) {
     let experiment = model.default_experiment;
     let show = |value: Option<f64>| value.map_or("-".to_owned(), |v| v.to_string());
     lines.push(format!("FMU            {}", fmu.display()));
-    lines.push(format!("FMI version    {} (co-simulation)", model.fmi_version_string));
+    lines.push(format!(
+        "FMI version    {} (co-simulation)",
+        model.fmi_version_string
+    ));
     lines.push(format!("model          {}", model.model_name));
     lines.push(format!("identifier     {}", model.model_identifier));
     lines.push(format!("GUID / token   {}", model.guid));
@@ -79,7 +82,10 @@ fn describe_binding(env: &FmuEnv, lines: &mut Vec<String>) {
     for (i, name) in spec.observation_names.iter().enumerate() {
         lines.push(format!("  observation {i:<3} {name}"));
     }
-    lines.push(format!("  reward         {}", roles.reward.describe(&roles.readout)));
+    lines.push(format!(
+        "  reward         {}",
+        roles.reward.describe(&roles.readout)
+    ));
     lines.push(format!(
         "  terminated     {}",
         roles

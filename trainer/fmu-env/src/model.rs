@@ -182,15 +182,12 @@ fn read_variable(
 ) -> Result<Variable, EnvError> {
     // FMI 2.0 puts type and range on a child element (<Real min=.. max=..>); FMI 3.0 on the node.
     let typed = match version {
-        FmiVersion::V2 => node
-            .children()
-            .find(Node::is_element)
-            .ok_or_else(|| {
-                EnvError::MalformedModelDescription(format!(
-                    "ScalarVariable `{}` has no type element",
-                    node.attribute("name").unwrap_or("?")
-                ))
-            })?,
+        FmiVersion::V2 => node.children().find(Node::is_element).ok_or_else(|| {
+            EnvError::MalformedModelDescription(format!(
+                "ScalarVariable `{}` has no type element",
+                node.attribute("name").unwrap_or("?")
+            ))
+        })?,
         FmiVersion::V3 => node,
     };
     let var_type = match (version, typed.tag_name().name()) {
@@ -221,9 +218,7 @@ fn read_variable(
         name: required_attribute(node, "name")?.to_owned(),
         value_reference: required_attribute(node, "valueReference")?
             .parse()
-            .map_err(|e| {
-                EnvError::MalformedModelDescription(format!("valueReference: {e}"))
-            })?,
+            .map_err(|e| EnvError::MalformedModelDescription(format!("valueReference: {e}")))?,
         causality: read_causality(node)?,
         var_type,
         min: range_attribute("min")?,

@@ -87,7 +87,9 @@ impl Roles {
         }
         let terminated_text = match &binding.terminated {
             Some(text) => Some(text.as_str()),
-            None => model.variable(DEFAULT_TERMINATED).map(|_| DEFAULT_TERMINATED),
+            None => model
+                .variable(DEFAULT_TERMINATED)
+                .map(|_| DEFAULT_TERMINATED),
         };
 
         let observation_names: Vec<String> = match &binding.observations {
@@ -186,7 +188,11 @@ impl Readout {
     fn slot(&mut self, variable: &Variable, role: &str) -> Result<Slot, EnvError> {
         let (names, vrs, make): (_, _, fn(usize) -> Slot) = match variable.var_type {
             VarType::Real => (&mut self.real_names, &mut self.real_vrs, Slot::Real),
-            VarType::Boolean => (&mut self.boolean_names, &mut self.boolean_vrs, Slot::Boolean),
+            VarType::Boolean => (
+                &mut self.boolean_names,
+                &mut self.boolean_vrs,
+                Slot::Boolean,
+            ),
             ref other => {
                 return Err(EnvError::Binding(format!(
                     "{role} uses `{}` of type {other}; only Real and Boolean variables can be read",

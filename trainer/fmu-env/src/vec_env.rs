@@ -47,7 +47,9 @@ impl VecEnv {
     /// Loads `n` instances of the FMU, each on its own thread (each with its own extracted copy).
     pub fn new(fmu: &Path, binding: Option<&Binding>, n: usize) -> Result<VecEnv, EnvError> {
         if n == 0 {
-            return Err(EnvError::Usage("a VecEnv needs at least one instance".into()));
+            return Err(EnvError::Usage(
+                "a VecEnv needs at least one instance".into(),
+            ));
         }
         let mut workers = Vec::with_capacity(n);
         let mut spec = None;

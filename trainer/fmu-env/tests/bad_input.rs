@@ -54,7 +54,10 @@ fn empty_zip() {
     let fmu = dir.path().join("empty.fmu");
     zip(&fmu, &[]);
     let error = load_error(&fmu);
-    assert!(matches!(error, EnvError::MissingModelDescription), "{error:?}");
+    assert!(
+        matches!(error, EnvError::MissingModelDescription),
+        "{error:?}"
+    );
     assert_mentions(&error, "no modelDescription.xml");
 }
 
@@ -64,23 +67,36 @@ fn no_model_description() {
     let fmu = dir.path().join("no-md.fmu");
     let lib = library(dir.path(), &[]);
     zip(&fmu, &[("binaries/linux64/first_order.so", &lib)]);
-    assert!(matches!(load_error(&fmu), EnvError::MissingModelDescription));
+    assert!(matches!(
+        load_error(&fmu),
+        EnvError::MissingModelDescription
+    ));
 }
 
 #[test]
 fn malformed_xml() {
     let dir = tempfile::tempdir().unwrap();
     let fmu = dir.path().join("bad-xml.fmu");
-    zip(&fmu, &[("modelDescription.xml", b"<fmiModelDescription fmiVersion=\"2.0\"><ModelVariables>")]);
+    zip(
+        &fmu,
+        &[(
+            "modelDescription.xml",
+            b"<fmiModelDescription fmiVersion=\"2.0\"><ModelVariables>",
+        )],
+    );
     let error = load_error(&fmu);
-    assert!(matches!(error, EnvError::MalformedModelDescription(_)), "{error:?}");
+    assert!(
+        matches!(error, EnvError::MalformedModelDescription(_)),
+        "{error:?}"
+    );
     assert_mentions(&error, "malformed modelDescription.xml");
 }
 
 #[test]
 fn not_a_number_in_the_description() {
     let dir = tempfile::tempdir().unwrap();
-    let description = description2("2.0", GUID2, true).replace("stepSize=\"0.1\"", "stepSize=\"fast\"");
+    let description =
+        description2("2.0", GUID2, true).replace("stepSize=\"0.1\"", "stepSize=\"fast\"");
     let fmu = first_order2_with(dir.path(), "nan-attr", &[], &description, &[]);
     assert_mentions(&load_error(&fmu), "stepSize=\"fast\" is not a number");
 }
@@ -88,25 +104,54 @@ fn not_a_number_in_the_description() {
 #[test]
 fn fmi_1_0() {
     let dir = tempfile::tempdir().unwrap();
-    let fmu = first_order2_with(dir.path(), "fmi1", &[], &description2("1.0", GUID2, true), &[]);
+    let fmu = first_order2_with(
+        dir.path(),
+        "fmi1",
+        &[],
+        &description2("1.0", GUID2, true),
+        &[],
+    );
     let error = load_error(&fmu);
-    assert!(matches!(error, EnvError::UnsupportedFmiVersion(ref v) if v == "1.0"), "{error:?}");
+    assert!(
+        matches!(error, EnvError::UnsupportedFmiVersion(ref v) if v == "1.0"),
+        "{error:?}"
+    );
     assert_mentions(&error, "unsupported FMI version `1.0`");
 }
 
 #[test]
 fn unknown_fmi_version() {
     let dir = tempfile::tempdir().unwrap();
-    let fmu = first_order2_with(dir.path(), "fmi4", &[], &description2("4.0", GUID2, true), &[]);
+    let fmu = first_order2_with(
+        dir.path(),
+        "fmi4",
+        &[],
+        &description2("4.0", GUID2, true),
+        &[],
+    );
     assert_mentions(&load_error(&fmu), "unsupported FMI version `4.0`");
 }
 
 #[test]
 fn model_exchange_only() {
     let dir = tempfile::tempdir().unwrap();
-    let fmu = first_order2_with(dir.path(), "me", &[], &description2("2.0", GUID2, false), &[]);
+    let fmu = first_order2_with(
+        dir.path(),
+        "me",
+        &[],
+        &description2("2.0", GUID2, false),
+        &[],
+    );
     let error = load_error(&fmu);
-    assert!(matches!(error, EnvError::NotCoSimulation { model_exchange: true }), "{error:?}");
+    assert!(
+        matches!(
+            error,
+            EnvError::NotCoSimulation {
+                model_exchange: true
+            }
+        ),
+        "{error:?}"
+    );
     assert_mentions(&error, "model-exchange only");
 }
 
@@ -124,7 +169,10 @@ fn no_binary_for_this_platform() {
     );
     let error = load_error(&fmu);
     assert!(matches!(error, EnvError::NoBinary { .. }), "{error:?}");
-    assert_mentions(&error, "no binary for this platform: expected binaries/linux64/first_order.so");
+    assert_mentions(
+        &error,
+        "no binary for this platform: expected binaries/linux64/first_order.so",
+    );
     assert_mentions(&error, "binaries/win64/first_order.dll");
 }
 
@@ -142,7 +190,10 @@ fn binary_that_is_not_a_shared_library() {
     );
     let error = load_error(&fmu);
     assert!(matches!(error, EnvError::LibraryLoad { .. }), "{error:?}");
-    assert_mentions(&error, "cannot load the FMU's binary binaries/linux64/first_order.so");
+    assert_mentions(
+        &error,
+        "cannot load the FMU's binary binaries/linux64/first_order.so",
+    );
 }
 
 #[test]
@@ -150,7 +201,16 @@ fn binary_missing_fmi2_do_step() {
     let dir = tempfile::tempdir().unwrap();
     let fmu = first_order2(dir.path(), "no-dostep", &["NO_DOSTEP"]);
     let error = load_error(&fmu);
-    assert!(matches!(error, EnvError::MissingFunction { function: "fmi2DoStep", .. }), "{error:?}");
+    assert!(
+        matches!(
+            error,
+            EnvError::MissingFunction {
+                function: "fmi2DoStep",
+                ..
+            }
+        ),
+        "{error:?}"
+    );
     assert_mentions(&error, "does not export fmi2DoStep");
 }
 
@@ -173,7 +233,13 @@ fn entry_climbing_out_with_dot_dot() {
     let name = format!("../{}", target.file_name().unwrap().to_string_lossy());
     let fmu = dir.path().join("zip-slip.fmu");
     let description = description2("2.0", GUID2, true);
-    zip(&fmu, &[("modelDescription.xml", description.as_bytes()), (&name, b"escaped")]);
+    zip(
+        &fmu,
+        &[
+            ("modelDescription.xml", description.as_bytes()),
+            (&name, b"escaped"),
+        ],
+    );
     let error = load_error(&fmu);
     assert!(matches!(error, EnvError::UnsafeEntry { .. }), "{error:?}");
     assert_mentions(&error, &format!("entry `{name}`"));
@@ -189,10 +255,19 @@ fn entry_with_absolute_path() {
     let description = description2("2.0", GUID2, true);
     // The zip writer strips a leading `/`; write `_tmp/...` and patch the `_` into `/`.
     let placeholder = format!("_{}", &name[1..]);
-    zip(&fmu, &[("modelDescription.xml", description.as_bytes()), (&placeholder, b"escaped")]);
+    zip(
+        &fmu,
+        &[
+            ("modelDescription.xml", description.as_bytes()),
+            (&placeholder, b"escaped"),
+        ],
+    );
     let mut bytes = std::fs::read(&fmu).unwrap();
     let mut patched = 0;
-    while let Some(at) = bytes.windows(placeholder.len()).position(|w| w == placeholder.as_bytes()) {
+    while let Some(at) = bytes
+        .windows(placeholder.len())
+        .position(|w| w == placeholder.as_bytes())
+    {
         bytes[at] = b'/';
         patched += 1;
     }
@@ -210,7 +285,11 @@ fn symlink_entry() {
     let fmu = dir.path().join("symlink.fmu");
     let mut writer = zip::ZipWriter::new(std::fs::File::create(&fmu).unwrap());
     writer
-        .add_symlink("resources/passwd", "/etc/passwd", zip::write::SimpleFileOptions::default())
+        .add_symlink(
+            "resources/passwd",
+            "/etc/passwd",
+            zip::write::SimpleFileOptions::default(),
+        )
         .unwrap();
     writer.finish().unwrap();
     let error = load_error(&fmu);
@@ -225,7 +304,10 @@ fn huge_declared_uncompressed_size() {
     let description = description2("2.0", GUID2, true);
     let mut writer = zip::ZipWriter::new(std::fs::File::create(&fmu).unwrap());
     writer
-        .start_file("modelDescription.xml", zip::write::SimpleFileOptions::default())
+        .start_file(
+            "modelDescription.xml",
+            zip::write::SimpleFileOptions::default(),
+        )
         .unwrap();
     std::io::Write::write_all(&mut writer, description.as_bytes()).unwrap();
     writer.finish().unwrap();
@@ -238,18 +320,38 @@ fn huge_declared_uncompressed_size() {
     bytes[central + 24..central + 28].copy_from_slice(&0xFFFF_FFF0u32.to_le_bytes());
     std::fs::write(&fmu, bytes).unwrap();
     let error = load_error(&fmu);
-    assert!(matches!(error, EnvError::ArchiveTooLarge { declared: 0xFFFF_FFF0, .. }), "{error:?}");
-    assert_mentions(&error, "too large: it declares 4294967280 bytes uncompressed");
+    assert!(
+        matches!(
+            error,
+            EnvError::ArchiveTooLarge {
+                declared: 0xFFFF_FFF0,
+                ..
+            }
+        ),
+        "{error:?}"
+    );
+    assert_mentions(
+        &error,
+        "too large: it declares 4294967280 bytes uncompressed",
+    );
 }
 
 #[test]
 fn do_step_returning_fmi2_error() {
     let dir = tempfile::tempdir().unwrap();
-    let mut env = FmuEnv::load(&first_order2(dir.path(), "err", &["STEP_ERROR_AT=1"]), None).unwrap();
+    let mut env =
+        FmuEnv::load(&first_order2(dir.path(), "err", &["STEP_ERROR_AT=1"]), None).unwrap();
     env.reset(0).unwrap();
     let error = env.step(&[0.0]).unwrap_err();
     assert!(
-        matches!(error, EnvError::FmiCall { function: "fmi2DoStep", status: fmu_env::FmiStatus::Error, .. }),
+        matches!(
+            error,
+            EnvError::FmiCall {
+                function: "fmi2DoStep",
+                status: fmu_env::FmiStatus::Error,
+                ..
+            }
+        ),
         "{error:?}"
     );
     assert!(error.is_recoverable());

@@ -45,7 +45,10 @@ fn action_bounds_map_to_declared_min_and_max_and_terminated_output_ends_episode(
     let mut env = FmuEnv::load(&first_order2(dir.path(), "plain", &[]), None).unwrap();
     env.reset(500).unwrap(); // x0 = 0
     let step = env.step(&[1.0]).unwrap();
-    assert_eq!(f64::from(step.observation[0]), lag(0.0, 1.0, 0.1, 1.0) as f32 as f64);
+    assert_eq!(
+        f64::from(step.observation[0]),
+        lag(0.0, 1.0, 0.1, 1.0) as f32 as f64
+    );
     env.reset(500).unwrap();
     // Action -1 is u = -3: x falls below -2.5 (the model's `terminated`) after a few steps.
     let mut x = 0.0;
@@ -85,7 +88,11 @@ fn time_is_t0_plus_k_h_not_an_accumulated_sum() {
     // The FMU saw the step k = 999 start at 999 * 0.1 exactly.
     assert_eq!(last_comm_point, (999.0 * 0.1) as f32);
     assert_eq!(env.time(), 1000.0 * 0.1);
-    assert_ne!(accumulated, 1000.0 * 0.1, "the test needs a step size that accumulates error");
+    assert_ne!(
+        accumulated,
+        1000.0 * 0.1,
+        "the test needs a step size that accumulates error"
+    );
 }
 
 #[test]
@@ -118,19 +125,34 @@ fn reset_uses_fmi2_reset_and_restores_the_initial_state() {
     let again = env.reset(42).unwrap();
     assert_eq!(first, again);
     let stats = env.stats();
-    assert_eq!((stats.fmi_resets, stats.reinstantiations, stats.refused_resets), (1, 0, 0));
+    assert_eq!(
+        (
+            stats.fmi_resets,
+            stats.reinstantiations,
+            stats.refused_resets
+        ),
+        (1, 0, 0)
+    );
 }
 
 #[test]
 fn refused_reset_falls_back_to_a_fresh_instance() {
     let dir = tmp();
-    let mut env = FmuEnv::load(&first_order2(dir.path(), "refuse", &["REFUSE_RESET"]), None).unwrap();
+    let mut env =
+        FmuEnv::load(&first_order2(dir.path(), "refuse", &["REFUSE_RESET"]), None).unwrap();
     let first = env.reset(42).unwrap();
     env.step(&[1.0]).unwrap();
     let again = env.reset(42).unwrap();
     assert_eq!(first, again);
     let stats = env.stats();
-    assert_eq!((stats.fmi_resets, stats.reinstantiations, stats.refused_resets), (0, 1, 1));
+    assert_eq!(
+        (
+            stats.fmi_resets,
+            stats.reinstantiations,
+            stats.refused_resets
+        ),
+        (0, 1, 1)
+    );
 }
 
 #[test]
@@ -146,7 +168,10 @@ fn reset_mode_reinstantiate_always_makes_a_fresh_instance() {
         env.step(&[0.0]).unwrap();
     }
     let stats = env.stats();
-    assert_eq!((stats.resets, stats.fmi_resets, stats.reinstantiations), (3, 0, 2));
+    assert_eq!(
+        (stats.resets, stats.fmi_resets, stats.reinstantiations),
+        (3, 0, 2)
+    );
 }
 
 #[test]
@@ -171,7 +196,10 @@ fn toml_binding_overrides_order_ranges_parameters_expressions_and_time() {
     let spec = env.spec().clone();
     assert_eq!(spec.observation_names, ["y", "x"]);
     assert_eq!((spec.action_low[0], spec.action_high[0]), (-1.0, 1.0));
-    assert_eq!((spec.step_size, spec.start_time, spec.max_episode_steps), (0.2, 1.0, Some(3)));
+    assert_eq!(
+        (spec.step_size, spec.start_time, spec.max_episode_steps),
+        (0.2, 1.0, Some(3))
+    );
 
     env.reset(500).unwrap(); // x0 = 0
     let mut x = 0.0;
@@ -196,16 +224,31 @@ fn binding_errors_name_the_problem() {
     let dir = tmp();
     let fmu = first_order2(dir.path(), "plain", &[]);
     let cases = [
-        ("observations = [\"nope\"]", "observation `nope` is not a variable"),
+        (
+            "observations = [\"nope\"]",
+            "observation `nope` is not a variable",
+        ),
         ("actions = [\"x\"]", "actions must be Real inputs"),
         ("reward = \"x +* 2\"", "reward expression `x +* 2`"),
         ("reward = \"q * 2\"", "uses `q`, which is not a variable"),
         ("terminated = \"x + 1\"", "terminated expression `x + 1`"),
-        ("seed_parameter = \"terminated\"", "seed parameter `terminated` is of type Boolean"),
-        ("[parameters]\ntau = true", "parameter `tau` is of type Real"),
-        ("[parameters]\nx = 1.0", "`x` is a output variable, not a parameter"),
+        (
+            "seed_parameter = \"terminated\"",
+            "seed parameter `terminated` is of type Boolean",
+        ),
+        (
+            "[parameters]\ntau = true",
+            "parameter `tau` is of type Real",
+        ),
+        (
+            "[parameters]\nx = 1.0",
+            "`x` is a output variable, not a parameter",
+        ),
         ("step_size = -1.0", "step size -1 is not a positive number"),
-        ("actions = [{ name = \"u\", min = 1.0, max = 1.0 }]", "empty or infinite range"),
+        (
+            "actions = [{ name = \"u\", min = 1.0, max = 1.0 }]",
+            "empty or infinite range",
+        ),
     ];
     for (toml, expected) in cases {
         let binding = Binding::from_toml_str(toml).unwrap();
@@ -214,7 +257,10 @@ fn binding_errors_name_the_problem() {
         assert!(error.to_string().contains(expected), "{toml}: {error}");
     }
     let unknown = Binding::from_toml_str("stepsize = 0.1").unwrap_err();
-    assert!(unknown.to_string().contains("unknown field `stepsize`"), "{unknown}");
+    assert!(
+        unknown.to_string().contains("unknown field `stepsize`"),
+        "{unknown}"
+    );
 }
 
 #[test]
@@ -238,7 +284,8 @@ fn fmu_carried_binding_is_the_default_and_caller_binding_wins() {
 #[test]
 fn step_error_is_recoverable_and_recover_makes_a_working_instance() {
     let dir = tmp();
-    let mut env = FmuEnv::load(&first_order2(dir.path(), "err", &["STEP_ERROR_AT=3"]), None).unwrap();
+    let mut env =
+        FmuEnv::load(&first_order2(dir.path(), "err", &["STEP_ERROR_AT=3"]), None).unwrap();
     let first = env.reset(9).unwrap();
     env.step(&[0.0]).unwrap();
     env.step(&[0.0]).unwrap();
@@ -246,7 +293,10 @@ fn step_error_is_recoverable_and_recover_makes_a_working_instance() {
     assert!(error.is_recoverable(), "{error}");
     assert_eq!(error.to_string(), "fmi2DoStep returned Error at t = 0.2");
     let refused = env.step(&[0.0]).unwrap_err();
-    assert!(refused.to_string().contains("call reset or recover"), "{refused}");
+    assert!(
+        refused.to_string().contains("call reset or recover"),
+        "{refused}"
+    );
     env.recover().unwrap();
     assert_eq!(env.reset(9).unwrap(), first);
     env.step(&[0.0]).unwrap();
@@ -260,19 +310,39 @@ fn nan_output_is_a_recoverable_error_naming_the_variable() {
     env.reset(1).unwrap();
     env.step(&[0.0]).unwrap();
     let error = env.step(&[0.0]).unwrap_err();
-    assert!(matches!(error, EnvError::NonFinite { ref variable, .. } if variable == "x"), "{error:?}");
+    assert!(
+        matches!(error, EnvError::NonFinite { ref variable, .. } if variable == "x"),
+        "{error:?}"
+    );
     assert!(error.is_recoverable());
-    assert!(error.to_string().contains("non-finite value for `x` (NaN) at t = 0.2"), "{error}");
+    assert!(
+        error
+            .to_string()
+            .contains("non-finite value for `x` (NaN) at t = 0.2"),
+        "{error}"
+    );
 }
 
 #[test]
 fn misuse_is_an_error_not_a_panic() {
     let dir = tmp();
     let mut env = FmuEnv::load(&first_order2(dir.path(), "plain", &[]), None).unwrap();
-    assert!(env.step(&[0.0]).unwrap_err().to_string().contains("call reset first"));
+    assert!(env
+        .step(&[0.0])
+        .unwrap_err()
+        .to_string()
+        .contains("call reset first"));
     env.reset(0).unwrap();
-    assert!(env.step(&[0.0, 1.0]).unwrap_err().to_string().contains("2 values"));
-    assert!(env.step(&[f32::NAN]).unwrap_err().to_string().contains("`u`) is NaN"));
+    assert!(env
+        .step(&[0.0, 1.0])
+        .unwrap_err()
+        .to_string()
+        .contains("2 values"));
+    assert!(env
+        .step(&[f32::NAN])
+        .unwrap_err()
+        .to_string()
+        .contains("`u`) is NaN"));
 }
 
 /// A fixed, varied action sequence for instance `i` at step `k`.
@@ -333,25 +403,45 @@ fn vec_env_turns_a_failed_step_into_a_flagged_truncation_and_recovers() {
     let failed = vec_env.step(&[vec![0.0], vec![0.0]]).unwrap();
     for (step, before) in failed.iter().zip(&first) {
         assert!(step.truncated && !step.terminated);
-        assert_eq!(step.failure.as_deref(), Some("fmi2DoStep returned Error at t = 0.1"));
+        assert_eq!(
+            step.failure.as_deref(),
+            Some("fmi2DoStep returned Error at t = 0.1")
+        );
         assert_eq!(step.observation, before.observation);
     }
     assert_eq!(vec_env.reset_at(0, 5).unwrap(), start[0]);
     assert_eq!(vec_env.reset_at(1, 6).unwrap(), start[1]);
     let stats = vec_env.stats().unwrap();
-    assert!(stats.iter().all(|s| s.reinstantiations == 1 && s.steps == 1), "{stats:?}");
+    assert!(
+        stats
+            .iter()
+            .all(|s| s.reinstantiations == 1 && s.steps == 1),
+        "{stats:?}"
+    );
 }
 
 #[test]
 fn vec_env_reports_load_errors_and_misuse() {
     let dir = tmp();
-    let error = VecEnv::new(&dir.path().join("missing.fmu"), None, 2).err().unwrap();
-    assert!(error.to_string().starts_with("instance 0: cannot read"), "{error}");
+    let error = VecEnv::new(&dir.path().join("missing.fmu"), None, 2)
+        .err()
+        .unwrap();
+    assert!(
+        error.to_string().starts_with("instance 0: cannot read"),
+        "{error}"
+    );
     let fmu = first_order2(dir.path(), "plain", &[]);
     let mut vec_env = VecEnv::new(&fmu, None, 2).unwrap();
-    assert!(vec_env.reset(&[1]).unwrap_err().to_string().contains("1 seeds for a VecEnv of 2"));
+    assert!(vec_env
+        .reset(&[1])
+        .unwrap_err()
+        .to_string()
+        .contains("1 seeds for a VecEnv of 2"));
     let early = vec_env.step(&[vec![0.0], vec![0.0]]).unwrap_err();
-    assert!(early.to_string().contains("instance 0: step before reset"), "{early}");
+    assert!(
+        early.to_string().contains("instance 0: step before reset"),
+        "{early}"
+    );
     assert!(vec_env.step_wait().is_err());
 }
 

@@ -23,7 +23,10 @@ fn fmi3_fmu_with_carried_binding_steps_resets_and_terminates() {
     assert_eq!(spec.action_names, ["u"]);
     assert_eq!((spec.action_low[0], spec.action_high[0]), (-3.0, 1.0));
     assert_eq!(spec.observation_names, ["x"]);
-    assert_eq!((spec.start_time, spec.step_size, spec.max_episode_steps), (0.5, 0.25, Some(20)));
+    assert_eq!(
+        (spec.start_time, spec.step_size, spec.max_episode_steps),
+        (0.5, 0.25, Some(20))
+    );
 
     // The UInt64 seed parameter receives the seed.
     let seed = 250;
@@ -69,7 +72,9 @@ fn fmi3_vec_env_matches_single_instances() {
 #[test]
 fn fmi3_fmu_without_reward_and_without_binding_asks_for_one() {
     let dir = tempfile::tempdir().unwrap();
-    let error = FmuEnv::load(&first_order3(dir.path(), None), None).err().unwrap();
+    let error = FmuEnv::load(&first_order3(dir.path(), None), None)
+        .err()
+        .unwrap();
     assert!(
         error.to_string().contains("no output named `reward`"),
         "{error}"

@@ -11,13 +11,21 @@ pub const TOKEN3: &str = "{fmu-env-first-order-3}";
 
 /// Compiles `tests/c/<source>` into a shared library with the given `-D` defines.
 pub fn compile(source: &str, defines: &[&str], out: &Path) -> Vec<u8> {
-    let source = Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/c").join(source);
+    let source = Path::new(env!("CARGO_MANIFEST_DIR"))
+        .join("tests/c")
+        .join(source);
     let mut command = Command::new("cc");
-    command.args(["-shared", "-fPIC", "-O2", "-o"]).arg(out).arg(&source);
+    command
+        .args(["-shared", "-fPIC", "-O2", "-o"])
+        .arg(out)
+        .arg(&source);
     for define in defines {
         command.arg(format!("-D{define}"));
     }
-    let status = command.arg("-lm").status().expect("run cc (gcc) to build a test FMU");
+    let status = command
+        .arg("-lm")
+        .status()
+        .expect("run cc (gcc) to build a test FMU");
     assert!(status.success(), "cc failed on {}", source.display());
     std::fs::read(out).unwrap()
 }
@@ -76,7 +84,11 @@ pub fn first_order2_with(
     description: &str,
     extra: &[(&str, &[u8])],
 ) -> PathBuf {
-    let library = compile("first_order_fmi2.c", defines, &dir.join(format!("{name}.so")));
+    let library = compile(
+        "first_order_fmi2.c",
+        defines,
+        &dir.join(format!("{name}.so")),
+    );
     let mut entries: Vec<(&str, &[u8])> = vec![
         ("modelDescription.xml", description.as_bytes()),
         ("binaries/linux64/first_order.so", &library),

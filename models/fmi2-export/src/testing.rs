@@ -4,7 +4,9 @@
 //! every message the instance logs.
 
 use crate::api;
-use crate::types::{Fmi2CallbackFunctions, Fmi2Component, Fmi2Status, FMI2_CO_SIMULATION};
+use crate::types::{
+    Fmi2CallbackFunctions, Fmi2Component, Fmi2LoggerFunction, Fmi2Status, FMI2_CO_SIMULATION,
+};
 use crate::Model;
 use std::cell::RefCell;
 use std::ffi::{c_char, c_void, CStr, CString};
@@ -37,7 +39,9 @@ extern "C" fn record(
 pub fn recording_callbacks() -> Fmi2CallbackFunctions {
     Fmi2CallbackFunctions {
         // SAFETY: see `record`; the layer never passes more than one variadic argument.
-        logger: Some(unsafe { std::mem::transmute::<*const (), _>(record as *const ()) }),
+        logger: Some(unsafe {
+            std::mem::transmute::<*const (), Fmi2LoggerFunction>(record as *const ())
+        }),
         allocate_memory: None,
         free_memory: None,
         step_finished: None,

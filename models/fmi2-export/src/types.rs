@@ -53,17 +53,18 @@ pub const FMI2_LAST_SUCCESSFUL_TIME: c_int = 2;
 /// fmi2StatusKind: fmi2Terminated.
 pub const FMI2_TERMINATED: c_int = 3;
 
-/// fmi2CallbackLogger: variadic printf-style logger of the host.
-pub type Fmi2CallbackLogger = Option<
-    unsafe extern "C" fn(
-        Fmi2ComponentEnvironment,
-        Fmi2String,
-        Fmi2Status,
-        Fmi2String,
-        Fmi2String,
-        ...
-    ),
->;
+/// The logger function: variadic, printf-style.
+pub type Fmi2LoggerFunction = unsafe extern "C" fn(
+    Fmi2ComponentEnvironment,
+    Fmi2String,
+    Fmi2Status,
+    Fmi2String,
+    Fmi2String,
+    ...
+);
+
+/// fmi2CallbackLogger: the host's logger, or NULL.
+pub type Fmi2CallbackLogger = Option<Fmi2LoggerFunction>;
 
 /// fmi2CallbackFunctions as the host hands it to fmi2Instantiate.
 #[repr(C)]

@@ -124,12 +124,8 @@ pub fn observe(
     }
     values[14] = if foot_contact { 1.0 } else { 0.0 };
     for v in &mut values {
-        // NaN passes through, as np.clip lets it.
-        if *v < -OBSERVATION_LIMIT {
-            *v = -OBSERVATION_LIMIT;
-        } else if *v > OBSERVATION_LIMIT {
-            *v = OBSERVATION_LIMIT;
-        }
+        // NaN stays NaN, as np.clip lets it.
+        *v = v.clamp(-OBSERVATION_LIMIT, OBSERVATION_LIMIT);
     }
     Observation {
         values,

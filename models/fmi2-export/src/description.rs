@@ -66,6 +66,22 @@ pub struct Variable {
 }
 
 impl Variable {
+    fn new(
+        name: &'static str,
+        description: &'static str,
+        causality: Causality,
+        variability: Variability,
+        kind: VariableKind,
+    ) -> Self {
+        Self {
+            name,
+            description,
+            causality,
+            variability,
+            kind,
+        }
+    }
+
     /// A continuous real input in [min, max].
     pub fn real_input(
         name: &'static str,
@@ -80,13 +96,13 @@ impl Variable {
             max: Some(max),
             unit,
         };
-        Self {
+        Self::new(
             name,
             description,
-            causality: Causality::Input,
-            variability: Variability::Continuous,
+            Causality::Input,
+            Variability::Continuous,
             kind,
-        }
+        )
     }
 
     /// A continuous real output.
@@ -101,37 +117,37 @@ impl Variable {
             max: None,
             unit,
         };
-        Self {
+        Self::new(
             name,
             description,
-            causality: Causality::Output,
-            variability: Variability::Continuous,
+            Causality::Output,
+            Variability::Continuous,
             kind,
-        }
+        )
     }
 
     /// A discrete boolean output.
     pub fn boolean_output(name: &'static str, description: &'static str) -> Self {
         let kind = VariableKind::Boolean { start: false };
-        Self {
+        Self::new(
             name,
             description,
-            causality: Causality::Output,
-            variability: Variability::Discrete,
+            Causality::Output,
+            Variability::Discrete,
             kind,
-        }
+        )
     }
 
     /// A fixed integer parameter.
     pub fn integer_parameter(name: &'static str, description: &'static str, start: i32) -> Self {
         let kind = VariableKind::Integer { start };
-        Self {
+        Self::new(
             name,
             description,
-            causality: Causality::Parameter,
-            variability: Variability::Fixed,
+            Causality::Parameter,
+            Variability::Fixed,
             kind,
-        }
+        )
     }
 
     /// A fixed real parameter with a range.
@@ -148,13 +164,13 @@ impl Variable {
             max: Some(max),
             unit: None,
         };
-        Self {
+        Self::new(
             name,
             description,
-            causality: Causality::Parameter,
-            variability: Variability::Fixed,
+            Causality::Parameter,
+            Variability::Fixed,
             kind,
-        }
+        )
     }
 
     /// Whether the host may set this variable (parameters and inputs).

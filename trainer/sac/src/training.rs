@@ -67,6 +67,22 @@ struct Episode {
     obs: Vec<f32>,
     ret: f64,
     length: u64,
+    /// The actions taken so far, to bring a fresh environment back to this point on resume.
+    actions: Vec<f32>,
+}
+
+/// Why an environment could not be brought back to a checkpoint's mid-episode state.
+#[derive(Debug, thiserror::Error)]
+pub enum RestoreError<E> {
+    /// The environment failed.
+    #[error(transparent)]
+    Env(E),
+    /// Replaying the episode's actions did not reproduce its observation.
+    #[error("replaying the interrupted episode ({steps} steps) gave another observation: the environment is not deterministic")]
+    Diverged {
+        /// Steps replayed.
+        steps: u64,
+    },
 }
 
 /// Episodes averaged by the running mean.
@@ -134,9 +150,21 @@ impl Trainer {
         self.steps >= self.config.total_steps
     }
 
-    /// No episode is under way (a checkpoint taken now resumes bit-identically).
-    pub fn at_episode_boundary(&self) -> bool {
-        self.episode.is_none()
+    /// After loading a checkpoint taken mid-episode: resets `env` with that episode's seed and
+    /// replays its actions, so that the run continues bit-identically (the environment must be
+    /// deterministic, which is checked against the stored observation).
+    pub fn restore_environment<E: Environment>(&self, env: &mut E) -> Result<(), RestoreError<E::Error>> {
+        let Some(episode) = &self.episode else { return Ok(()) };
+        let mut obs = env.reset(self.episode_seed()).map_err(RestoreError::Env)?;
+        let action_dim = self.agent.actor().action_dim();
+        for action in episode.actions.chunks_exact(action_dim) {
+            env.start_step(action).map_err(RestoreError::Env)?;
+            obs = env.finish_step().map_err(RestoreError::Env)?.observation;
+        }
+        match obs == episode.obs {
+            true => Ok(()),
+            false => Err(RestoreError::Diverged { steps: episode.length }),
+        }
     }
 
     /// Mean return of the last 30 episodes, if any finished.
@@ -168,12 +196,13 @@ impl Trainer {
                 obs,
                 ret: 0.0,
                 length: 0,
+                actions: vec![],
             });
         }
         let obs = &self.episode.as_ref().expect("episode started").obs;
         let warming_up = self.steps < self.config.warmup_steps;
         let action: Vec<f32> = if warming_up {
-            (0..self.buffer_action_dim())
+            (0..self.agent.actor().action_dim())
                 .map(|_| self.rng.random_range(-1.0..=1.0))
                 .collect()
         } else {
@@ -201,6 +230,7 @@ impl Trainer {
         );
         episode.ret += outcome.reward;
         episode.length += 1;
+        episode.actions.extend_from_slice(&action);
         episode.obs = outcome.observation;
         let mut ended = None;
         if outcome.terminated || outcome.truncated {
@@ -223,10 +253,6 @@ impl Trainer {
             losses,
             episode: ended,
         })
-    }
-
-    fn buffer_action_dim(&self) -> usize {
-        self.agent.actor().action_dim()
     }
 
     /// Returns of `episodes` episodes with the deterministic policy tanh(μ(s)), seeds

@@ -1,0 +1,323 @@
+//! `trainer fit model.fmu`: trains SAC on the FMU and keeps everything in a run folder:
+//! config.toml (effective), episodes.csv, losses.csv, evals.csv, learning_curve.png and
+//! checkpoint.bin (the whole training state, written atomically). `--resume` continues a run
+//! bit-identically; Ctrl-C writes a checkpoint and exits.
+
+use crate::csv_log::CsvLog;
+use crate::environment::{FmuEnvironment, StepError};
+use crate::plot::learning_curve;
+use anyhow::{bail, Context};
+use clap::Args;
+use fmu_env::Binding;
+use indicatif::{ProgressBar, ProgressStyle};
+use sac::{Config, StepReport, Trainer};
+use std::path::{Path, PathBuf};
+use std::sync::atomic::{AtomicBool, Ordering};
+use std::sync::Arc;
+use std::time::Instant;
+
+/// Options of `trainer fit`.
+#[derive(Args)]
+pub struct FitArgs {
+    /// The FMU (FMI 2.0 or 3.0 co-simulation).
+    pub fmu: PathBuf,
+    /// Run folder (default: runs/<fmu name>-seed<seed>).
+    #[arg(long)]
+    pub run_dir: Option<PathBuf>,
+    /// Continue the run in --run-dir from its checkpoint (only --total-steps may change).
+    #[arg(long)]
+    pub resume: bool,
+    /// TOML file with hyperparameters (fields of the config.toml a run writes).
+    #[arg(long)]
+    pub config: Option<PathBuf>,
+    /// fmu-env binding TOML (default: the FMU's resources/rl_binding.toml or the default rules).
+    #[arg(long)]
+    pub binding: Option<PathBuf>,
+    /// Seed.
+    #[arg(long)]
+    pub seed: Option<u64>,
+    /// Environment steps to train for.
+    #[arg(long)]
+    pub total_steps: Option<u64>,
+    /// Steps of uniformly random actions before learning.
+    #[arg(long)]
+    pub warmup_steps: Option<u64>,
+    /// sac (learned temperature, default) or sac2018 (value network, fixed temperature).
+    #[arg(long)]
+    pub algorithm: Option<String>,
+    /// Temperature: "auto" or a number.
+    #[arg(long)]
+    pub alpha: Option<String>,
+    /// Q-networks: 2, or 1 for the single-critic ablation.
+    #[arg(long)]
+    pub critics: Option<usize>,
+    /// Act with tanh(μ) instead of sampling (the non-stochastic-actions ablation).
+    #[arg(long)]
+    pub mean_actions: bool,
+    /// Steps between deterministic evaluations (0: none).
+    #[arg(long)]
+    pub eval_interval: Option<u64>,
+    /// Threads for the matrix products.
+    #[arg(long)]
+    pub threads: Option<usize>,
+    /// Any config field, as key=value with a TOML value (e.g. --set batch_size=128).
+    #[arg(long = "set", value_name = "KEY=VALUE")]
+    pub set: Vec<String>,
+    /// Steps between rows of losses.csv.
+    #[arg(long, default_value_t = 100)]
+    pub log_interval: u64,
+    /// Consecutive failed FMU steps after which the run stops (with a checkpoint).
+    #[arg(long, default_value_t = 5)]
+    pub max_failures: u32,
+}
+
+/// The effective configuration: defaults, then the TOML file, then the flags.
+fn effective_config(args: &FitArgs) -> anyhow::Result<Config> {
+    let mut table = match &args.config {
+        Some(path) => {
+            let text = std::fs::read_to_string(path).with_context(|| format!("config {}", path.display()))?;
+            text.parse::<toml::Table>().with_context(|| format!("config {}", path.display()))?
+        }
+        None => toml::Table::new(),
+    };
+    let mut put = |key: &str, value: toml::Value| table.insert(key.to_string(), value);
+    if let Some(v) = args.seed {
+        put("seed", toml::Value::Integer(v as i64));
+    }
+    if let Some(v) = args.total_steps {
+        put("total_steps", toml::Value::Integer(v as i64));
+    }
+    if let Some(v) = args.warmup_steps {
+        put("warmup_steps", toml::Value::Integer(v as i64));
+    }
+    if let Some(v) = &args.algorithm {
+        put("algorithm", toml::Value::String(v.clone()));
+    }
+    if let Some(v) = &args.alpha {
+        let value: sac::Alpha = v.parse().map_err(anyhow::Error::msg)?;
+        put("alpha", toml::Value::try_from(value)?);
+    }
+    if let Some(v) = args.critics {
+        put("critics", toml::Value::Integer(v as i64));
+    }
+    if args.mean_actions {
+        put("stochastic_acting", toml::Value::Boolean(false));
+    }
+    if let Some(v) = args.eval_interval {
+        put("eval_interval", toml::Value::Integer(v as i64));
+    }
+    if let Some(v) = args.threads {
+        put("threads", toml::Value::Integer(v as i64));
+    }
+    for pair in &args.set {
+        let (key, value) = pair.split_once('=').with_context(|| format!("--set {pair:?}: expected KEY=VALUE"))?;
+        let doc: toml::Table = format!("v = {value}")
+            .parse()
+            .unwrap_or_else(|_| toml::Table::from_iter([("v".to_string(), toml::Value::String(value.to_string()))]));
+        put(key.trim(), doc["v"].clone());
+    }
+    Ok(Config::from_toml(&toml::to_string(&table)?)?)
+}
+
+/// Rows of evals.csv from one evaluation.
+fn eval_row(step: u64, returns: &[f64]) -> Vec<String> {
+    let n = returns.len() as f64;
+    let mean = returns.iter().sum::<f64>() / n;
+    let std = (returns.iter().map(|r| (r - mean) * (r - mean)).sum::<f64>() / n).sqrt();
+    let min = returns.iter().copied().fold(f64::INFINITY, f64::min);
+    let max = returns.iter().copied().fold(f64::NEG_INFINITY, f64::max);
+    vec![step.to_string(), format!("{mean:.4}"), format!("{std:.4}"), format!("{min:.4}"), format!("{max:.4}")]
+}
+
+fn fmt_opt(v: Option<f32>) -> String {
+    v.map(|v| format!("{v:.6}")).unwrap_or_default()
+}
+
+/// The run's files.
+struct RunLogs {
+    episodes: CsvLog,
+    losses: CsvLog,
+    evals: CsvLog,
+}
+
+impl RunLogs {
+    fn open(dir: &Path, resume_step: Option<u64>) -> anyhow::Result<RunLogs> {
+        Ok(RunLogs {
+            episodes: CsvLog::open(
+                &dir.join("episodes.csv"),
+                &["step", "episode", "return", "length", "running_mean_30"],
+                resume_step,
+            )?,
+            losses: CsvLog::open(
+                &dir.join("losses.csv"),
+                &["step", "critic_loss", "actor_loss", "value_loss", "temperature_loss", "alpha", "entropy"],
+                resume_step,
+            )?,
+            evals: CsvLog::open(&dir.join("evals.csv"), &["step", "mean_return", "std_return", "min_return", "max_return"], resume_step)?,
+        })
+    }
+
+    fn flush(&mut self) -> anyhow::Result<()> {
+        self.episodes.flush()?;
+        self.losses.flush()?;
+        self.evals.flush()
+    }
+
+    fn record(&mut self, report: &StepReport, log_interval: u64) -> anyhow::Result<()> {
+        if let Some(e) = report.episode {
+            self.episodes.row(&[
+                report.step.to_string(),
+                e.index.to_string(),
+                format!("{:.4}", e.ret),
+                e.length.to_string(),
+                format!("{:.4}", e.running_mean),
+            ])?;
+        }
+        if let (Some(l), true) = (report.losses, report.step % log_interval.max(1) == 0) {
+            self.losses.row(&[
+                report.step.to_string(),
+                format!("{:.6}", l.critic),
+                format!("{:.6}", l.actor),
+                fmt_opt(l.value),
+                fmt_opt(l.temperature),
+                format!("{:.6}", l.alpha),
+                format!("{:.6}", l.entropy),
+            ])?;
+        }
+        Ok(())
+    }
+}
+
+/// The checkpoint file of a run folder.
+pub fn checkpoint_path(run_dir: &Path) -> PathBuf {
+    run_dir.join("checkpoint.bin")
+}
+
+/// Runs `trainer fit`.
+pub fn run(args: &FitArgs) -> anyhow::Result<()> {
+    if !args.fmu.is_file() {
+        bail!("FMU {} not found", args.fmu.display());
+    }
+    let binding = args.binding.as_deref().map(Binding::from_toml_file).transpose()?;
+    let mut env = FmuEnvironment::load(&args.fmu, binding.as_ref())?;
+    let stem = args.fmu.file_stem().map(|s| s.to_string_lossy().into_owned()).unwrap_or_else(|| "run".into());
+
+    let (mut trainer, run_dir) = if args.resume {
+        let run_dir = args.run_dir.clone().context("--resume needs --run-dir")?;
+        let mut trainer = Trainer::load(&checkpoint_path(&run_dir))?;
+        if let Some(total) = args.total_steps {
+            trainer.config.total_steps = total;
+        }
+        trainer.restore_environment(&mut env).map_err(|e| anyhow::anyhow!("resume: {e}"))?;
+        (trainer, run_dir)
+    } else {
+        let config = effective_config(args)?;
+        let run_dir = args.run_dir.clone().unwrap_or_else(|| PathBuf::from(format!("runs/{stem}-seed{}", config.seed)));
+        if checkpoint_path(&run_dir).exists() {
+            bail!("{} already holds a run: pass --resume, or another --run-dir", run_dir.display());
+        }
+        std::fs::create_dir_all(&run_dir).with_context(|| format!("create {}", run_dir.display()))?;
+        let spec = env.spec();
+        (Trainer::new(config, spec.observation_names.len(), spec.action_names.len()), run_dir)
+    };
+    let config = trainer.config.clone();
+    std::fs::write(run_dir.join("config.toml"), config.to_toml())?;
+    let resume_step = args.resume.then(|| trainer.steps());
+    let mut logs = RunLogs::open(&run_dir, resume_step)?;
+    let mut eval_env: Option<FmuEnvironment> = None;
+
+    let interrupted = Arc::new(AtomicBool::new(false));
+    let flag = interrupted.clone();
+    ctrlc::set_handler(move || flag.store(true, Ordering::SeqCst)).context("install the Ctrl-C handler")?;
+
+    let progress = ProgressBar::new(config.total_steps).with_position(trainer.steps());
+    progress.set_style(
+        ProgressStyle::with_template("{bar:30} {pos}/{len} steps  {per_sec}  ETA {eta}  {msg}")
+            .expect("valid template"),
+    );
+    let save = |trainer: &Trainer, logs: &mut RunLogs| -> anyhow::Result<()> {
+        logs.flush()?;
+        trainer.save(&checkpoint_path(&run_dir))?;
+        Ok(())
+    };
+    let start = (Instant::now(), trainer.steps());
+    let (mut failures, mut consecutive_failures) = (0u64, 0u32);
+    while !trainer.finished() {
+        if interrupted.load(Ordering::SeqCst) {
+            save(&trainer, &mut logs)?;
+            progress.abandon();
+            println!("interrupted at step {}: checkpoint written; continue with --resume --run-dir {}", trainer.steps(), run_dir.display());
+            return Ok(());
+        }
+        let report = match trainer.step(&mut env) {
+            Ok(report) => report,
+            Err(StepError::Failed(reason)) => {
+                failures += 1;
+                consecutive_failures += 1;
+                trainer.abandon_episode();
+                progress.suspend(|| eprintln!("step {}: {reason}; episode dropped ({failures} failures)", trainer.steps()));
+                if consecutive_failures >= args.max_failures {
+                    save(&trainer, &mut logs)?;
+                    bail!("{consecutive_failures} FMU step failures in a row; stopped with a checkpoint at step {}", trainer.steps());
+                }
+                continue;
+            }
+            Err(e) => {
+                save(&trainer, &mut logs)?;
+                return Err(e).context(format!("step {}; checkpoint written", trainer.steps()));
+            }
+        };
+        logs.record(&report, args.log_interval)?;
+        if report.episode.is_some() {
+            consecutive_failures = 0;
+            progress.set_message(format!("mean30 {:.1}", trainer.running_mean().unwrap_or(f64::NAN)));
+        }
+        progress.set_position(report.step);
+        if config.eval_interval > 0 && report.step % config.eval_interval == 0 {
+            evaluate(&mut trainer, &mut eval_env, args, binding.as_ref(), &mut logs, &progress)?;
+        }
+        if config.checkpoint_interval > 0 && report.step % config.checkpoint_interval == 0 {
+            save(&trainer, &mut logs)?;
+            learning_curve(&run_dir, &run_dir.join("learning_curve.png"), &stem)?;
+        }
+    }
+    progress.finish_and_clear();
+    let elapsed = start.0.elapsed().as_secs_f64();
+    save(&trainer, &mut logs)?;
+    learning_curve(&run_dir, &run_dir.join("learning_curve.png"), &stem)?;
+    let steps = trainer.steps() - start.1;
+    println!(
+        "{} steps in {elapsed:.1} s ({:.1} steps/s), running mean of 30 episodes {:.2}, {failures} FMU step failures; run folder {}",
+        steps,
+        steps as f64 / elapsed,
+        trainer.running_mean().unwrap_or(f64::NAN),
+        run_dir.display()
+    );
+    Ok(())
+}
+
+fn evaluate(
+    trainer: &mut Trainer,
+    eval_env: &mut Option<FmuEnvironment>,
+    args: &FitArgs,
+    binding: Option<&Binding>,
+    logs: &mut RunLogs,
+    progress: &ProgressBar,
+) -> anyhow::Result<()> {
+    let env = match eval_env {
+        Some(env) => env,
+        None => eval_env.insert(FmuEnvironment::load(&args.fmu, binding)?),
+    };
+    match trainer.evaluate(env, trainer.config.eval_episodes) {
+        Ok(returns) => {
+            let row = eval_row(trainer.steps(), &returns);
+            progress.suspend(|| eprintln!("step {}: evaluation mean return {} (std {})", trainer.steps(), row[1], row[2]));
+            logs.evals.row(&row)
+        }
+        Err(StepError::Failed(reason)) => {
+            progress.suspend(|| eprintln!("step {}: evaluation skipped, {reason}", trainer.steps()));
+            Ok(())
+        }
+        Err(e) => Err(e.into()),
+    }
+}

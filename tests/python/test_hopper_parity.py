@@ -25,6 +25,11 @@ REFERENCE_ROWS = {
     3: (1.893808, 1, 1.294021, -0.300213, -0.1),
     4: (2.402949, 1, 1.85763, -0.354681, -0.1),
 }
+REFERENCE_OBS4 = [-0.042524, 0, 1, -0.226029, 0, -0.387562, 0, -0.15991, 1.00075, -0.005947, 0.620766,
+                  -1.160309, 0.666443, 0.809776, 1]
+# The spec's "torso COM after step 4", (0.047584, 0, 1.207476), is pybullet's robot.body_xyz: the
+# parts' mean x and the torso's z. The FMU's torso.x is the torso's own x (robot.body_real_xyz).
+REFERENCE_MEAN_X4, REFERENCE_TORSO_Z4 = 0.047584, 1.207476
 TOLERANCE = 1e-4
 
 
@@ -41,12 +46,20 @@ def test_reference_run_of_the_spec(pair):
     obs = fmu.reset(angles=REFERENCE_Q)
     np.testing.assert_allclose(obs, REFERENCE_OBS0, atol=1e-6)
     for step in range(5):
-        _, components, terminated = fmu.step([0.5, -0.3, 0.2])
+        obs, components, terminated = fmu.step([0.5, -0.3, 0.2])
         assert not terminated
         if step in REFERENCE_ROWS:
             total, *expected = REFERENCE_ROWS[step]
             np.testing.assert_allclose(components, expected, atol=1e-6)
             assert abs(components.sum() - total) < 1e-6
+    np.testing.assert_allclose(obs, REFERENCE_OBS4, atol=1e-6)
+    pb.reset(REFERENCE_Q)
+    for _ in range(5):
+        pb.step([0.5, -0.3, 0.2])
+    assert abs(pb.env.robot.body_xyz[0] - REFERENCE_MEAN_X4) < 1e-6
+    torso_x, torso_z = fmu.session.get("torso.x", "torso.z")
+    assert abs(torso_z - REFERENCE_TORSO_Z4) < 1e-6
+    assert torso_x == pb.env.robot.body_real_xyz[0]
 
 
 def test_first_50_steps_agree_with_pybullet(pair):

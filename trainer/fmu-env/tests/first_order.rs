@@ -351,6 +351,12 @@ fn action(i: usize, k: usize) -> Vec<f32> {
 }
 
 #[test]
+fn vec_env_is_send() {
+    fn assert_send<T: Send>() {}
+    assert_send::<VecEnv>();
+}
+
+#[test]
 fn vec_env_matches_stepping_instances_one_by_one() {
     let dir = tmp();
     let fmu = first_order2(dir.path(), "plain", &[]);

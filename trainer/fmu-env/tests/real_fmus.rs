@@ -31,6 +31,23 @@ fn pendulum_default_binding() {
 }
 
 #[test]
+fn pendulum_inspect() {
+    let text = fmu_env::inspect(&workspace_fmu("pendulum.fmu"), None).unwrap();
+    for expected in [
+        "FMI version    2.0 (co-simulation)",
+        "model          Pendulum",
+        "binding (default rules)",
+        "action 0       torque in [-2, 2]",
+        "observation 2   angular_velocity",
+        "seed           parameter `seed`",
+        "step size      0.05",
+        "episode        200 steps",
+    ] {
+        assert!(text.contains(expected), "missing `{expected}` in\n{text}");
+    }
+}
+
+#[test]
 fn pendulum_follows_gymnasium_dynamics_and_reward_for_a_whole_episode() {
     let mut env = FmuEnv::load(&workspace_fmu("pendulum.fmu"), None).unwrap();
     let mut obs = env.reset(3).unwrap();
@@ -147,17 +164,29 @@ fn hopper_uses_its_carried_binding_and_falls_with_zero_torque() {
 #[test]
 fn hopper_vec_env_matches_single_instances() {
     let fmu = workspace_fmu("hopper.fmu");
+    let seeds = [8, 9];
     let mut vec_env = VecEnv::new(&fmu, None, 2).unwrap();
-    vec_env.reset(&[8, 9]).unwrap();
+    vec_env.reset(&seeds).unwrap();
     let actions = [vec![0.5, -0.2, 0.1], vec![-0.3, 0.4, -0.9]];
-    let batched: Vec<_> = (0..30).map(|_| vec_env.step(&actions).unwrap()).collect();
-    for (i, seed) in [8, 9].into_iter().enumerate() {
+    // Episodes that end are restarted with seed + 100, the same way in both runs.
+    let mut batched = Vec::new();
+    for _ in 0..60 {
+        let steps = vec_env.step(&actions).unwrap();
+        for (i, step) in steps.iter().enumerate() {
+            if step.terminated || step.truncated {
+                vec_env.reset_at(i, seeds[i] + 100).unwrap();
+            }
+        }
+        batched.push(steps);
+    }
+    for (i, &seed) in seeds.iter().enumerate() {
         let mut env = FmuEnv::load(&fmu, None).unwrap();
         env.reset(seed).unwrap();
-        for row in &batched {
-            assert_eq!(env.step(&actions[i]).unwrap(), row[i]);
-            if row[i].terminated {
-                break;
+        for (k, row) in batched.iter().enumerate() {
+            let step = env.step(&actions[i]).unwrap();
+            assert_eq!(step, row[i], "instance {i}, step {k}");
+            if step.terminated || step.truncated {
+                env.reset(seed + 100).unwrap();
             }
         }
     }

@@ -1,36 +1,66 @@
-//! `trainer bench`: update throughput of the learner (and, with an FMU, environment steps/s).
+//! `trainer bench`: learner update throughput against this machine's sgemm, and with an FMU,
+//! training steps/s (Table 1 settings) against Stable-Baselines3 on the same FMU in the same run.
 
+use crate::environment::FmuEnvironment;
+use anyhow::Context;
 use clap::Args;
+use rand::{Rng, SeedableRng};
 use sac::bench::update_throughput;
-use sac::Config;
+use sac::{Config, Environment, Trainer};
+use std::path::PathBuf;
+use std::process::Command;
+use std::time::Instant;
 
 /// Options of `trainer bench`.
 #[derive(Args)]
 pub struct BenchArgs {
-    /// Time this many SAC updates (Table 1 settings) on random data.
+    /// Also measure training on this FMU (and SB3 on it, unless --no-sb3).
+    pub fmu: Option<PathBuf>,
+    /// Time this many SAC updates (Table 1 settings) on random data (0: skip).
     #[arg(long, default_value_t = 500)]
     updates: usize,
-    /// Observation dimension of the random data (Hopper: 15).
-    #[arg(long, default_value_t = 15)]
-    obs_dim: usize,
-    /// Action dimension of the random data (Hopper: 3).
-    #[arg(long, default_value_t = 3)]
-    action_dim: usize,
+    /// Observation and action dimensions of the random data (Hopper: 15, 3).
+    #[arg(long, num_args = 2, value_names = ["OBS", "ACT"], default_values_t = [15, 3])]
+    dims: Vec<usize>,
     /// Thread counts to try for the matrix products.
     #[arg(long, value_delimiter = ',', default_value = "1,2")]
     threads: Vec<usize>,
+    /// Timed training steps on the FMU, after the warm-up.
+    #[arg(long, default_value_t = 2000)]
+    steps: u64,
+    /// Untimed random-action steps before learning starts.
+    #[arg(long, default_value_t = 1000)]
+    warmup: u64,
+    /// Skip the Stable-Baselines3 anchor.
+    #[arg(long)]
+    no_sb3: bool,
+    /// Python interpreter with stable-baselines3, gymnasium and fmpy.
+    #[arg(long, default_value = "python3")]
+    python: String,
 }
 
-/// Runs the benchmark and prints its table.
+/// The SB3 anchor script, next to this crate.
+const SB3_SCRIPT: &str = concat!(env!("CARGO_MANIFEST_DIR"), "/benches/sb3_fmu.py");
+
+/// Runs the benchmark and prints its tables.
 pub fn run(args: &BenchArgs) -> anyhow::Result<()> {
+    if args.updates > 0 {
+        updates_table(args);
+    }
+    if let Some(fmu) = &args.fmu {
+        fmu_table(args, fmu)?;
+    }
+    Ok(())
+}
+
+fn updates_table(args: &BenchArgs) {
+    let (obs_dim, action_dim) = (args.dims[0], args.dims[1]);
+    println!("SAC updates, Table 1 settings (2x256, batch 256), obs {obs_dim}, actions {action_dim}:");
     println!("| threads | kernel | updates/s | MFLOP/update | update GFLOP/s | sgemm GFLOP/s (kernel) | update/sgemm | sgemm GFLOP/s (gemm crate) |");
     println!("|---|---|---|---|---|---|---|---|");
     for &threads in &args.threads {
-        let config = Config {
-            threads,
-            ..Config::default()
-        };
-        let t = update_throughput(&config, args.obs_dim, args.action_dim, args.updates);
+        let config = Config { threads, ..Config::default() };
+        let t = update_throughput(&config, obs_dim, action_dim, args.updates);
         println!(
             "| {threads} | {:?} | {:.1} | {:.0} | {:.1} | {:.1} | {:.2} | {:.1} |",
             t.kernel,
@@ -42,5 +72,76 @@ pub fn run(args: &BenchArgs) -> anyhow::Result<()> {
             t.gemm_crate_gflops
         );
     }
+}
+
+/// Raw FMU steps/s with random actions, through the same environment the trainer uses.
+fn env_steps_per_s(env: &mut FmuEnvironment, steps: u64) -> anyhow::Result<f64> {
+    let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(0);
+    let action_dim = env.spec().action_names.len();
+    env.reset(0)?;
+    let start = Instant::now();
+    for i in 0..steps {
+        let action: Vec<f32> = (0..action_dim).map(|_| rng.random_range(-1.0..=1.0)).collect();
+        env.start_step(&action)?;
+        let outcome = env.finish_step()?;
+        if outcome.terminated || outcome.truncated {
+            env.reset(i + 1)?;
+        }
+    }
+    Ok(steps as f64 / start.elapsed().as_secs_f64())
+}
+
+fn fmu_table(args: &BenchArgs, fmu: &PathBuf) -> anyhow::Result<()> {
+    let mut env = FmuEnvironment::load(fmu, None)?;
+    let raw = env_steps_per_s(&mut env, args.steps)?;
+    let (obs_dim, action_dim) = (env.spec().observation_names.len(), env.spec().action_names.len());
+    println!();
+    println!("Training on {} (obs {obs_dim}, actions {action_dim}), Table 1 settings, {} timed steps after {} warm-up steps:", fmu.display(), args.steps, args.warmup);
+    println!("| implementation | threads | training steps/s | FMU steps/s (random actions) | vs SB3 |");
+    println!("|---|---|---|---|---|");
+    let sb3 = if args.no_sb3 { Err("skipped (--no-sb3)".to_string()) } else { sb3(args, fmu) };
+    let ratio = |ours: f64| match &sb3 {
+        Ok((train, _, _)) => format!("{:.2}x", ours / train),
+        Err(_) => "-".into(),
+    };
+    for &threads in &args.threads {
+        let config = Config { threads, warmup_steps: args.warmup, total_steps: args.warmup + args.steps, eval_interval: 0, ..Config::default() };
+        let mut trainer = Trainer::new(config, obs_dim, action_dim);
+        let mut timed = None;
+        while !trainer.finished() {
+            if trainer.steps() == args.warmup {
+                timed = Some(Instant::now());
+            }
+            if let Err(e) = trainer.step(&mut env) {
+                eprintln!("step {}: {e}", trainer.steps());
+                trainer.abandon_episode();
+            }
+        }
+        let ours = args.steps as f64 / timed.context("no timed steps")?.elapsed().as_secs_f64();
+        println!("| sac (this crate) | {threads} | {ours:.1} | {raw:.0} | {} |", ratio(ours));
+    }
+    match &sb3 {
+        Ok((train, env_rate, threads)) => println!("| Stable-Baselines3 (FMPy + gymnasium) | {threads} | {train:.1} | {env_rate:.0} | 1.00x |"),
+        Err(reason) => println!("| Stable-Baselines3 | - | not measured: {reason} | - | - |"),
+    }
     Ok(())
+}
+
+/// (training steps/s, FMU steps/s, torch threads) from the SB3 script.
+fn sb3(args: &BenchArgs, fmu: &PathBuf) -> Result<(f64, f64, u64), String> {
+    let output = Command::new(&args.python)
+        .arg(SB3_SCRIPT)
+        .arg(fmu)
+        .args(["--steps", &args.steps.to_string(), "--warmup", &args.warmup.to_string()])
+        .output()
+        .map_err(|e| format!("{}: {e}", args.python))?;
+    if !output.status.success() {
+        let stderr = String::from_utf8_lossy(&output.stderr);
+        return Err(stderr.lines().last().unwrap_or("failed").to_string());
+    }
+    let stdout = String::from_utf8_lossy(&output.stdout);
+    let line = stdout.lines().last().ok_or("no output")?;
+    let value: serde_json::Value = serde_json::from_str(line).map_err(|e| format!("{e}: {line}"))?;
+    let field = |k: &str| value[k].as_f64().ok_or_else(|| format!("no {k} in {line}"));
+    Ok((field("train_steps_per_s")?, field("env_steps_per_s")?, field("torch_threads")? as u64))
 }

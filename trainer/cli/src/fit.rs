@@ -119,18 +119,34 @@ fn effective_config(args: &FitArgs) -> anyhow::Result<Config> {
     Ok(Config::from_toml(&toml::to_string(&table)?)?)
 }
 
-/// Rows of evals.csv from one evaluation.
-fn eval_row(step: u64, returns: &[f64]) -> Vec<String> {
-    let n = returns.len() as f64;
-    let mean = returns.iter().sum::<f64>() / n;
-    let std = (returns.iter().map(|r| (r - mean) * (r - mean)).sum::<f64>() / n).sqrt();
-    let min = returns.iter().copied().fold(f64::INFINITY, f64::min);
-    let max = returns.iter().copied().fold(f64::NEG_INFINITY, f64::max);
-    vec![step.to_string(), format!("{mean:.4}"), format!("{std:.4}"), format!("{min:.4}"), format!("{max:.4}")]
+/// Statistics of one deterministic evaluation.
+struct EvalSummary {
+    mean: f64,
+    std: f64,
+    min: f64,
+    max: f64,
+}
+
+impl EvalSummary {
+    fn of(returns: &[f64]) -> EvalSummary {
+        let n = returns.len() as f64;
+        let mean = returns.iter().sum::<f64>() / n;
+        EvalSummary {
+            mean,
+            std: (returns.iter().map(|r| (r - mean) * (r - mean)).sum::<f64>() / n).sqrt(),
+            min: returns.iter().copied().fold(f64::INFINITY, f64::min),
+            max: returns.iter().copied().fold(f64::NEG_INFINITY, f64::max),
+        }
+    }
+
+    /// The evals.csv row.
+    fn row(&self, step: u64) -> Vec<String> {
+        [step as f64, self.mean, self.std, self.min, self.max].iter().map(|v| v.to_string()).collect()
+    }
 }
 
 fn fmt_opt(v: Option<f32>) -> String {
-    v.map(|v| format!("{v:.6}")).unwrap_or_default()
+    v.map(|v| v.to_string()).unwrap_or_default()
 }
 
 /// The run's files.
@@ -168,20 +184,20 @@ impl RunLogs {
             self.episodes.row(&[
                 report.step.to_string(),
                 e.index.to_string(),
-                format!("{:.4}", e.ret),
+                e.ret.to_string(),
                 e.length.to_string(),
-                format!("{:.4}", e.running_mean),
+                e.running_mean.to_string(),
             ])?;
         }
         if let (Some(l), true) = (report.losses, report.step % log_interval.max(1) == 0) {
             self.losses.row(&[
                 report.step.to_string(),
-                format!("{:.6}", l.critic),
-                format!("{:.6}", l.actor),
+                l.critic.to_string(),
+                l.actor.to_string(),
                 fmt_opt(l.value),
                 fmt_opt(l.temperature),
-                format!("{:.6}", l.alpha),
-                format!("{:.6}", l.entropy),
+                l.alpha.to_string(),
+                l.entropy.to_string(),
             ])?;
         }
         Ok(())
@@ -310,9 +326,10 @@ fn evaluate(
     };
     match trainer.evaluate(env, trainer.config.eval_episodes) {
         Ok(returns) => {
-            let row = eval_row(trainer.steps(), &returns);
-            progress.suspend(|| eprintln!("step {}: evaluation mean return {} (std {})", trainer.steps(), row[1], row[2]));
-            logs.evals.row(&row)
+            let summary = EvalSummary::of(&returns);
+            let (step, mean, std) = (trainer.steps(), summary.mean, summary.std);
+            progress.suspend(|| eprintln!("step {step}: evaluation mean return {mean:.2} (std {std:.2})"));
+            logs.evals.row(&summary.row(step))
         }
         Err(StepError::Failed(reason)) => {
             progress.suspend(|| eprintln!("step {}: evaluation skipped, {reason}", trainer.steps()));

@@ -125,11 +125,16 @@ impl FmuEnv {
         let fmu_binding_path = dir.path().join(FMU_BINDING_PATH);
         let (binding, binding_source) = match binding {
             Some(binding) => (binding.clone(), BindingSource::Caller),
-            None if fmu_binding_path.is_file() => (
-                Binding::from_toml_file(&fmu_binding_path)
-                    .map_err(|e| EnvError::Binding(format!("the FMU's {FMU_BINDING_PATH}: {e}")))?,
-                BindingSource::Fmu,
-            ),
+            None if fmu_binding_path.is_file() => {
+                let text =
+                    std::fs::read_to_string(&fmu_binding_path).map_err(|source| EnvError::Io {
+                        path: fmu_binding_path.clone(),
+                        source,
+                    })?;
+                let binding = toml::from_str(&text)
+                    .map_err(|e| EnvError::Binding(format!("the FMU's {FMU_BINDING_PATH}: {e}")))?;
+                (binding, BindingSource::Fmu)
+            }
             None => (Binding::default(), BindingSource::Defaults),
         };
         let roles = Roles::resolve(&model, &binding)?;

@@ -190,7 +190,10 @@ fn read_variable(
         })?,
         FmiVersion::V3 => node,
     };
+    let is_array = child(typed, "Dimension").is_some();
     let var_type = match (version, typed.tag_name().name()) {
+        // FMI 3.0 arrays are listed, not bound: the roles read and set scalars.
+        (FmiVersion::V3, tag) if is_array => VarType::Other(format!("{tag}[]")),
         (_, "Real") | (FmiVersion::V3, "Float64") => VarType::Real,
         (FmiVersion::V2, "Integer") | (FmiVersion::V3, "Int32") => VarType::Int32,
         (FmiVersion::V3, "Int64") => VarType::Int64,

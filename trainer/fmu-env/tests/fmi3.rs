@@ -80,3 +80,22 @@ fn fmi3_fmu_without_reward_and_without_binding_asks_for_one() {
         "{error}"
     );
 }
+
+#[test]
+fn fmi3_array_variables_are_listed_but_not_bound() {
+    let dir = tempfile::tempdir().unwrap();
+    let fmu = first_order3(dir.path(), Some(CARRIED_BINDING));
+    let binding =
+        fmu_env::Binding::from_toml_str("observations = [\"history\"]\nreward = \"x\"").unwrap();
+    let error = FmuEnv::load(&fmu, Some(&binding)).err().unwrap();
+    assert!(
+        error.to_string().contains("`history` of type Float64[]"),
+        "{error}"
+    );
+    let text = fmu_env::inspect(&fmu, None).unwrap();
+    assert!(
+        text.contains("FMI version    3.0 (co-simulation)"),
+        "{text}"
+    );
+    assert!(text.contains("Float64[]"), "{text}");
+}

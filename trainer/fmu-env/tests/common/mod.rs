@@ -111,6 +111,7 @@ pub fn first_order3(dir: &Path, binding: Option<&str>) -> PathBuf {
     <Float64 name="x" valueReference="1" causality="output" variability="continuous" initial="calculated"/>
     <Float64 name="tau" valueReference="6" causality="parameter" variability="fixed" initial="exact" start="1"/>
     <UInt64 name="seed" valueReference="7" causality="parameter" variability="fixed" initial="exact" start="0"/>
+    <Float64 name="history" valueReference="9" causality="local" variability="continuous"><Dimension start="3"/></Float64>
   </ModelVariables>
   <ModelStructure>
     <Output valueReference="1"/>

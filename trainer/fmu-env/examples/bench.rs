@@ -1,10 +1,10 @@
 //! Environment throughput through the fmi crate, and the cost of reset vs re-instantiation.
 //!
-//! cargo run --release -p fmu-env --example bench -- [FMU] [STEPS_PER_INSTANCE]
+//! cargo run --release -p fmu-env --example bench -- [FMU] [STEPS_PER_INSTANCE] [INSTANCES...]
 //!
 //! FMU defaults to target/fmu/hopper.fmu, or target/fmu/pendulum.fmu while the Hopper is not
-//! built (the output says which). Prints markdown tables; ratios are against anchors measured in
-//! the same run.
+//! built (the output says which); INSTANCES default to 1 2 4. Prints markdown tables; ratios are
+//! against anchors measured in the same run.
 
 use std::path::{Path, PathBuf};
 use std::time::Instant;
@@ -114,6 +114,10 @@ fn main() -> Result<(), EnvError> {
         }
     };
     let steps: usize = args.get(1).and_then(|s| s.parse().ok()).unwrap_or(20_000);
+    let mut instances: Vec<usize> = args.iter().skip(2).filter_map(|s| s.parse().ok()).collect();
+    if instances.is_empty() {
+        instances = vec![1, 2, 4];
+    }
     let cores = std::thread::available_parallelism().map_or(1, |n| n.get());
     println!(
         "FMU: {}  ({steps} steps per instance, {cores} CPU cores)\n",
@@ -124,7 +128,7 @@ fn main() -> Result<(), EnvError> {
     println!("| instances | env steps/s (total) | per instance | vs direct FmuEnv |");
     println!("|---|---|---|---|");
     println!("| FmuEnv, direct (anchor) | {anchor:.0} | {anchor:.0} | 1.00 |");
-    for n in [1, 2, 4] {
+    for n in instances {
         let total = vec_steps_per_second(&fmu, n, steps)?;
         println!(
             "| VecEnv {n} | {total:.0} | {:.0} | {:.2} |",

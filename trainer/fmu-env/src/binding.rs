@@ -1,7 +1,7 @@
 //! The binding file: a TOML description of which FMU variables play which RL role.
 //!
-//! Every field is optional; what is left out follows the default rules (see the crate README and
-//! [`crate::roles`]). The format is documented in `trainer/fmu-env/README.md`.
+//! Every field is optional; what is left out follows the default rules. The format and the
+//! defaults are documented in `trainer/fmu-env/README.md`.
 
 use std::collections::BTreeMap;
 use std::path::Path;

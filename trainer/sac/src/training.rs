@@ -96,6 +96,7 @@ pub const EVAL_MAX_STEPS: u64 = 100_000;
 #[derive(Clone, Debug, Serialize, Deserialize)]
 pub struct Trainer {
     /// The effective configuration.
+    #[serde(with = "config_as_toml")]
     pub config: Config,
     agent: Agent,
     buffer: ReplayBuffer,
@@ -279,5 +280,20 @@ impl Trainer {
             returns.push(ret);
         }
         Ok(returns)
+    }
+}
+
+/// The config travels through checkpoints as its TOML text (its `alpha` is "auto" or a number,
+/// which a self-describing format is needed for).
+mod config_as_toml {
+    use crate::config::Config;
+    use serde::{de::Error, Deserialize, Deserializer, Serializer};
+
+    pub fn serialize<S: Serializer>(config: &Config, s: S) -> Result<S::Ok, S::Error> {
+        s.serialize_str(&config.to_toml())
+    }
+
+    pub fn deserialize<'de, D: Deserializer<'de>>(d: D) -> Result<Config, D::Error> {
+        Config::from_toml(&String::deserialize(d)?).map_err(D::Error::custom)
     }
 }

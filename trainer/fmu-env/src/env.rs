@@ -68,6 +68,8 @@ pub struct EnvStats {
     pub refused_resets: u64,
     /// Steps that succeeded.
     pub steps: u64,
+    /// Steps that failed (FMI error status, non-finite value, failed expression).
+    pub failed_steps: u64,
 }
 
 /// Where the binding in use came from.
@@ -244,7 +246,10 @@ impl FmuEnv {
         self.state = match &step {
             Ok(s) if s.terminated || s.truncated => EpisodeState::Over,
             Ok(_) => EpisodeState::Running,
-            Err(_) => EpisodeState::Failed,
+            Err(_) => {
+                self.stats.failed_steps += 1;
+                EpisodeState::Failed
+            }
         };
         step
     }

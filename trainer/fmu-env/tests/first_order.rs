@@ -421,7 +421,7 @@ fn vec_env_turns_a_failed_step_into_a_flagged_truncation_and_recovers() {
     assert!(
         stats
             .iter()
-            .all(|s| s.reinstantiations == 1 && s.steps == 1),
+            .all(|s| s.reinstantiations == 1 && s.steps == 1 && s.failed_steps == 1),
         "{stats:?}"
     );
 }

@@ -41,8 +41,13 @@ fn measure(seconds: f64, resets: bool) -> f64 {
 }
 
 fn pybullet(seconds: f64) -> Option<(f64, f64)> {
-    let script = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../benchmarks/pybullet_hopper_steps.py");
-    let out = Command::new("python3").arg(script).arg(seconds.to_string()).output().ok()?;
+    let script =
+        Path::new(env!("CARGO_MANIFEST_DIR")).join("../../benchmarks/pybullet_hopper_steps.py");
+    let out = Command::new("python3")
+        .arg(script)
+        .arg(seconds.to_string())
+        .output()
+        .ok()?;
     let text = String::from_utf8_lossy(&out.stdout);
     let line = text.lines().find(|l| l.starts_with('{'))?;
     let number = |key: &str| -> Option<f64> {
@@ -53,16 +58,32 @@ fn pybullet(seconds: f64) -> Option<(f64, f64)> {
 }
 
 fn main() {
-    let seconds: f64 = std::env::args().nth(1).and_then(|s| s.parse().ok()).unwrap_or(3.0);
+    let seconds: f64 = std::env::args()
+        .nth(1)
+        .and_then(|s| s.parse().ok())
+        .unwrap_or(3.0);
     let ours = (measure(seconds, true), measure(seconds, false));
     println!("Hopper control steps per second, random actions, {seconds} s each, one thread");
     println!("{:<34} {:>14} {:>16}", "", "with resets", "without resets");
-    println!("{:<34} {:>14.0} {:>16.0}", "hopper.fmu (in-process FMI calls)", ours.0, ours.1);
+    println!(
+        "{:<34} {:>14.0} {:>16.0}",
+        "hopper.fmu (in-process FMI calls)", ours.0, ours.1
+    );
     match pybullet(seconds) {
         Some(anchor) => {
-            println!("{:<34} {:>14.0} {:>16.0}", "pybullet HopperBulletEnv-v0", anchor.0, anchor.1);
-            println!("{:<34} {:>13.1}x {:>15.1}x", "ratio", ours.0 / anchor.0, ours.1 / anchor.1);
+            println!(
+                "{:<34} {:>14.0} {:>16.0}",
+                "pybullet HopperBulletEnv-v0", anchor.0, anchor.1
+            );
+            println!(
+                "{:<34} {:>13.1}x {:>15.1}x",
+                "ratio",
+                ours.0 / anchor.0,
+                ours.1 / anchor.1
+            );
         }
-        None => println!("pybullet anchor unavailable (pip install -r tests/python/requirements.txt)"),
+        None => {
+            println!("pybullet anchor unavailable (pip install -r tests/python/requirements.txt)")
+        }
     }
 }

@@ -5,8 +5,35 @@
 
 use rsbullet_sys as sys;
 use rsbullet_sys::EnumSharedMemoryServerStatus as Status;
-use std::ffi::{c_int, CStr, CString};
+use std::cell::RefCell;
+use std::ffi::{c_char, c_int, CStr, CString};
 use std::path::Path;
+use std::sync::Once;
+
+/// Bullet's message hook (Bullet3Common/b3Logging.h).
+type MessageFunction = unsafe extern "C" fn(*const c_char);
+
+extern "C" {
+    fn b3SetCustomPrintfFunc(f: MessageFunction);
+    fn b3SetCustomWarningMessageFunc(f: MessageFunction);
+    fn b3SetCustomErrorMessageFunc(f: MessageFunction);
+}
+
+thread_local! {
+    /// What Bullet said during the current command (commands run synchronously on the caller's thread).
+    static BULLET_MESSAGES: RefCell<String> = const { RefCell::new(String::new()) };
+}
+
+/// Collects Bullet's messages instead of letting it print them on the host's stdout.
+unsafe extern "C" fn collect_message(message: *const c_char) {
+    if message.is_null() {
+        return;
+    }
+    // SAFETY: Bullet passes a NUL-terminated string.
+    let text = unsafe { CStr::from_ptr(message) }.to_string_lossy();
+    BULLET_MESSAGES.with(|m| m.borrow_mut().push_str(text.trim()));
+    BULLET_MESSAGES.with(|m| m.borrow_mut().push(' '));
+}
 
 /// pybullet's CONTROL_MODE_TORQUE.
 const CONTROL_MODE_TORQUE: c_int = 1;
@@ -84,6 +111,13 @@ fn c_path(path: &Path) -> Result<CString, String> {
 impl Physics {
     /// Starts a private physics server in this process.
     pub fn connect() -> Result<Self, String> {
+        static HOOKS: Once = Once::new();
+        // SAFETY: installs plain function pointers into Bullet's (this library's own, static) logger.
+        HOOKS.call_once(|| unsafe {
+            b3SetCustomPrintfFunc(collect_message);
+            b3SetCustomWarningMessageFunc(collect_message);
+            b3SetCustomErrorMessageFunc(collect_message);
+        });
         // SAFETY: plain constructor; None means failure.
         let client = unsafe { sys::b3ConnectPhysicsDirect() }
             .ok_or("Bullet: b3ConnectPhysicsDirect failed")?;
@@ -97,6 +131,7 @@ impl Physics {
         expected: Status,
         what: &str,
     ) -> Result<sys::b3SharedMemoryStatusHandle, String> {
+        BULLET_MESSAGES.with(|m| m.borrow_mut().clear());
         // SAFETY: `command` was created for this client and is consumed by the call.
         let status = unsafe { sys::b3SubmitClientCommandAndWaitStatus(self.client, command) };
         if status.is_null() {
@@ -105,7 +140,8 @@ impl Physics {
         // SAFETY: `status` is the live status of the last command.
         let kind = unsafe { sys::b3GetStatusType(status) };
         if kind != expected as c_int {
-            return Err(format!("Bullet: {what} failed (status {kind})"));
+            let said = BULLET_MESSAGES.with(|m| m.borrow().trim().to_string());
+            return Err(format!("Bullet: {what} failed (status {kind}): {said}"));
         }
         Ok(status)
     }

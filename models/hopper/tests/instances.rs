@@ -164,8 +164,30 @@ fn nan_commands_are_discarded_and_partial_steps_refused() {
 #[test]
 fn the_rl_binding_lists_the_fifteen_observations_in_order() {
     let text = std::fs::read_to_string(resources().join("rl_binding.toml")).unwrap();
-    let listed: Vec<&str> = text.lines().filter_map(|l| l.trim().strip_prefix('"')?.split('"').next()).collect();
+    let listed: Vec<&str> = text
+        .lines()
+        .filter_map(|l| l.trim().strip_prefix('"')?.split('"').next())
+        .collect();
     let d = <Hopper as fmi2_export::Model>::description();
-    let declared: Vec<&str> = (vr::OBSERVATIONS..vr::OBSERVATIONS + 15).map(|r| d.variables[r as usize].name).collect();
+    let declared: Vec<&str> = (vr::OBSERVATIONS..vr::OBSERVATIONS + 15)
+        .map(|r| d.variables[r as usize].name)
+        .collect();
     assert_eq!(listed, declared);
+}
+
+#[test]
+fn a_broken_resource_file_gets_bullets_own_reason() {
+    let dir = std::env::temp_dir().join(format!("hopper-broken-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    std::fs::copy(resources().join("hopper.xml"), dir.join("hopper.xml")).unwrap();
+    let no_inertia = r#"<sdf version="1.6"><world name="w"><model name="floor"><static>1</static><link name="floor"><inertial><mass>0</mass></inertial></link></model></world></sdf>"#;
+    std::fs::write(dir.join("floor.sdf"), no_inertia).unwrap();
+    let err = TestInstance::<Hopper>::new(Some(&dir))
+        .err()
+        .expect("refused");
+    std::fs::remove_dir_all(&dir).unwrap();
+    assert!(
+        err.contains("floor.sdf failed") && err.contains("inertia"),
+        "{err}"
+    );
 }

@@ -60,6 +60,9 @@
 // An observation value is NaN or infinite.
 #define POLICY_ERR_NON_FINITE_OBSERVATION 22
 
+// An action came out NaN (the network overflowed; only extreme weights do this).
+#define POLICY_ERR_NON_FINITE_ACTION 23
+
 // The handle argument is NULL.
 #define POLICY_ERR_NULL_HANDLE 30
 

@@ -1,4 +1,4 @@
-//! `uint32_t` status codes: 0 is success; 1..=13 are the runtime's `LoadError` codes, 20..=22 its
+//! `uint32_t` status codes: 0 is success; 1..=13 are the runtime's `LoadError` codes, 20..=23 its
 //! `ActError` codes (`code()` of each), 30.. errors of the C ABI itself.
 
 /// Success.
@@ -35,6 +35,8 @@ pub const POLICY_ERR_OBSERVATION_LENGTH: u32 = 20;
 pub const POLICY_ERR_ACTION_LENGTH: u32 = 21;
 /// An observation value is NaN or infinite.
 pub const POLICY_ERR_NON_FINITE_OBSERVATION: u32 = 22;
+/// An action came out NaN (the network overflowed; only extreme weights do this).
+pub const POLICY_ERR_NON_FINITE_ACTION: u32 = 23;
 /// The handle argument is NULL.
 pub const POLICY_ERR_NULL_HANDLE: u32 = 30;
 /// A pointer argument other than the handle is NULL.
@@ -72,6 +74,7 @@ pub fn message(status: u32) -> &'static str {
         POLICY_ERR_OBSERVATION_LENGTH => "observation length does not match the policy\0",
         POLICY_ERR_ACTION_LENGTH => "action length does not match the policy\0",
         POLICY_ERR_NON_FINITE_OBSERVATION => "observation value is not finite\0",
+        POLICY_ERR_NON_FINITE_ACTION => "action is NaN (the network overflowed)\0",
         POLICY_ERR_NULL_HANDLE => "handle is NULL\0",
         POLICY_ERR_NULL_ARGUMENT => "pointer argument is NULL\0",
         POLICY_ERR_INVALID_HANDLE => "handle is not live (freed or never created)\0",

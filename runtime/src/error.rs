@@ -87,6 +87,9 @@ pub enum ActError {
     /// An observation value is NaN or infinite.
     #[error("observation {index} is not finite")]
     NonFiniteObservation { index: usize },
+    /// An action came out NaN (only extreme weights overflow the hidden layers to infinities).
+    #[error("action {index} is NaN: the network overflowed")]
+    NonFiniteAction { index: usize },
 }
 
 impl ActError {
@@ -96,6 +99,7 @@ impl ActError {
             ActError::ObservationLength { .. } => 20,
             ActError::ActionLength { .. } => 21,
             ActError::NonFiniteObservation { .. } => 22,
+            ActError::NonFiniteAction { .. } => 23,
         }
     }
 }

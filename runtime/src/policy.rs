@@ -3,7 +3,8 @@
 //! ```text
 //! x_0 = (obs - mean) / std                       (if the file normalises observations)
 //! x_l = act_l(W_l x_(l-1) + b_l)                 l = 1..L, see `dense`
-//! a   = (high/2 + low/2) + (high/2 - low/2) x_L  the affine map of [-1, 1] onto [low, high]
+//! a   = (high/2 + low/2) + (high/2 - low/2) x_L  the affine map of [-1, 1] onto [low, high],
+//!       clamped to [low, high] (rounding may overshoot by an ulp; an unbounded head saturates)
 //! ```
 
 use crate::dense::Dense;
@@ -175,7 +176,8 @@ impl<'a> Policy<'a> {
         })
     }
 
-    /// The mean action for `observation`, written to `action` (lengths and finiteness checked first).
+    /// The mean action for `observation`, written to `action` (lengths and finiteness checked first;
+    /// after an error `action` holds unspecified values). Every action lies in its `[low, high]`.
     pub fn act(&self, observation: &[f32], action: &mut [f32]) -> Result<(), ActError> {
         let expected = self.observation_size();
         if observation.len() != expected {
@@ -215,13 +217,16 @@ impl<'a> Policy<'a> {
             layer.forward(x, y);
             core::mem::swap(&mut x, &mut y);
         }
-        for ((a, x), (low, high)) in action
-            .iter_mut()
-            .zip(x.iter())
-            .zip(self.action_low.iter().zip(self.action_high))
+        let ranges = self.action_ranges();
+        for (index, ((a, x), (low, high))) in
+            action.iter_mut().zip(x.iter()).zip(ranges).enumerate()
         {
-            let (half_low, half_high) = (0.5 * f32_at(low), 0.5 * f32_at(high));
-            *a = (half_high + half_low) + (half_high - half_low) * x;
+            let (half_low, half_high) = (0.5 * low, 0.5 * high);
+            let scaled = (half_high + half_low) + (half_high - half_low) * x;
+            if scaled.is_nan() {
+                return Err(ActError::NonFiniteAction { index });
+            }
+            *a = scaled.max(low).min(high);
         }
         Ok(())
     }

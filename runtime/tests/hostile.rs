@@ -226,11 +226,56 @@ fn act_rejects_wrong_lengths_and_non_finite_observations() {
             found: 0,
         },
         ActError::NonFiniteObservation { index: 0 },
+        ActError::NonFiniteAction { index: 0 },
     ]
     .iter()
     .map(ActError::code)
     .collect();
-    assert_eq!(codes.len(), 3);
+    assert_eq!(codes.len(), 4);
+}
+
+#[test]
+fn overflowing_network_is_an_error_and_unbounded_heads_are_clamped() {
+    let linear = |inputs, outputs, weights: Vec<f32>| policy_runtime::LayerDef {
+        inputs,
+        outputs,
+        bias: vec![0.0; outputs],
+        weights,
+        activation: policy_runtime::Activation::Identity,
+    };
+    // Layer 1 sends x to [+inf, -inf]; layer 2 adds them: inf + -inf = NaN.
+    let def = policy_runtime::PolicyDef {
+        layers: vec![
+            linear(1, 2, vec![3.0e38, -3.0e38]),
+            linear(2, 1, vec![1.0, 1.0]),
+        ],
+        action_low: vec![-5.0],
+        action_high: vec![5.0],
+        normalisation: None,
+        names: None,
+    };
+    let bytes = def.encode().unwrap();
+    let policy = Policy::parse(&bytes).unwrap();
+    let mut action = [0.0];
+    assert_eq!(
+        policy.act(&[10.0], &mut action),
+        Err(ActError::NonFiniteAction { index: 0 })
+    );
+    policy.act(&[1.0e-30], &mut action).unwrap();
+    assert_eq!(action, [0.0]);
+    // An identity head is not bounded by tanh: the clamp keeps it inside the FMU input range.
+    let mut unbounded = def.clone();
+    unbounded.layers = vec![linear(1, 1, vec![1.0])];
+    let bytes = unbounded.encode().unwrap();
+    let policy = Policy::parse(&bytes).unwrap();
+    for (observation, expected) in [(100.0, 5.0), (-100.0, -5.0), (0.5, 2.5)] {
+        policy.act(&[observation], &mut action).unwrap();
+        assert_eq!(
+            action,
+            [expected],
+            "identity head, observation {observation}"
+        );
+    }
 }
 
 proptest! {

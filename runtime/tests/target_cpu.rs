@@ -6,7 +6,7 @@ use std::process::{Command, Stdio};
 
 mod support;
 
-/// Builds `tests/bits_probe/main.rs` against this crate with `rustflags`, into its own target dir.
+/// Builds `tests/support/bits_probe.rs` against this crate with `rustflags`, into its own target dir.
 fn build_probe(name: &str, rustflags: &str) -> PathBuf {
     let manifest_dir = Path::new(env!("CARGO_MANIFEST_DIR"));
     let root = Path::new(env!("CARGO_TARGET_TMPDIR")).join("bits-probe");
@@ -15,7 +15,7 @@ fn build_probe(name: &str, rustflags: &str) -> PathBuf {
         "[package]\nname = \"bits-probe\"\nversion = \"0.0.0\"\nedition = \"2021\"\n\n\
          [[bin]]\nname = \"bits_probe\"\npath = {main:?}\n\n\
          [dependencies]\npolicy-runtime = {{ path = {runtime:?} }}\n\n[workspace]\n",
-        main = manifest_dir.join("tests/bits_probe/main.rs"),
+        main = manifest_dir.join("tests/support/bits_probe.rs"),
         runtime = manifest_dir,
     );
     std::fs::write(root.join("Cargo.toml"), manifest).unwrap();

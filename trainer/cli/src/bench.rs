@@ -99,12 +99,12 @@ fn fmu_table(args: &BenchArgs, fmu: &PathBuf) -> anyhow::Result<()> {
     println!("Training on {} (obs {obs_dim}, actions {action_dim}), Table 1 settings, {} timed steps after {} warm-up steps:", fmu.display(), args.steps, args.warmup);
     println!("| implementation | threads | training steps/s | FMU steps/s (random actions) | vs SB3 |");
     println!("|---|---|---|---|---|");
-    let sb3 = if args.no_sb3 { Err("skipped (--no-sb3)".to_string()) } else { sb3(args, fmu) };
-    let ratio = |ours: f64| match &sb3 {
-        Ok((train, _, _)) => format!("{:.2}x", ours / train),
-        Err(_) => "-".into(),
-    };
     for &threads in &args.threads {
+        let sb3 = if args.no_sb3 { Err("skipped (--no-sb3)".to_string()) } else { sb3(args, fmu, threads) };
+        let ratio = |ours: f64| match &sb3 {
+            Ok((train, _)) => format!("{:.2}x", ours / train),
+            Err(_) => "-".into(),
+        };
         let config = Config { threads, warmup_steps: args.warmup, total_steps: args.warmup + args.steps, eval_interval: 0, ..Config::default() };
         let mut trainer = Trainer::new(config, obs_dim, action_dim);
         let mut timed = None;
@@ -119,20 +119,23 @@ fn fmu_table(args: &BenchArgs, fmu: &PathBuf) -> anyhow::Result<()> {
         }
         let ours = args.steps as f64 / timed.context("no timed steps")?.elapsed().as_secs_f64();
         println!("| sac (this crate) | {threads} | {ours:.1} | {raw:.0} | {} |", ratio(ours));
-    }
-    match &sb3 {
-        Ok((train, env_rate, threads)) => println!("| Stable-Baselines3 (FMPy + gymnasium) | {threads} | {train:.1} | {env_rate:.0} | 1.00x |"),
-        Err(reason) => println!("| Stable-Baselines3 | - | not measured: {reason} | - | - |"),
+        match &sb3 {
+            Ok((train, env_rate)) => {
+                println!("| Stable-Baselines3 (FMPy + gymnasium) | {threads} | {train:.1} | {env_rate:.0} | 1.00x |")
+            }
+            Err(reason) => println!("| Stable-Baselines3 | {threads} | not measured: {reason} | - | - |"),
+        }
     }
     Ok(())
 }
 
-/// (training steps/s, FMU steps/s, torch threads) from the SB3 script.
-fn sb3(args: &BenchArgs, fmu: &PathBuf) -> Result<(f64, f64, u64), String> {
+/// (training steps/s, FMU steps/s) from the SB3 script with `threads` torch threads.
+fn sb3(args: &BenchArgs, fmu: &PathBuf, threads: usize) -> Result<(f64, f64), String> {
     let output = Command::new(&args.python)
         .arg(SB3_SCRIPT)
         .arg(fmu)
         .args(["--steps", &args.steps.to_string(), "--warmup", &args.warmup.to_string()])
+        .args(["--threads", &threads.to_string()])
         .output()
         .map_err(|e| format!("{}: {e}", args.python))?;
     if !output.status.success() {
@@ -143,5 +146,5 @@ fn sb3(args: &BenchArgs, fmu: &PathBuf) -> Result<(f64, f64, u64), String> {
     let line = stdout.lines().last().ok_or("no output")?;
     let value: serde_json::Value = serde_json::from_str(line).map_err(|e| format!("{e}: {line}"))?;
     let field = |k: &str| value[k].as_f64().ok_or_else(|| format!("no {k} in {line}"));
-    Ok((field("train_steps_per_s")?, field("env_steps_per_s")?, field("torch_threads")? as u64))
+    Ok((field("train_steps_per_s")?, field("env_steps_per_s")?))
 }

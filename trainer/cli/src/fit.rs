@@ -5,6 +5,7 @@
 
 use crate::csv_log::CsvLog;
 use crate::environment::{FmuEnvironment, StepError};
+use crate::export::{record_path, EnvironmentRecord};
 use crate::plot::learning_curve;
 use anyhow::{bail, Context};
 use clap::Args;
@@ -238,6 +239,15 @@ pub fn run(args: &FitArgs) -> anyhow::Result<()> {
     };
     let config = trainer.config.clone();
     std::fs::write(run_dir.join("config.toml"), config.to_toml())?;
+    let spec = env.spec();
+    let record = EnvironmentRecord {
+        fmu: std::fs::canonicalize(&args.fmu).unwrap_or_else(|_| args.fmu.clone()),
+        observation_names: spec.observation_names.clone(),
+        action_names: spec.action_names.clone(),
+        action_low: spec.action_low.clone(),
+        action_high: spec.action_high.clone(),
+    };
+    std::fs::write(record_path(&run_dir), toml::to_string(&record)?)?;
     let resume_step = args.resume.then(|| trainer.steps());
     let mut logs = RunLogs::open(&run_dir, resume_step)?;
     let mut eval_env: Option<FmuEnvironment> = None;

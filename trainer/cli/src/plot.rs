@@ -11,7 +11,8 @@ const FONT_FILES: &[&str] = &[
     "/usr/share/fonts/TTF/DejaVuSans.ttf",
 ];
 
-fn register_font() -> bool {
+/// Registers the first font found as "sans-serif"; false if none (charts are drawn without text).
+pub fn register_font() -> bool {
     static FONT: std::sync::OnceLock<bool> = std::sync::OnceLock::new();
     *FONT.get_or_init(|| {
         let Some(bytes) = FONT_FILES.iter().find_map(|p| std::fs::read(p).ok()) else { return false };

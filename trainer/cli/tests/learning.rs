@@ -1,9 +1,36 @@
 //! SAC learns Pendulum through the FMU: the deterministic policy's mean return over 10
 //! evaluation episodes is at least -200 after 10k steps with a fixed seed (SB3 2.9.2, same
-//! settings, on gymnasium's Pendulum-v1: -137 +- 75 after 10k steps).
+//! settings, on gymnasium's Pendulum-v1: -137 +- 75 after 10k steps). The exported policy
+//! file, run by policy-runtime on the FMU, scores the same.
 
 mod common;
-use common::{fit, scratch};
+use common::{fit, pendulum_fmu, scratch, trainer};
+use fmu_env::FmuEnv;
+use policy_runtime::Policy;
+
+/// Mean return of the exported policy on the FMU, evaluation seeds 1e9 + i as in `trainer fit`.
+fn runtime_mean_return(policy_file: &std::path::Path, episodes: u64) -> f64 {
+    let bytes = std::fs::read(policy_file).unwrap();
+    let policy = Policy::parse(&bytes).unwrap();
+    let mut env = FmuEnv::load(&pendulum_fmu(), None).unwrap();
+    let (low, high) = (env.spec().action_low[0] as f32, env.spec().action_high[0] as f32);
+    let mut total = 0.0;
+    for i in 0..episodes {
+        let mut obs = env.reset(1_000_000_000 + i).unwrap();
+        loop {
+            let mut torque = [0.0f32];
+            policy.act(&obs, &mut torque).unwrap();
+            // back to the environment's [-1, 1] action scale
+            let step = env.step(&[(torque[0] - low) / (high - low) * 2.0 - 1.0]).unwrap();
+            total += step.reward;
+            obs = step.observation;
+            if step.terminated || step.truncated {
+                break;
+            }
+        }
+    }
+    total / episodes as f64
+}
 
 #[test]
 fn pendulum_reaches_minus_200_within_10k_steps() {
@@ -18,4 +45,8 @@ fn pendulum_reaches_minus_200_within_10k_steps() {
     let mean: f64 = fields[1].parse().unwrap();
     assert!(mean >= -200.0, "mean evaluation return {mean} < -200 after 10k steps ({last})");
     assert!(run.join("learning_curve.png").is_file());
+
+    trainer(&["export", run.to_str().unwrap()]);
+    let shipped = runtime_mean_return(&run.join("policy.bin"), 10);
+    assert!((shipped - mean).abs() < 1.0, "policy file scores {shipped}, the trainer's evaluation {mean}");
 }

@@ -1,0 +1,214 @@
+//! `trainer eval POLICY FMU`: the exported policy file, run through policy-runtime (the artifact
+//! users embed, not the trainer's networks), over fixed-seed episodes of the FMU.
+//!
+//! Episode i is `reset(seed + i)`, then `a_t = act(o_t)` until the FMU terminates, the binding's time
+//! limit truncates, or `max_steps` steps were done; its return is `sum_t r_t` (f64, in step order).
+//! Same file, FMU and seeds give the same bits: nothing else enters.
+
+use anyhow::{bail, Context};
+use clap::Args;
+use fmu_env::{Binding, EnvSpec, FmuEnv};
+use policy_runtime::Policy;
+use serde::Serialize;
+use std::path::{Path, PathBuf};
+
+/// Options of `trainer eval`.
+#[derive(Args)]
+pub struct EvalArgs {
+    /// The policy file (written by `trainer export`).
+    pub policy: PathBuf,
+    /// The FMU to run it on.
+    pub fmu: PathBuf,
+    /// Episodes to run.
+    #[arg(long, default_value_t = 10)]
+    pub episodes: u64,
+    /// Seed of the first episode; episode i uses seed + i.
+    #[arg(long, default_value_t = 0)]
+    pub seed: u64,
+    /// Steps after which an episode is cut (the FMU's own time limit may cut it earlier).
+    #[arg(long, default_value_t = 1000)]
+    pub max_steps: usize,
+    /// fmu-env binding TOML (default: the FMU's resources/rl_binding.toml or the default rules).
+    #[arg(long)]
+    pub binding: Option<PathBuf>,
+    /// Print one JSON object on stdout instead of the table.
+    #[arg(long)]
+    pub json: bool,
+}
+
+/// One evaluation episode.
+#[derive(Clone, Debug, Serialize)]
+pub struct Episode {
+    /// The seed given to `reset`.
+    pub seed: u64,
+    /// Sum of the rewards.
+    #[serde(rename = "return")]
+    pub ret: f64,
+    /// Steps done.
+    pub length: usize,
+}
+
+/// Episodes and their statistics, as `--json` prints them.
+#[derive(Clone, Debug, Serialize)]
+pub struct Evaluation {
+    /// The episodes, in seed order.
+    pub episodes: Vec<Episode>,
+    /// Mean return.
+    pub mean: f64,
+    /// Population standard deviation of the returns (numpy's default, ddof = 0).
+    pub std: f64,
+}
+
+impl Evaluation {
+    /// The statistics of `episodes`.
+    pub fn of(episodes: Vec<Episode>) -> Evaluation {
+        let n = episodes.len().max(1) as f64;
+        let mean = episodes.iter().map(|e| e.ret).sum::<f64>() / n;
+        let var = episodes.iter().map(|e| (e.ret - mean) * (e.ret - mean)).sum::<f64>() / n;
+        Evaluation { episodes, mean, std: var.sqrt() }
+    }
+
+    /// The table `trainer eval` prints.
+    pub fn table(&self) -> String {
+        let mut out = format!("{:>10}  {:>14}  {:>7}\n", "seed", "return", "length");
+        for e in &self.episodes {
+            out += &format!("{:>10}  {:>14.3}  {:>7}\n", e.seed, e.ret, e.length);
+        }
+        out += &format!("mean {:.3}  std {:.3}  over {} episodes\n", self.mean, self.std, self.episodes.len());
+        out
+    }
+}
+
+/// Reads a policy file (the bytes that [`Policy::parse`] borrows).
+pub fn read_policy_file(path: &Path) -> anyhow::Result<Vec<u8>> {
+    std::fs::read(path).with_context(|| format!("read policy file {}", path.display()))
+}
+
+/// Loads the FMU with the binding file, or with the FMU's own / the default rules.
+pub fn load_env(fmu: &Path, binding: Option<&Path>) -> anyhow::Result<FmuEnv> {
+    if !fmu.is_file() {
+        bail!("FMU {} not found", fmu.display());
+    }
+    let binding = binding.map(Binding::from_toml_file).transpose()?;
+    FmuEnv::load(fmu, binding.as_ref()).with_context(|| format!("load {}", fmu.display()))
+}
+
+/// A policy checked against an environment's spec, turning observations into env actions.
+pub struct Controller<'a> {
+    policy: Policy<'a>,
+    low: Vec<f64>,
+    high: Vec<f64>,
+    action: Vec<f32>,
+}
+
+impl<'a> Controller<'a> {
+    /// Parses `bytes` and checks that the policy fits `spec`: the same observation and action
+    /// counts, the same names (when the file has them) and the same action ranges.
+    pub fn new(bytes: &'a [u8], spec: &EnvSpec) -> anyhow::Result<Controller<'a>> {
+        let policy = Policy::parse(bytes).context("not a valid policy file")?;
+        let (observations, actions) = (spec.observation_names.len(), spec.action_names.len());
+        if policy.observation_size() != observations || policy.action_size() != actions {
+            bail!(
+                "the policy takes {} observations and gives {} actions, but the FMU has {observations} observations ({}) and {actions} actions ({})",
+                policy.observation_size(),
+                policy.action_size(),
+                spec.observation_names.join(", "),
+                spec.action_names.join(", ")
+            );
+        }
+        let named = policy.observation_names().zip(policy.action_names());
+        if let Some((policy_observations, policy_actions)) = named {
+            for (kind, theirs, ours) in [
+                ("observation", policy_observations.collect::<Vec<_>>(), &spec.observation_names),
+                ("action", policy_actions.collect(), &spec.action_names),
+            ] {
+                if let Some(i) = (0..ours.len()).find(|&i| theirs[i] != ours[i]) {
+                    bail!("{kind} {i} of the policy is `{}`, of the FMU `{}`", theirs[i], ours[i]);
+                }
+            }
+        }
+        for (i, (low, high)) in policy.action_ranges().enumerate() {
+            let (fmu_low, fmu_high) = (spec.action_low[i] as f32, spec.action_high[i] as f32);
+            if (low, high) != (fmu_low, fmu_high) {
+                bail!(
+                    "action {i} (`{}`): the policy scales to [{low}, {high}], the FMU's range is [{fmu_low}, {fmu_high}]",
+                    spec.action_names[i]
+                );
+            }
+        }
+        Ok(Controller { policy, low: spec.action_low.clone(), high: spec.action_high.clone(), action: vec![0.0; actions] })
+    }
+
+    /// Observations the policy reads (the first ones of an env observation).
+    pub fn observation_size(&self) -> usize {
+        self.policy.observation_size()
+    }
+
+    /// The env action for `observation`.
+    ///
+    /// `Policy::act` applies the file's affine scale and returns FMU input values u in [low, high];
+    /// `FmuEnv::step` takes a in [-1, 1] and applies u = low + (a + 1) / 2 (high - low) itself. So
+    /// this inverts that map, a = 2 (u - low) / (high - low) - 1, with the ranges checked equal in
+    /// `new`. For ranges whose width is a power of two (both shipped FMUs) the round trip is exact:
+    /// the FMU receives the runtime's u bit for bit.
+    pub fn act(&mut self, observation: &[f32]) -> anyhow::Result<Vec<f32>> {
+        self.policy.act(observation, &mut self.action)?;
+        let normalised = self.action.iter().zip(self.low.iter().zip(&self.high)).map(|(&u, (&low, &high))| {
+            if high > low {
+                (2.0 * (f64::from(u) - low) / (high - low) - 1.0) as f32
+            } else {
+                0.0
+            }
+        });
+        Ok(normalised.collect())
+    }
+}
+
+/// Runs one episode from `reset(seed)`; `on_observation` sees the full env observation after the
+/// reset and after every step (the policy reads its first `observation_size()` values).
+pub fn run_episode(
+    env: &mut FmuEnv,
+    controller: &mut Controller,
+    seed: u64,
+    max_steps: usize,
+    mut on_observation: impl FnMut(&[f32], f64),
+) -> anyhow::Result<Episode> {
+    let mut observation = env.reset(seed).with_context(|| format!("reset with seed {seed}"))?;
+    on_observation(&observation, 0.0);
+    let (mut ret, mut length) = (0.0, 0);
+    while length < max_steps {
+        let action = controller.act(&observation[..controller.observation_size()])?;
+        let step = env.step(&action).with_context(|| format!("seed {seed}, step {length}"))?;
+        ret += step.reward;
+        length += 1;
+        observation = step.observation;
+        on_observation(&observation, ret);
+        if step.terminated || step.truncated {
+            break;
+        }
+    }
+    Ok(Episode { seed, ret, length })
+}
+
+/// Evaluates the policy in `bytes` on `env` over the seeds `seed .. seed + episodes`.
+pub fn evaluate(env: &mut FmuEnv, bytes: &[u8], seed: u64, episodes: u64, max_steps: usize) -> anyhow::Result<Evaluation> {
+    let mut controller = Controller::new(bytes, env.spec())?;
+    let episodes = (seed..seed + episodes)
+        .map(|s| run_episode(env, &mut controller, s, max_steps, |_, _| {}))
+        .collect::<anyhow::Result<Vec<_>>>()?;
+    Ok(Evaluation::of(episodes))
+}
+
+/// Runs `trainer eval`.
+pub fn run(args: &EvalArgs) -> anyhow::Result<()> {
+    let bytes = read_policy_file(&args.policy)?;
+    let mut env = load_env(&args.fmu, args.binding.as_deref())?;
+    let evaluation = evaluate(&mut env, &bytes, args.seed, args.episodes, args.max_steps)
+        .with_context(|| format!("evaluate {} on {}", args.policy.display(), args.fmu.display()))?;
+    if args.json {
+        println!("{}", serde_json::to_string(&evaluation)?);
+    } else {
+        print!("{}", evaluation.table());
+    }
+    Ok(())
+}

@@ -1,0 +1,118 @@
+//! `trainer export`: the deterministic policy a ↦ low + (tanh(μ(s)) + 1)(high - low)/2 of a run,
+//! written as a policy file with policy-runtime's encoder, then loaded back and checked
+//! against the trainer's own forward pass.
+
+use anyhow::{bail, Context};
+use clap::Args;
+use policy_runtime::{Activation, LayerDef, NamesDef, Policy, PolicyDef};
+use rand::{Rng, SeedableRng};
+use sac::Trainer;
+use serde::{Deserialize, Serialize};
+use std::path::{Path, PathBuf};
+
+/// What a run folder records about its environment (environment.toml), for export.
+#[derive(Clone, Debug, Serialize, Deserialize)]
+pub struct EnvironmentRecord {
+    /// The FMU trained on.
+    pub fmu: PathBuf,
+    /// Observation variable names, in order.
+    pub observation_names: Vec<String>,
+    /// Action (input) variable names, in order.
+    pub action_names: Vec<String>,
+    /// FMU input value of action -1.
+    pub action_low: Vec<f64>,
+    /// FMU input value of action +1.
+    pub action_high: Vec<f64>,
+}
+
+/// The record's file in a run folder.
+pub fn record_path(run_dir: &Path) -> PathBuf {
+    run_dir.join("environment.toml")
+}
+
+/// Options of `trainer export`.
+#[derive(Args)]
+pub struct ExportArgs {
+    /// The run folder (written by `trainer fit`).
+    pub run_dir: PathBuf,
+    /// The policy file to write (default: <run_dir>/policy.bin).
+    #[arg(long, short)]
+    pub out: Option<PathBuf>,
+    /// Leave the observation and action names out of the file.
+    #[arg(long)]
+    pub no_names: bool,
+}
+
+/// The policy of a trained actor: its hidden layers, and its mean rows under tanh.
+pub fn policy_def(trainer: &Trainer, env: &EnvironmentRecord, names: bool) -> PolicyDef {
+    let actor = trainer.agent().actor();
+    let network = actor.network();
+    let sizes = network.mlp.sizes();
+    let last = sizes.len() - 2;
+    let layers = (0..=last)
+        .map(|l| {
+            let (w, b) = network.mlp.layer(&network.params, l);
+            let inputs = sizes[l];
+            // the head's first |A| rows are μ (the rest, log σ, is not exported)
+            let outputs = if l == last { actor.action_dim() } else { sizes[l + 1] };
+            LayerDef {
+                inputs,
+                outputs,
+                weights: w[..outputs * inputs].to_vec(),
+                bias: b[..outputs].to_vec(),
+                activation: if l == last { Activation::Tanh } else { Activation::Relu },
+            }
+        })
+        .collect();
+    PolicyDef {
+        layers,
+        action_low: env.action_low.iter().map(|&v| v as f32).collect(),
+        action_high: env.action_high.iter().map(|&v| v as f32).collect(),
+        normalisation: None,
+        names: names.then(|| NamesDef { observations: env.observation_names.clone(), actions: env.action_names.clone() }),
+    }
+}
+
+/// Runs `trainer export`.
+pub fn run(args: &ExportArgs) -> anyhow::Result<()> {
+    let trainer = Trainer::load(&crate::fit::checkpoint_path(&args.run_dir))?;
+    let record_file = record_path(&args.run_dir);
+    let text = std::fs::read_to_string(&record_file).with_context(|| format!("read {}", record_file.display()))?;
+    let env: EnvironmentRecord = toml::from_str(&text).with_context(|| format!("parse {}", record_file.display()))?;
+    let bytes = policy_def(&trainer, &env, !args.no_names).encode()?;
+    let worst = check_against_trainer(&trainer, &env, &bytes)?;
+    let out = args.out.clone().unwrap_or_else(|| args.run_dir.join("policy.bin"));
+    let tmp = out.with_extension("tmp");
+    std::fs::write(&tmp, &bytes).with_context(|| format!("write {}", tmp.display()))?;
+    std::fs::rename(&tmp, &out).with_context(|| format!("write {}", out.display()))?;
+    println!(
+        "{}: {} bytes, step {} policy; max |runtime - trainer| over 1000 observations {worst:.2e}",
+        out.display(),
+        bytes.len(),
+        trainer.steps()
+    );
+    Ok(())
+}
+
+/// Loads the file with the runtime and compares its actions with the trainer's forward pass on
+/// random observations; returns the largest difference (in FMU input units).
+fn check_against_trainer(trainer: &Trainer, env: &EnvironmentRecord, bytes: &[u8]) -> anyhow::Result<f32> {
+    let policy = Policy::parse(bytes)?;
+    let mut actor = trainer.agent().actor().clone();
+    let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(0);
+    let (obs_dim, action_dim) = (env.observation_names.len(), env.action_names.len());
+    let mut worst = 0.0f32;
+    let mut action = vec![0.0; action_dim];
+    for _ in 0..1000 {
+        let obs: Vec<f32> = (0..obs_dim).map(|_| rng.random_range(-3.0..3.0)).collect();
+        policy.act(&obs, &mut action)?;
+        for (i, (&a, &m)) in action.iter().zip(&actor.mean(&obs, 1)).enumerate() {
+            let (low, high) = (env.action_low[i] as f32, env.action_high[i] as f32);
+            worst = worst.max((a - (low + (m + 1.0) * 0.5 * (high - low))).abs());
+        }
+    }
+    if worst > 1e-4 {
+        bail!("the exported policy differs from the trained actor by {worst}");
+    }
+    Ok(worst)
+}

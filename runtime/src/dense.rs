@@ -11,8 +11,7 @@
 //! Every product and every sum is one IEEE-754 binary32 operation, rounded to nearest. Rust never
 //! contracts `a * b + c` into a fused multiply-add, so a build for any CPU (SSE2, AVX2, AVX-512,
 //! NEON, or none) performs these same roundings: the lanes map onto SIMD registers of any width
-//! without changing a single bit. (With the `std` feature, x86-64 picks an AVX2 build of the same
-//! kernel at run time; the golden tests run both it and the baseline build.) Four output rows are computed together to keep 4 x 8
+//! without changing a single bit. Four output rows are computed together to keep 4 x 8
 //! independent sums in flight (latency hiding only: each row's order is still the one above).
 
 use crate::format::Activation;
@@ -52,29 +51,9 @@ impl<'a> Dense<'a> {
     ///
     /// Slices shorter than the layer are computed only as far as they reach (never a panic);
     /// `Policy` always passes buffers of `MAX_WIDTH`, and parsing bounds every width by it.
-    #[inline]
-    pub fn forward(&self, x: &[f32], y: &mut [f32]) {
-        #[cfg(all(feature = "std", target_arch = "x86_64"))]
-        if std::is_x86_feature_detected!("avx2") {
-            // SAFETY: the CPU has just been found to support AVX2.
-            return unsafe { self.forward_avx2(x, y) };
-        }
-        self.forward_portable(x, y)
-    }
-
-    /// [`Self::forward`] compiled for AVX2: 8 lanes fill one `ymm` register instead of two `xmm`.
-    #[cfg(all(feature = "std", target_arch = "x86_64"))]
-    #[target_feature(enable = "avx2")]
-    unsafe fn forward_avx2(&self, x: &[f32], y: &mut [f32]) {
-        self.forward_portable(x, y)
-    }
-
-    /// The kernel, for whatever target features the caller is compiled with.
     #[inline(always)]
-    fn forward_portable(&self, x: &[f32], y: &mut [f32]) {
+    pub fn forward(&self, x: &[f32], y: &mut [f32]) {
         let x = x.get(..self.inputs).unwrap_or(&[]);
-        let (x_chunks, x_tail) = x.as_chunks::<LANES>();
-        let x_last = zero_padded(x_tail);
         let row = |o: usize| {
             let o = o.min(self.outputs.saturating_sub(1));
             self.weights
@@ -90,7 +69,7 @@ impl<'a> Dense<'a> {
             // A short last block repeats its last row; the repeats' sums are dropped.
             let first = block * ROW_BLOCK;
             let rows = [row(first), row(first + 1), row(first + 2), row(first + 3)];
-            let sums = dot4(rows, x_chunks, &x_last);
+            let sums = dot4(rows, x);
             for ((y, s), b) in y.iter_mut().zip(sums).zip(b) {
                 *y = self.activation.apply(s + f32_at(b));
             }
@@ -98,15 +77,30 @@ impl<'a> Dense<'a> {
     }
 }
 
-/// `Σ_i row[i]·x[i]` for four rows at once, each in the lane order of the module docs; the
-/// last, partial chunk of `x` comes zero-padded in `x_last`.
+/// `Σ_i row[i]·x[i]` for four rows at once, each in the lane order of the module docs.
 #[inline(always)]
-fn dot4(
-    rows: [&[LeF32]; ROW_BLOCK],
+fn dot4(rows: [&[LeF32]; ROW_BLOCK], x: &[f32]) -> [f32; ROW_BLOCK] {
+    let (x_chunks, x_tail) = x.as_chunks::<LANES>();
+    let rows = rows.map(|row| row.as_chunks::<LANES>());
+    let mut sums = full_chunks(rows.map(|(chunks, _)| chunks), x_chunks);
+    if !x_tail.is_empty() {
+        // The last `n mod 8` inputs go to lanes 0.. (kept apart so the loop above vectorises).
+        for (lanes, (_, tail)) in sums.iter_mut().zip(rows) {
+            for ((s, w), x) in lanes.iter_mut().zip(tail).zip(x_tail) {
+                *s += f32_at(w) * x;
+            }
+        }
+    }
+    sums.map(pairwise_sum)
+}
+
+/// The lane sums over the whole 8-input chunks of four rows.
+#[inline(always)]
+fn full_chunks(
+    rows: [&[[LeF32; LANES]]; ROW_BLOCK],
     x_chunks: &[[f32; LANES]],
-    x_last: &[f32; LANES],
-) -> [f32; ROW_BLOCK] {
-    let [(w0, t0), (w1, t1), (w2, t2), (w3, t3)] = rows.map(|row| row.as_chunks::<LANES>());
+) -> [[f32; LANES]; ROW_BLOCK] {
+    let [w0, w1, w2, w3] = rows;
     let mut sums = [[0.0f32; LANES]; ROW_BLOCK];
     let chunks = w0.iter().zip(w1).zip(w2.iter().zip(w3));
     for (xs, ((w0, w1), (w2, w3))) in x_chunks.iter().zip(chunks) {
@@ -116,23 +110,7 @@ fn dot4(
         mul_add(s2, w2, xs);
         mul_add(s3, w3, xs);
     }
-    let [s0, s1, s2, s3] = &mut sums;
-    mul_add(s0, &zero_padded(t0), x_last);
-    mul_add(s1, &zero_padded(t1), x_last);
-    mul_add(s2, &zero_padded(t2), x_last);
-    mul_add(s3, &zero_padded(t3), x_last);
-    sums.map(pairwise_sum)
-}
-
-/// A partial chunk padded with `+0.0` (whose products `+0·w` leave every lane sum unchanged: a
-/// lane sum starts at `+0.0` and so is never `-0.0`).
-#[inline(always)]
-fn zero_padded<T: Copy + Default>(tail: &[T]) -> [T; LANES] {
-    let mut chunk = [T::default(); LANES];
-    for (c, t) in chunk.iter_mut().zip(tail) {
-        *c = *t;
-    }
-    chunk
+    sums
 }
 
 /// `s[k] += w[k]·x[k]` for the 8 lanes (one SIMD multiply and add per register width).

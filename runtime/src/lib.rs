@@ -20,8 +20,6 @@
 
 #[cfg(feature = "alloc")]
 extern crate alloc;
-#[cfg(feature = "std")]
-extern crate std;
 
 pub mod dense;
 #[cfg(feature = "alloc")]

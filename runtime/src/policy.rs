@@ -119,7 +119,9 @@ impl<'a> Policy<'a> {
             });
         }
         let computed = CHECKSUM.checksum(body);
-        if stored != computed {
+        // Fuzzing builds (`cargo fuzz` sets `cfg(fuzzing)`) skip this one check so that mutated
+        // inputs reach the validation and `act()` behind it.
+        if stored != computed && !cfg!(fuzzing) {
             return Err(LoadError::ChecksumMismatch { stored, computed });
         }
 

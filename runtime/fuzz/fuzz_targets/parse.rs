@@ -1,5 +1,6 @@
 //! Any bytes: `Policy::parse` returns (never panics, never reads out of bounds); a file it
-//! accepts acts without panicking and re-encodes to exactly the same bytes.
+//! accepts acts without panicking, keeps actions in range, and re-encodes to the same bytes.
+//! (`cfg(fuzzing)` builds of the runtime skip the CRC check, so mutations reach everything.)
 #![no_main]
 
 use libfuzzer_sys::fuzz_target;
@@ -21,5 +22,7 @@ fuzz_target!(|bytes: &[u8]| {
         Err(error) => panic!("lengths match and observations are finite, yet {error}"),
     }
     let encoded = PolicyDef::from_policy(&policy).encode().expect("a parsed policy encodes");
-    assert_eq!(encoded, bytes, "parse -> encode is not the identity");
+    // Equal up to the checksum, which fuzzing builds do not verify.
+    let body = bytes.len() - 4;
+    assert_eq!(encoded[..body], bytes[..body], "parse -> encode is not the identity");
 });

@@ -1,5 +1,5 @@
 //! act() latency of the 15-256-256-3 Hopper actor, single sample, against candle's CPU forward
-//! of the same weights in the same run: `cargo bench -p policy-runtime`.
+//! of the same weights in the same run: `cargo bench -p policy-runtime --bench act`.
 
 #[path = "../tests/support/mod.rs"]
 mod support;

@@ -55,11 +55,16 @@ pub fn run(args: &BenchArgs) -> anyhow::Result<()> {
 
 fn updates_table(args: &BenchArgs) {
     let (obs_dim, action_dim) = (args.dims[0], args.dims[1]);
-    println!("SAC updates, Table 1 settings (2x256, batch 256), obs {obs_dim}, actions {action_dim}:");
+    println!(
+        "SAC updates, Table 1 settings (2x256, batch 256), obs {obs_dim}, actions {action_dim}:"
+    );
     println!("| threads | kernel | updates/s | MFLOP/update | update GFLOP/s | sgemm GFLOP/s (kernel) | update/sgemm | sgemm GFLOP/s (gemm crate) |");
     println!("|---|---|---|---|---|---|---|---|");
     for &threads in &args.threads {
-        let config = Config { threads, ..Config::default() };
+        let config = Config {
+            threads,
+            ..Config::default()
+        };
         let t = update_throughput(&config, obs_dim, action_dim, args.updates);
         println!(
             "| {threads} | {:?} | {:.1} | {:.0} | {:.1} | {:.1} | {:.2} | {:.1} |",
@@ -81,7 +86,9 @@ fn env_steps_per_s(env: &mut FmuEnvironment, steps: u64) -> anyhow::Result<f64> 
     env.reset(0)?;
     let start = Instant::now();
     for i in 0..steps {
-        let action: Vec<f32> = (0..action_dim).map(|_| rng.random_range(-1.0..=1.0)).collect();
+        let action: Vec<f32> = (0..action_dim)
+            .map(|_| rng.random_range(-1.0..=1.0))
+            .collect();
         env.start_step(&action)?;
         let outcome = env.finish_step()?;
         if outcome.terminated || outcome.truncated {
@@ -94,18 +101,33 @@ fn env_steps_per_s(env: &mut FmuEnvironment, steps: u64) -> anyhow::Result<f64> 
 fn fmu_table(args: &BenchArgs, fmu: &PathBuf) -> anyhow::Result<()> {
     let mut env = FmuEnvironment::load(fmu, None)?;
     let raw = env_steps_per_s(&mut env, args.steps)?;
-    let (obs_dim, action_dim) = (env.spec().observation_names.len(), env.spec().action_names.len());
+    let (obs_dim, action_dim) = (
+        env.spec().observation_names.len(),
+        env.spec().action_names.len(),
+    );
     println!();
     println!("Training on {} (obs {obs_dim}, actions {action_dim}), Table 1 settings, {} timed steps after {} warm-up steps:", fmu.display(), args.steps, args.warmup);
-    println!("| implementation | threads | training steps/s | FMU steps/s (random actions) | vs SB3 |");
+    println!(
+        "| implementation | threads | training steps/s | FMU steps/s (random actions) | vs SB3 |"
+    );
     println!("|---|---|---|---|---|");
     for &threads in &args.threads {
-        let sb3 = if args.no_sb3 { Err("skipped (--no-sb3)".to_string()) } else { sb3(args, fmu, threads) };
+        let sb3 = if args.no_sb3 {
+            Err("skipped (--no-sb3)".to_string())
+        } else {
+            sb3(args, fmu, threads)
+        };
         let ratio = |ours: f64| match &sb3 {
             Ok((train, _)) => format!("{:.2}x", ours / train),
             Err(_) => "-".into(),
         };
-        let config = Config { threads, warmup_steps: args.warmup, total_steps: args.warmup + args.steps, eval_interval: 0, ..Config::default() };
+        let config = Config {
+            threads,
+            warmup_steps: args.warmup,
+            total_steps: args.warmup + args.steps,
+            eval_interval: 0,
+            ..Config::default()
+        };
         let mut trainer = Trainer::new(config, obs_dim, action_dim);
         let mut timed = None;
         while !trainer.finished() {
@@ -118,12 +140,17 @@ fn fmu_table(args: &BenchArgs, fmu: &PathBuf) -> anyhow::Result<()> {
             }
         }
         let ours = args.steps as f64 / timed.context("no timed steps")?.elapsed().as_secs_f64();
-        println!("| sac (this crate) | {threads} | {ours:.1} | {raw:.0} | {} |", ratio(ours));
+        println!(
+            "| sac (this crate) | {threads} | {ours:.1} | {raw:.0} | {} |",
+            ratio(ours)
+        );
         match &sb3 {
             Ok((train, env_rate)) => {
                 println!("| Stable-Baselines3 (FMPy + gymnasium) | {threads} | {train:.1} | {env_rate:.0} | 1.00x |")
             }
-            Err(reason) => println!("| Stable-Baselines3 | {threads} | not measured: {reason} | - | - |"),
+            Err(reason) => {
+                println!("| Stable-Baselines3 | {threads} | not measured: {reason} | - | - |")
+            }
         }
     }
     Ok(())
@@ -134,7 +161,12 @@ fn sb3(args: &BenchArgs, fmu: &PathBuf, threads: usize) -> Result<(f64, f64), St
     let output = Command::new(&args.python)
         .arg(SB3_SCRIPT)
         .arg(fmu)
-        .args(["--steps", &args.steps.to_string(), "--warmup", &args.warmup.to_string()])
+        .args([
+            "--steps",
+            &args.steps.to_string(),
+            "--warmup",
+            &args.warmup.to_string(),
+        ])
         .args(["--threads", &threads.to_string()])
         .output()
         .map_err(|e| format!("{}: {e}", args.python))?;
@@ -144,7 +176,8 @@ fn sb3(args: &BenchArgs, fmu: &PathBuf, threads: usize) -> Result<(f64, f64), St
     }
     let stdout = String::from_utf8_lossy(&output.stdout);
     let line = stdout.lines().last().ok_or("no output")?;
-    let value: serde_json::Value = serde_json::from_str(line).map_err(|e| format!("{e}: {line}"))?;
+    let value: serde_json::Value =
+        serde_json::from_str(line).map_err(|e| format!("{e}: {line}"))?;
     let field = |k: &str| value[k].as_f64().ok_or_else(|| format!("no {k} in {line}"));
     Ok((field("train_steps_per_s")?, field("env_steps_per_s")?))
 }

@@ -22,7 +22,11 @@ impl CsvLog {
                 .collect::<Result<Vec<_>, _>>()
                 .with_context(context)?
                 .into_iter()
-                .filter(|r| r.get(0).and_then(|s| s.parse::<u64>().ok()).is_some_and(|s| s <= step))
+                .filter(|r| {
+                    r.get(0)
+                        .and_then(|s| s.parse::<u64>().ok())
+                        .is_some_and(|s| s <= step)
+                })
                 .collect();
             let mut writer = csv::Writer::from_path(path).with_context(context)?;
             writer.write_record(header).with_context(context)?;
@@ -32,38 +36,62 @@ impl CsvLog {
             writer.flush().with_context(context)?;
         }
         let new = !path.exists();
-        let file = OpenOptions::new().create(true).append(true).open(path).with_context(context)?;
-        let mut writer = csv::WriterBuilder::new().has_headers(false).from_writer(file);
+        let file = OpenOptions::new()
+            .create(true)
+            .append(true)
+            .open(path)
+            .with_context(context)?;
+        let mut writer = csv::WriterBuilder::new()
+            .has_headers(false)
+            .from_writer(file);
         if new {
             writer.write_record(header).with_context(context)?;
         }
-        Ok(CsvLog { writer, path: path.to_path_buf() })
+        Ok(CsvLog {
+            writer,
+            path: path.to_path_buf(),
+        })
     }
 
     /// Appends one row.
     pub fn row(&mut self, fields: &[String]) -> anyhow::Result<()> {
-        self.writer.write_record(fields).with_context(|| format!("log {}", self.path.display()))
+        self.writer
+            .write_record(fields)
+            .with_context(|| format!("log {}", self.path.display()))
     }
 
     /// Flushes to disk.
     pub fn flush(&mut self) -> anyhow::Result<()> {
-        self.writer.flush().with_context(|| format!("log {}", self.path.display()))
+        self.writer
+            .flush()
+            .with_context(|| format!("log {}", self.path.display()))
     }
 }
 
 /// Reads the numeric columns `columns` of a CSV log written by [`CsvLog`] (NaN where empty).
 pub fn read_columns(path: &Path, columns: &[&str]) -> anyhow::Result<Vec<Vec<f64>>> {
-    let mut reader = csv::Reader::from_path(path).with_context(|| format!("read {}", path.display()))?;
+    let mut reader =
+        csv::Reader::from_path(path).with_context(|| format!("read {}", path.display()))?;
     let headers = reader.headers()?.clone();
     let index: Vec<usize> = columns
         .iter()
-        .map(|c| headers.iter().position(|h| h == *c).with_context(|| format!("{}: no column {c}", path.display())))
+        .map(|c| {
+            headers
+                .iter()
+                .position(|h| h == *c)
+                .with_context(|| format!("{}: no column {c}", path.display()))
+        })
         .collect::<anyhow::Result<_>>()?;
     let mut out = vec![Vec::new(); columns.len()];
     for record in reader.records() {
         let record = record?;
         for (col, &i) in out.iter_mut().zip(&index) {
-            col.push(record.get(i).and_then(|s| s.parse().ok()).unwrap_or(f64::NAN));
+            col.push(
+                record
+                    .get(i)
+                    .and_then(|s| s.parse().ok())
+                    .unwrap_or(f64::NAN),
+            );
         }
     }
     Ok(out)

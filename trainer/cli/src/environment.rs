@@ -24,7 +24,9 @@ pub struct FmuEnvironment {
 impl FmuEnvironment {
     /// Loads the FMU (with `binding`, or the FMU's own / the default rules).
     pub fn load(fmu: &Path, binding: Option<&Binding>) -> Result<FmuEnvironment, EnvError> {
-        Ok(FmuEnvironment { env: VecEnv::new(fmu, binding, 1)? })
+        Ok(FmuEnvironment {
+            env: VecEnv::new(fmu, binding, 1)?,
+        })
     }
 
     /// Observation and action names, ranges, step size, time limit.

@@ -54,13 +54,21 @@ pub fn policy_def(trainer: &Trainer, env: &EnvironmentRecord, names: bool) -> Po
             let (w, b) = network.mlp.layer(&network.params, l);
             let inputs = sizes[l];
             // the head's first |A| rows are μ (the rest, log σ, is not exported)
-            let outputs = if l == last { actor.action_dim() } else { sizes[l + 1] };
+            let outputs = if l == last {
+                actor.action_dim()
+            } else {
+                sizes[l + 1]
+            };
             LayerDef {
                 inputs,
                 outputs,
                 weights: w[..outputs * inputs].to_vec(),
                 bias: b[..outputs].to_vec(),
-                activation: if l == last { Activation::Tanh } else { Activation::Relu },
+                activation: if l == last {
+                    Activation::Tanh
+                } else {
+                    Activation::Relu
+                },
             }
         })
         .collect();
@@ -69,7 +77,10 @@ pub fn policy_def(trainer: &Trainer, env: &EnvironmentRecord, names: bool) -> Po
         action_low: env.action_low.iter().map(|&v| v as f32).collect(),
         action_high: env.action_high.iter().map(|&v| v as f32).collect(),
         normalisation: None,
-        names: names.then(|| NamesDef { observations: env.observation_names.clone(), actions: env.action_names.clone() }),
+        names: names.then(|| NamesDef {
+            observations: env.observation_names.clone(),
+            actions: env.action_names.clone(),
+        }),
     }
 }
 
@@ -77,11 +88,16 @@ pub fn policy_def(trainer: &Trainer, env: &EnvironmentRecord, names: bool) -> Po
 pub fn run(args: &ExportArgs) -> anyhow::Result<()> {
     let trainer = Trainer::load(&crate::fit::checkpoint_path(&args.run_dir))?;
     let record_file = record_path(&args.run_dir);
-    let text = std::fs::read_to_string(&record_file).with_context(|| format!("read {}", record_file.display()))?;
-    let env: EnvironmentRecord = toml::from_str(&text).with_context(|| format!("parse {}", record_file.display()))?;
+    let text = std::fs::read_to_string(&record_file)
+        .with_context(|| format!("read {}", record_file.display()))?;
+    let env: EnvironmentRecord =
+        toml::from_str(&text).with_context(|| format!("parse {}", record_file.display()))?;
     let bytes = policy_def(&trainer, &env, !args.no_names).encode()?;
     let worst = check_against_trainer(&trainer, &env, &bytes)?;
-    let out = args.out.clone().unwrap_or_else(|| args.run_dir.join("policy.bin"));
+    let out = args
+        .out
+        .clone()
+        .unwrap_or_else(|| args.run_dir.join("policy.bin"));
     let tmp = out.with_extension("tmp");
     std::fs::write(&tmp, &bytes).with_context(|| format!("write {}", tmp.display()))?;
     std::fs::rename(&tmp, &out).with_context(|| format!("write {}", out.display()))?;
@@ -96,7 +112,11 @@ pub fn run(args: &ExportArgs) -> anyhow::Result<()> {
 
 /// Loads the file with the runtime and compares its actions with the trainer's forward pass on
 /// random observations; returns the largest difference (in FMU input units).
-fn check_against_trainer(trainer: &Trainer, env: &EnvironmentRecord, bytes: &[u8]) -> anyhow::Result<f32> {
+fn check_against_trainer(
+    trainer: &Trainer,
+    env: &EnvironmentRecord,
+    bytes: &[u8],
+) -> anyhow::Result<f32> {
     let policy = Policy::parse(bytes)?;
     let mut actor = trainer.agent().actor().clone();
     let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(0);

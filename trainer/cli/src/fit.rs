@@ -76,8 +76,10 @@ pub struct FitArgs {
 fn effective_config(args: &FitArgs) -> anyhow::Result<Config> {
     let mut table = match &args.config {
         Some(path) => {
-            let text = std::fs::read_to_string(path).with_context(|| format!("config {}", path.display()))?;
-            text.parse::<toml::Table>().with_context(|| format!("config {}", path.display()))?
+            let text = std::fs::read_to_string(path)
+                .with_context(|| format!("config {}", path.display()))?;
+            text.parse::<toml::Table>()
+                .with_context(|| format!("config {}", path.display()))?
         }
         None => toml::Table::new(),
     };
@@ -111,10 +113,12 @@ fn effective_config(args: &FitArgs) -> anyhow::Result<Config> {
         put("threads", toml::Value::Integer(v as i64));
     }
     for pair in &args.set {
-        let (key, value) = pair.split_once('=').with_context(|| format!("--set {pair:?}: expected KEY=VALUE"))?;
-        let doc: toml::Table = format!("v = {value}")
-            .parse()
-            .unwrap_or_else(|_| toml::Table::from_iter([("v".to_string(), toml::Value::String(value.to_string()))]));
+        let (key, value) = pair
+            .split_once('=')
+            .with_context(|| format!("--set {pair:?}: expected KEY=VALUE"))?;
+        let doc: toml::Table = format!("v = {value}").parse().unwrap_or_else(|_| {
+            toml::Table::from_iter([("v".to_string(), toml::Value::String(value.to_string()))])
+        });
         put(key.trim(), doc["v"].clone());
     }
     Ok(Config::from_toml(&toml::to_string(&table)?)?)
@@ -142,7 +146,10 @@ impl EvalSummary {
 
     /// The evals.csv row.
     fn row(&self, step: u64) -> Vec<String> {
-        [step as f64, self.mean, self.std, self.min, self.max].iter().map(|v| v.to_string()).collect()
+        [step as f64, self.mean, self.std, self.min, self.max]
+            .iter()
+            .map(|v| v.to_string())
+            .collect()
     }
 }
 
@@ -167,10 +174,28 @@ impl RunLogs {
             )?,
             losses: CsvLog::open(
                 &dir.join("losses.csv"),
-                &["step", "critic_loss", "actor_loss", "value_loss", "temperature_loss", "alpha", "entropy"],
+                &[
+                    "step",
+                    "critic_loss",
+                    "actor_loss",
+                    "value_loss",
+                    "temperature_loss",
+                    "alpha",
+                    "entropy",
+                ],
                 resume_step,
             )?,
-            evals: CsvLog::open(&dir.join("evals.csv"), &["step", "mean_return", "std_return", "min_return", "max_return"], resume_step)?,
+            evals: CsvLog::open(
+                &dir.join("evals.csv"),
+                &[
+                    "step",
+                    "mean_return",
+                    "std_return",
+                    "min_return",
+                    "max_return",
+                ],
+                resume_step,
+            )?,
         })
     }
 
@@ -190,7 +215,10 @@ impl RunLogs {
                 e.running_mean.to_string(),
             ])?;
         }
-        if let (Some(l), true) = (report.losses, report.step % log_interval.max(1) == 0) {
+        if let (Some(l), true) = (
+            report.losses,
+            report.step.is_multiple_of(log_interval.max(1)),
+        ) {
             self.losses.row(&[
                 report.step.to_string(),
                 l.critic.to_string(),
@@ -215,9 +243,17 @@ pub fn run(args: &FitArgs) -> anyhow::Result<()> {
     if !args.fmu.is_file() {
         bail!("FMU {} not found", args.fmu.display());
     }
-    let binding = args.binding.as_deref().map(Binding::from_toml_file).transpose()?;
+    let binding = args
+        .binding
+        .as_deref()
+        .map(Binding::from_toml_file)
+        .transpose()?;
     let mut env = FmuEnvironment::load(&args.fmu, binding.as_ref())?;
-    let stem = args.fmu.file_stem().map(|s| s.to_string_lossy().into_owned()).unwrap_or_else(|| "run".into());
+    let stem = args
+        .fmu
+        .file_stem()
+        .map(|s| s.to_string_lossy().into_owned())
+        .unwrap_or_else(|| "run".into());
 
     let (mut trainer, run_dir) = if args.resume {
         let run_dir = args.run_dir.clone().context("--resume needs --run-dir")?;
@@ -225,17 +261,33 @@ pub fn run(args: &FitArgs) -> anyhow::Result<()> {
         if let Some(total) = args.total_steps {
             trainer.config.total_steps = total;
         }
-        trainer.restore_environment(&mut env).map_err(|e| anyhow::anyhow!("resume: {e}"))?;
+        trainer
+            .restore_environment(&mut env)
+            .map_err(|e| anyhow::anyhow!("resume: {e}"))?;
         (trainer, run_dir)
     } else {
         let config = effective_config(args)?;
-        let run_dir = args.run_dir.clone().unwrap_or_else(|| PathBuf::from(format!("runs/{stem}-seed{}", config.seed)));
+        let run_dir = args
+            .run_dir
+            .clone()
+            .unwrap_or_else(|| PathBuf::from(format!("runs/{stem}-seed{}", config.seed)));
         if checkpoint_path(&run_dir).exists() {
-            bail!("{} already holds a run: pass --resume, or another --run-dir", run_dir.display());
+            bail!(
+                "{} already holds a run: pass --resume, or another --run-dir",
+                run_dir.display()
+            );
         }
-        std::fs::create_dir_all(&run_dir).with_context(|| format!("create {}", run_dir.display()))?;
+        std::fs::create_dir_all(&run_dir)
+            .with_context(|| format!("create {}", run_dir.display()))?;
         let spec = env.spec();
-        (Trainer::new(config, spec.observation_names.len(), spec.action_names.len()), run_dir)
+        (
+            Trainer::new(
+                config,
+                spec.observation_names.len(),
+                spec.action_names.len(),
+            ),
+            run_dir,
+        )
     };
     let config = trainer.config.clone();
     std::fs::write(run_dir.join("config.toml"), config.to_toml())?;
@@ -254,7 +306,8 @@ pub fn run(args: &FitArgs) -> anyhow::Result<()> {
 
     let interrupted = Arc::new(AtomicBool::new(false));
     let flag = interrupted.clone();
-    ctrlc::set_handler(move || flag.store(true, Ordering::SeqCst)).context("install the Ctrl-C handler")?;
+    ctrlc::set_handler(move || flag.store(true, Ordering::SeqCst))
+        .context("install the Ctrl-C handler")?;
 
     let progress = ProgressBar::new(config.total_steps).with_position(trainer.steps());
     progress.set_style(
@@ -272,7 +325,11 @@ pub fn run(args: &FitArgs) -> anyhow::Result<()> {
         if interrupted.load(Ordering::SeqCst) {
             save(&trainer, &mut logs)?;
             progress.abandon();
-            println!("interrupted at step {}: checkpoint written; continue with --resume --run-dir {}", trainer.steps(), run_dir.display());
+            println!(
+                "interrupted at step {}: checkpoint written; continue with --resume --run-dir {}",
+                trainer.steps(),
+                run_dir.display()
+            );
             return Ok(());
         }
         let report = match trainer.step(&mut env) {
@@ -281,7 +338,12 @@ pub fn run(args: &FitArgs) -> anyhow::Result<()> {
                 failures += 1;
                 consecutive_failures += 1;
                 trainer.abandon_episode();
-                progress.suspend(|| eprintln!("step {}: {reason}; episode dropped ({failures} failures)", trainer.steps()));
+                progress.suspend(|| {
+                    eprintln!(
+                        "step {}: {reason}; episode dropped ({failures} failures)",
+                        trainer.steps()
+                    )
+                });
                 if consecutive_failures >= args.max_failures {
                     save(&trainer, &mut logs)?;
                     bail!("{consecutive_failures} FMU step failures in a row; stopped with a checkpoint at step {}", trainer.steps());
@@ -296,13 +358,24 @@ pub fn run(args: &FitArgs) -> anyhow::Result<()> {
         logs.record(&report, args.log_interval)?;
         if report.episode.is_some() {
             consecutive_failures = 0;
-            progress.set_message(format!("mean30 {:.1}", trainer.running_mean().unwrap_or(f64::NAN)));
+            progress.set_message(format!(
+                "mean30 {:.1}",
+                trainer.running_mean().unwrap_or(f64::NAN)
+            ));
         }
         progress.set_position(report.step);
-        if config.eval_interval > 0 && report.step % config.eval_interval == 0 {
-            evaluate(&mut trainer, &mut eval_env, args, binding.as_ref(), &mut logs, &progress)?;
+        if config.eval_interval > 0 && report.step.is_multiple_of(config.eval_interval) {
+            evaluate(
+                &mut trainer,
+                &mut eval_env,
+                args,
+                binding.as_ref(),
+                &mut logs,
+                &progress,
+            )?;
         }
-        if config.checkpoint_interval > 0 && report.step % config.checkpoint_interval == 0 {
+        if config.checkpoint_interval > 0 && report.step.is_multiple_of(config.checkpoint_interval)
+        {
             save(&trainer, &mut logs)?;
             learning_curve(&run_dir, &run_dir.join("learning_curve.png"), &stem)?;
         }
@@ -338,11 +411,14 @@ fn evaluate(
         Ok(returns) => {
             let summary = EvalSummary::of(&returns);
             let (step, mean, std) = (trainer.steps(), summary.mean, summary.std);
-            progress.suspend(|| eprintln!("step {step}: evaluation mean return {mean:.2} (std {std:.2})"));
+            progress.suspend(|| {
+                eprintln!("step {step}: evaluation mean return {mean:.2} (std {std:.2})")
+            });
             logs.evals.row(&summary.row(step))
         }
         Err(StepError::Failed(reason)) => {
-            progress.suspend(|| eprintln!("step {}: evaluation skipped, {reason}", trainer.steps()));
+            progress
+                .suspend(|| eprintln!("step {}: evaluation skipped, {reason}", trainer.steps()));
             Ok(())
         }
         Err(e) => Err(e.into()),

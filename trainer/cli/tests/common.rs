@@ -18,7 +18,10 @@ pub fn pendulum_fmu() -> PathBuf {
 
 /// Runs the `trainer` binary with `args`, asserting success.
 pub fn trainer(args: &[&str]) -> Output {
-    let output = Command::new(env!("CARGO_BIN_EXE_trainer")).args(args).output().expect("run trainer");
+    let output = Command::new(env!("CARGO_BIN_EXE_trainer"))
+        .args(args)
+        .output()
+        .expect("run trainer");
     assert!(
         output.status.success(),
         "trainer {args:?} failed:\n{}\n{}",
@@ -36,7 +39,12 @@ pub fn scratch() -> tempfile::TempDir {
 /// `trainer fit` on the pendulum into `run_dir` with a short schedule plus `extra` flags.
 pub fn fit(run_dir: &Path, extra: &[&str]) -> Output {
     let fmu = pendulum_fmu();
-    let mut args = vec!["fit", fmu.to_str().unwrap(), "--run-dir", run_dir.to_str().unwrap()];
+    let mut args = vec![
+        "fit",
+        fmu.to_str().unwrap(),
+        "--run-dir",
+        run_dir.to_str().unwrap(),
+    ];
     args.extend_from_slice(extra);
     trainer(&args)
 }

@@ -13,7 +13,10 @@ fn runtime_mean_return(policy_file: &std::path::Path, episodes: u64) -> f64 {
     let bytes = std::fs::read(policy_file).unwrap();
     let policy = Policy::parse(&bytes).unwrap();
     let mut env = FmuEnv::load(&pendulum_fmu(), None).unwrap();
-    let (low, high) = (env.spec().action_low[0] as f32, env.spec().action_high[0] as f32);
+    let (low, high) = (
+        env.spec().action_low[0] as f32,
+        env.spec().action_high[0] as f32,
+    );
     let mut total = 0.0;
     for i in 0..episodes {
         let mut obs = env.reset(1_000_000_000 + i).unwrap();
@@ -21,7 +24,9 @@ fn runtime_mean_return(policy_file: &std::path::Path, episodes: u64) -> f64 {
             let mut torque = [0.0f32];
             policy.act(&obs, &mut torque).unwrap();
             // back to the environment's [-1, 1] action scale
-            let step = env.step(&[(torque[0] - low) / (high - low) * 2.0 - 1.0]).unwrap();
+            let step = env
+                .step(&[(torque[0] - low) / (high - low) * 2.0 - 1.0])
+                .unwrap();
             total += step.reward;
             obs = step.observation;
             if step.terminated || step.truncated {
@@ -36,17 +41,32 @@ fn runtime_mean_return(policy_file: &std::path::Path, episodes: u64) -> f64 {
 fn pendulum_reaches_minus_200_within_10k_steps() {
     let dir = scratch();
     let run = dir.path().join("pendulum");
-    let flags = ["--total-steps", "10000", "--warmup-steps", "1000", "--eval-interval", "10000", "--seed", "0"];
+    let flags = [
+        "--total-steps",
+        "10000",
+        "--warmup-steps",
+        "1000",
+        "--eval-interval",
+        "10000",
+        "--seed",
+        "0",
+    ];
     fit(&run, &flags);
     let evals = std::fs::read_to_string(run.join("evals.csv")).unwrap();
     let last = evals.lines().last().unwrap();
     let fields: Vec<&str> = last.split(',').collect();
     assert_eq!(fields[0], "10000", "no evaluation at step 10000: {evals}");
     let mean: f64 = fields[1].parse().unwrap();
-    assert!(mean >= -200.0, "mean evaluation return {mean} < -200 after 10k steps ({last})");
+    assert!(
+        mean >= -200.0,
+        "mean evaluation return {mean} < -200 after 10k steps ({last})"
+    );
     assert!(run.join("learning_curve.png").is_file());
 
     trainer(&["export", run.to_str().unwrap()]);
     let shipped = runtime_mean_return(&run.join("policy.bin"), 10);
-    assert!((shipped - mean).abs() < 1.0, "policy file scores {shipped}, the trainer's evaluation {mean}");
+    assert!(
+        (shipped - mean).abs() < 1.0,
+        "policy file scores {shipped}, the trainer's evaluation {mean}"
+    );
 }

@@ -6,7 +6,14 @@ use common::{checkpoint, fit, pendulum_fmu, scratch};
 use std::process::{Command, Stdio};
 use std::time::{Duration, Instant};
 
-const RUN: &[&str] = &["--warmup-steps", "300", "--eval-interval", "0", "--seed", "3"];
+const RUN: &[&str] = &[
+    "--warmup-steps",
+    "300",
+    "--eval-interval",
+    "0",
+    "--seed",
+    "3",
+];
 
 #[test]
 fn resume_mid_episode_is_bit_identical_to_an_uninterrupted_run() {
@@ -17,8 +24,19 @@ fn resume_mid_episode_is_bit_identical_to_an_uninterrupted_run() {
     fit(&split, &[RUN, &["--total-steps", "550"]].concat());
     let split_str = split.to_str().unwrap();
     let fmu = pendulum_fmu();
-    common::trainer(&["fit", fmu.to_str().unwrap(), "--run-dir", split_str, "--resume", "--total-steps", "900"]);
-    assert!(checkpoint(&whole) == checkpoint(&split), "resumed run differs from the uninterrupted one");
+    common::trainer(&[
+        "fit",
+        fmu.to_str().unwrap(),
+        "--run-dir",
+        split_str,
+        "--resume",
+        "--total-steps",
+        "900",
+    ]);
+    assert!(
+        checkpoint(&whole) == checkpoint(&split),
+        "resumed run differs from the uninterrupted one"
+    );
     for log in ["episodes.csv", "losses.csv"] {
         let read = |d: &std::path::Path| std::fs::read_to_string(d.join(log)).unwrap();
         assert_eq!(read(&whole), read(&split), "{log} differs");
@@ -31,8 +49,15 @@ fn ctrl_c_writes_a_checkpoint_that_resumes_bit_identically() {
     let (whole, interrupted) = (dir.path().join("whole"), dir.path().join("interrupted"));
     fit(&whole, &[RUN, &["--total-steps", "1500"]].concat());
     let fmu = pendulum_fmu();
-    let mut child = Command::new(env!("CARGO_BIN_EXE_trainer"))
-        .args(["fit", fmu.to_str().unwrap(), "--run-dir", interrupted.to_str().unwrap(), "--total-steps", "1500"])
+    let child = Command::new(env!("CARGO_BIN_EXE_trainer"))
+        .args([
+            "fit",
+            fmu.to_str().unwrap(),
+            "--run-dir",
+            interrupted.to_str().unwrap(),
+            "--total-steps",
+            "1500",
+        ])
         .args(RUN)
         .stdout(Stdio::piped())
         .spawn()
@@ -43,13 +68,31 @@ fn ctrl_c_writes_a_checkpoint_that_resumes_bit_identically() {
         std::thread::sleep(Duration::from_millis(50));
     }
     std::thread::sleep(Duration::from_millis(1500));
-    let status = Command::new("kill").args(["-INT", &child.id().to_string()]).status().expect("kill -INT");
+    let status = Command::new("kill")
+        .args(["-INT", &child.id().to_string()])
+        .status()
+        .expect("kill -INT");
     assert!(status.success());
     let output = child.wait_with_output().expect("trainer exits");
-    assert!(output.status.success(), "trainer did not exit cleanly on Ctrl-C");
+    assert!(
+        output.status.success(),
+        "trainer did not exit cleanly on Ctrl-C"
+    );
     let stdout = String::from_utf8_lossy(&output.stdout);
-    assert!(stdout.contains("interrupted at step"), "no interruption message: {stdout}");
-    let args = ["fit", fmu.to_str().unwrap(), "--run-dir", interrupted.to_str().unwrap(), "--resume"];
+    assert!(
+        stdout.contains("interrupted at step"),
+        "no interruption message: {stdout}"
+    );
+    let args = [
+        "fit",
+        fmu.to_str().unwrap(),
+        "--run-dir",
+        interrupted.to_str().unwrap(),
+        "--resume",
+    ];
     common::trainer(&args);
-    assert!(checkpoint(&whole) == checkpoint(&interrupted), "interrupted and resumed run differs");
+    assert!(
+        checkpoint(&whole) == checkpoint(&interrupted),
+        "interrupted and resumed run differs"
+    );
 }

@@ -109,7 +109,7 @@ impl Sac {
 
         // Targets: Q̄_k ← τ Q_k + (1 - τ) Q̄_k every `target_update_interval` updates
         self.updates += 1;
-        if self.updates % self.target_update_interval == 0 {
+        if self.updates.is_multiple_of(self.target_update_interval) {
             self.critics.update_targets(self.tau);
         }
         Losses {

@@ -127,7 +127,7 @@ impl Sac2018 {
 
         // Target value network: ψ̄ ← τ ψ + (1 - τ) ψ̄
         self.updates += 1;
-        if self.updates % self.target_update_interval == 0 {
+        if self.updates.is_multiple_of(self.target_update_interval) {
             polyak(&mut self.value_target, &self.value.params, self.tau);
         }
         Losses {

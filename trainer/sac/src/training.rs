@@ -154,8 +154,13 @@ impl Trainer {
     /// After loading a checkpoint taken mid-episode: resets `env` with that episode's seed and
     /// replays its actions, so that the run continues bit-identically (the environment must be
     /// deterministic, which is checked against the stored observation).
-    pub fn restore_environment<E: Environment>(&self, env: &mut E) -> Result<(), RestoreError<E::Error>> {
-        let Some(episode) = &self.episode else { return Ok(()) };
+    pub fn restore_environment<E: Environment>(
+        &self,
+        env: &mut E,
+    ) -> Result<(), RestoreError<E::Error>> {
+        let Some(episode) = &self.episode else {
+            return Ok(());
+        };
         let mut obs = env.reset(self.episode_seed()).map_err(RestoreError::Env)?;
         let action_dim = self.agent.actor().action_dim();
         for action in episode.actions.chunks_exact(action_dim) {
@@ -164,7 +169,9 @@ impl Trainer {
         }
         match obs == episode.obs {
             true => Ok(()),
-            false => Err(RestoreError::Diverged { steps: episode.length }),
+            false => Err(RestoreError::Diverged {
+                steps: episode.length,
+            }),
         }
     }
 

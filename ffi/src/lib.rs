@@ -87,6 +87,7 @@ pub unsafe extern "C" fn policy_load_file(path: *const c_char, out: *mut *mut Po
     })
 }
 
+/// Registers `bytes` as a new handle in `*out`, or returns the load error's code.
 fn load(bytes: Vec<u8>, out: &mut *mut PolicyHandle) -> u32 {
     match handle::register(bytes) {
         Ok(handle) => {
@@ -97,12 +98,14 @@ fn load(bytes: Vec<u8>, out: &mut *mut PolicyHandle) -> u32 {
     }
 }
 
+/// The path a C string names (its bytes, on Unix).
 #[cfg(unix)]
 fn path_of(path: &CStr) -> PathBuf {
     use std::os::unix::ffi::OsStrExt;
     PathBuf::from(std::ffi::OsStr::from_bytes(path.to_bytes()))
 }
 
+/// The path a C string names (as UTF-8, elsewhere).
 #[cfg(not(unix))]
 fn path_of(path: &CStr) -> PathBuf {
     PathBuf::from(path.to_string_lossy().into_owned())
@@ -130,7 +133,7 @@ pub unsafe extern "C" fn policy_observation_size(
     // SAFETY: the caller guarantees `size` is writable.
     guarded(|| {
         handle::with_live(handle, |h| unsafe {
-            write(size, h.policy().observation_size())
+            write_size(size, h.policy().observation_size())
         })
     })
 }
@@ -142,10 +145,15 @@ pub unsafe extern "C" fn policy_observation_size(
 #[no_mangle]
 pub unsafe extern "C" fn policy_action_size(handle: *const PolicyHandle, size: *mut usize) -> u32 {
     // SAFETY: the caller guarantees `size` is writable.
-    guarded(|| handle::with_live(handle, |h| unsafe { write(size, h.policy().action_size()) }))
+    guarded(|| {
+        handle::with_live(handle, |h| unsafe {
+            write_size(size, h.policy().action_size())
+        })
+    })
 }
 
-unsafe fn write(out: *mut usize, value: usize) -> u32 {
+/// `*out = value`, or `POLICY_ERR_NULL_ARGUMENT` if `out` is NULL.
+unsafe fn write_size(out: *mut usize, value: usize) -> u32 {
     if out.is_null() {
         return POLICY_ERR_NULL_ARGUMENT;
     }

@@ -1,5 +1,5 @@
 //! The policy file format, version 1: the one definition that both the reader ([`crate::Policy`])
-//! and the writer ([`crate::PolicyDef::encode`]) follow.
+//! and the writer (`PolicyDef::encode`, feature `alloc`) follow.
 //!
 //! Everything is little-endian; `f32` values are IEEE-754 binary32. Sections, in file order:
 //!

@@ -2,7 +2,7 @@
 //!
 //! `#![no_std]`; parsing borrows the file's bytes and allocates nothing, `act()` allocates
 //! nothing and cannot panic, and the arithmetic is bit-identical on every target (see [`dense`]).
-//! The `alloc` feature adds the encoder ([`PolicyDef`]) that `trainer export` uses.
+//! The `alloc` feature adds the encoder (`PolicyDef`) that `trainer export` uses.
 //!
 //! ```
 //! # let bytes = policy_runtime::PolicyDef {

@@ -101,6 +101,7 @@ def main():
     parser.add_argument("--warmup", type=int, default=1000, help="random steps before learning (untimed)")
     parser.add_argument("--seed", type=int, default=0)
     parser.add_argument("--threads", type=int, default=0, help="torch threads (0: torch's default)")
+    parser.add_argument("--curve", help="also write step,return,length of every training episode to this CSV")
     args = parser.parse_args()
 
     import torch
@@ -121,9 +122,24 @@ def main():
     env_steps_per_s = raw_steps / (time.perf_counter() - start)
 
     class Clock(BaseCallback):
+        """Starts the clock after warm-up; records finished episodes for --curve."""
+
+        def _on_training_start(self):
+            self.ret, self.len = 0.0, 0
+            self.curve = open(args.curve, "w") if args.curve else None
+            if self.curve:
+                self.curve.write("step,return,length\n")
+
         def _on_step(self):
             if self.num_timesteps == args.warmup:
                 self.start = time.perf_counter()
+            self.ret += float(self.locals["rewards"][0])
+            self.len += 1
+            if self.locals["dones"][0]:
+                if self.curve:
+                    self.curve.write(f"{self.num_timesteps},{self.ret},{self.len}\n")
+                    self.curve.flush()
+                self.ret, self.len = 0.0, 0
             return True
 
     clock = Clock()
@@ -132,6 +148,8 @@ def main():
                 policy_kwargs=dict(net_arch=[256, 256]), seed=args.seed, device="cpu", verbose=0)
     model.learn(total_timesteps=args.warmup + args.steps, callback=clock)
     train_steps_per_s = args.steps / (time.perf_counter() - clock.start)
+    if clock.curve:
+        clock.curve.close()
     print(json.dumps({"train_steps_per_s": train_steps_per_s, "env_steps_per_s": env_steps_per_s,
                       "torch_threads": torch.get_num_threads(), "sb3": __import__("stable_baselines3").__version__}))
     env.close()

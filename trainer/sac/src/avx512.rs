@@ -183,17 +183,19 @@ unsafe fn kernel(
 ) {
     let masks = [lane_mask(cols), lane_mask(cols.saturating_sub(16))];
     let mut acc = [[_mm512_setzero_ps(); 2]; MR];
-    let mut a_col = a.ptr;
+    // one pointer per row of A and one shared offset: base + index addressing, no per-row adds
+    let a_rows: [*const f32; MR] = std::array::from_fn(|i| a.ptr.add(i * a.row_stride));
+    let mut a_offset = 0;
     let mut b_row = b;
     for _ in 0..k {
         let b0 = _mm512_maskz_loadu_ps(masks[0], b_row);
         let b1 = _mm512_maskz_loadu_ps(masks[1], b_row.add(16));
-        for (i, row) in acc.iter_mut().enumerate() {
-            let ai = _mm512_set1_ps(*a_col.add(i * a.row_stride));
+        for (row, a_row) in acc.iter_mut().zip(&a_rows) {
+            let ai = _mm512_set1_ps(*a_row.add(a_offset));
             row[0] = _mm512_fmadd_ps(ai, b0, row[0]);
             row[1] = _mm512_fmadd_ps(ai, b1, row[1]);
         }
-        a_col = a_col.add(a.col_stride);
+        a_offset += a.col_stride;
         b_row = b_row.add(ldb);
     }
     for (i, row) in acc.iter().enumerate().take(rows) {

@@ -17,6 +17,8 @@
 //! # Ok::<(), Box<dyn std::error::Error>>(())
 //! ```
 #![no_std]
+// (`no-panic`'s link-time probe is the only unsafe code, and only in that verification build.)
+#![cfg_attr(not(feature = "no-panic"), forbid(unsafe_code))]
 
 #[cfg(feature = "alloc")]
 extern crate alloc;

@@ -39,6 +39,7 @@ pub struct Policy<'a> {
 impl<'a> Policy<'a> {
     /// Parses and validates a policy file: every size bounded, the CRC-32 verified, every
     /// parameter finite. Borrows `bytes`; allocates nothing.
+    #[cfg_attr(feature = "no-panic", no_panic::no_panic)]
     pub fn parse(bytes: &'a [u8]) -> Result<Policy<'a>, LoadError> {
         let mut reader = Reader::new(bytes);
         let found = reader.array::<4>()?;
@@ -180,6 +181,7 @@ impl<'a> Policy<'a> {
 
     /// The mean action for `observation`, written to `action` (lengths and finiteness checked first;
     /// after an error `action` holds unspecified values). Every action lies in its `[low, high]`.
+    #[cfg_attr(feature = "no-panic", no_panic::no_panic)]
     pub fn act(&self, observation: &[f32], action: &mut [f32]) -> Result<(), ActError> {
         let expected = self.observation_size();
         if observation.len() != expected {

@@ -1,5 +1,7 @@
 //! The same bits with `-C target-cpu=native` (AVX-512 and FMA available here) as with the
-//! baseline target: a small program using only this crate is built twice and run on the golden cases.
+//! baseline target: a small program using only this crate is built twice and run on the golden
+//! cases. Both builds enable the `no-panic` feature with fat LTO, so they link only if the
+//! optimiser proves that `Policy::parse` and `Policy::act` contain no panic path at all.
 
 use std::path::{Path, PathBuf};
 use std::process::{Command, Stdio};
@@ -14,11 +16,13 @@ fn build_probe(name: &str, rustflags: &str) -> PathBuf {
     let manifest = format!(
         "[package]\nname = \"bits-probe\"\nversion = \"0.0.0\"\nedition = \"2021\"\n\n\
          [[bin]]\nname = \"bits_probe\"\npath = {main:?}\n\n\
-         [dependencies]\npolicy-runtime = {{ path = {runtime:?} }}\n\n[workspace]\n",
+         [dependencies]\npolicy-runtime = {{ path = {runtime:?}, features = [\"no-panic\"] }}\n\n[workspace]\n",
         main = manifest_dir.join("tests/support/bits_probe.rs"),
         runtime = manifest_dir,
     );
     std::fs::write(root.join("Cargo.toml"), manifest).unwrap();
+    // The workspace's lock file pins the same dependency versions the tests use.
+    let _ = std::fs::copy(manifest_dir.join("../Cargo.lock"), root.join("Cargo.lock"));
     let target_dir = root.join(format!("target-{name}"));
     let status = Command::new(env!("CARGO"))
         .args([
@@ -32,6 +36,8 @@ fn build_probe(name: &str, rustflags: &str) -> PathBuf {
         .arg("--target-dir")
         .arg(&target_dir)
         .env("RUSTFLAGS", rustflags)
+        .env("CARGO_PROFILE_RELEASE_LTO", "fat")
+        .env("CARGO_PROFILE_RELEASE_CODEGEN_UNITS", "1")
         .env_remove("CARGO_ENCODED_RUSTFLAGS")
         .env_remove("CARGO_BUILD_RUSTFLAGS")
         .env_remove("CARGO_TARGET_DIR")
@@ -57,7 +63,7 @@ fn run_probe(binary: &Path) -> String {
 }
 
 #[test]
-fn native_and_baseline_builds_give_the_golden_bits() {
+fn native_and_baseline_builds_give_the_golden_bits_and_have_no_panic_path() {
     let golden = std::fs::read_to_string(support::data_dir().join("golden_actions.txt")).unwrap();
     let baseline = run_probe(&build_probe("baseline", ""));
     let native = run_probe(&build_probe("native", "-C target-cpu=native"));

@@ -64,8 +64,16 @@ impl Evaluation {
     pub fn of(episodes: Vec<Episode>) -> Evaluation {
         let n = episodes.len().max(1) as f64;
         let mean = episodes.iter().map(|e| e.ret).sum::<f64>() / n;
-        let var = episodes.iter().map(|e| (e.ret - mean) * (e.ret - mean)).sum::<f64>() / n;
-        Evaluation { episodes, mean, std: var.sqrt() }
+        let var = episodes
+            .iter()
+            .map(|e| (e.ret - mean) * (e.ret - mean))
+            .sum::<f64>()
+            / n;
+        Evaluation {
+            episodes,
+            mean,
+            std: var.sqrt(),
+        }
     }
 
     /// The table `trainer eval` prints.
@@ -74,7 +82,12 @@ impl Evaluation {
         for e in &self.episodes {
             out += &format!("{:>10}  {:>14.3}  {:>7}\n", e.seed, e.ret, e.length);
         }
-        out += &format!("mean {:.3}  std {:.3}  over {} episodes\n", self.mean, self.std, self.episodes.len());
+        out += &format!(
+            "mean {:.3}  std {:.3}  over {} episodes\n",
+            self.mean,
+            self.std,
+            self.episodes.len()
+        );
         out
     }
 }
@@ -119,11 +132,19 @@ impl<'a> Controller<'a> {
         let named = policy.observation_names().zip(policy.action_names());
         if let Some((policy_observations, policy_actions)) = named {
             for (kind, theirs, ours) in [
-                ("observation", policy_observations.collect::<Vec<_>>(), &spec.observation_names),
+                (
+                    "observation",
+                    policy_observations.collect::<Vec<_>>(),
+                    &spec.observation_names,
+                ),
                 ("action", policy_actions.collect(), &spec.action_names),
             ] {
                 if let Some(i) = (0..ours.len()).find(|&i| theirs[i] != ours[i]) {
-                    bail!("{kind} {i} of the policy is `{}`, of the FMU `{}`", theirs[i], ours[i]);
+                    bail!(
+                        "{kind} {i} of the policy is `{}`, of the FMU `{}`",
+                        theirs[i],
+                        ours[i]
+                    );
                 }
             }
         }
@@ -136,7 +157,12 @@ impl<'a> Controller<'a> {
                 );
             }
         }
-        Ok(Controller { policy, low: spec.action_low.clone(), high: spec.action_high.clone(), action: vec![0.0; actions] })
+        Ok(Controller {
+            policy,
+            low: spec.action_low.clone(),
+            high: spec.action_high.clone(),
+            action: vec![0.0; actions],
+        })
     }
 
     /// Observations the policy reads (the first ones of an env observation).
@@ -153,13 +179,17 @@ impl<'a> Controller<'a> {
     /// the FMU receives the runtime's u bit for bit.
     pub fn act(&mut self, observation: &[f32]) -> anyhow::Result<Vec<f32>> {
         self.policy.act(observation, &mut self.action)?;
-        let normalised = self.action.iter().zip(self.low.iter().zip(&self.high)).map(|(&u, (&low, &high))| {
-            if high > low {
-                (2.0 * (f64::from(u) - low) / (high - low) - 1.0) as f32
-            } else {
-                0.0
-            }
-        });
+        let normalised =
+            self.action
+                .iter()
+                .zip(self.low.iter().zip(&self.high))
+                .map(|(&u, (&low, &high))| {
+                    if high > low {
+                        (2.0 * (f64::from(u) - low) / (high - low) - 1.0) as f32
+                    } else {
+                        0.0
+                    }
+                });
         Ok(normalised.collect())
     }
 }
@@ -173,12 +203,16 @@ pub fn run_episode(
     max_steps: usize,
     mut on_observation: impl FnMut(&[f32], f64),
 ) -> anyhow::Result<Episode> {
-    let mut observation = env.reset(seed).with_context(|| format!("reset with seed {seed}"))?;
+    let mut observation = env
+        .reset(seed)
+        .with_context(|| format!("reset with seed {seed}"))?;
     on_observation(&observation, 0.0);
     let (mut ret, mut length) = (0.0, 0);
     while length < max_steps {
         let action = controller.act(&observation[..controller.observation_size()])?;
-        let step = env.step(&action).with_context(|| format!("seed {seed}, step {length}"))?;
+        let step = env
+            .step(&action)
+            .with_context(|| format!("seed {seed}, step {length}"))?;
         ret += step.reward;
         length += 1;
         observation = step.observation;
@@ -191,7 +225,13 @@ pub fn run_episode(
 }
 
 /// Evaluates the policy in `bytes` on `env` over the seeds `seed .. seed + episodes`.
-pub fn evaluate(env: &mut FmuEnv, bytes: &[u8], seed: u64, episodes: u64, max_steps: usize) -> anyhow::Result<Evaluation> {
+pub fn evaluate(
+    env: &mut FmuEnv,
+    bytes: &[u8],
+    seed: u64,
+    episodes: u64,
+    max_steps: usize,
+) -> anyhow::Result<Evaluation> {
     let mut controller = Controller::new(bytes, env.spec())?;
     let episodes = (seed..seed + episodes)
         .map(|s| run_episode(env, &mut controller, s, max_steps, |_, _| {}))
@@ -204,7 +244,13 @@ pub fn run(args: &EvalArgs) -> anyhow::Result<()> {
     let bytes = read_policy_file(&args.policy)?;
     let mut env = load_env(&args.fmu, args.binding.as_deref())?;
     let evaluation = evaluate(&mut env, &bytes, args.seed, args.episodes, args.max_steps)
-        .with_context(|| format!("evaluate {} on {}", args.policy.display(), args.fmu.display()))?;
+        .with_context(|| {
+            format!(
+                "evaluate {} on {}",
+                args.policy.display(),
+                args.fmu.display()
+            )
+        })?;
     if args.json {
         println!("{}", serde_json::to_string(&evaluation)?);
     } else {

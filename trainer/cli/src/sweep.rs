@@ -68,13 +68,25 @@ pub fn run(args: &SweepArgs) -> anyhow::Result<()> {
         .iter()
         .enumerate()
         .flat_map(|(i, p)| (0..args.seeds).map(move |seed| (i, p, seed)))
-        .map(|(point, p, seed)| Job { point, seed, dir: args.out.join(p.folder()).join(format!("seed{seed}")) })
+        .map(|(point, p, seed)| Job {
+            point,
+            seed,
+            dir: args.out.join(p.folder()).join(format!("seed{seed}")),
+        })
         .collect();
     std::fs::create_dir_all(&args.out).with_context(|| format!("create {}", args.out.display()))?;
     let exe = std::env::current_exe().context("find the trainer executable")?;
-    eprintln!("sweep: {} points x {} seeds = {} runs of {} steps, {} at a time", points.len(), args.seeds, jobs.len(), args.steps, args.parallel);
+    eprintln!(
+        "sweep: {} points x {} seeds = {} runs of {} steps, {} at a time",
+        points.len(),
+        args.seeds,
+        jobs.len(),
+        args.steps,
+        args.parallel
+    );
 
-    let outcomes: Vec<Mutex<Option<Result<(), String>>>> = jobs.iter().map(|_| Mutex::new(None)).collect();
+    let outcomes: Vec<Mutex<Option<Result<(), String>>>> =
+        jobs.iter().map(|_| Mutex::new(None)).collect();
     let (next, done) = (AtomicUsize::new(0), AtomicUsize::new(0));
     std::thread::scope(|scope| {
         for _ in 0..args.parallel.min(jobs.len()) {
@@ -88,7 +100,12 @@ pub fn run(args: &SweepArgs) -> anyhow::Result<()> {
                         Ok(()) => format!("done in {:.1} s", start.elapsed().as_secs_f64()),
                         Err(why) => format!("FAILED: {why}"),
                     };
-                    eprintln!("[{finished}/{}] {} seed {}: {status}", jobs.len(), points[job.point].label(), job.seed);
+                    eprintln!(
+                        "[{finished}/{}] {} seed {}: {status}",
+                        jobs.len(),
+                        points[job.point].label(),
+                        job.seed
+                    );
                     *outcomes[index].lock().expect("no poisoned outcome") = Some(outcome);
                     index = next.fetch_add(1, Ordering::SeqCst);
                 }
@@ -96,25 +113,48 @@ pub fn run(args: &SweepArgs) -> anyhow::Result<()> {
         }
     });
 
-    let mut runs: Vec<PointRuns> =
-        points.iter().map(|p| PointRuns { label: p.label(), curves: vec![], failures: vec![] }).collect();
+    let mut runs: Vec<PointRuns> = points
+        .iter()
+        .map(|p| PointRuns {
+            label: p.label(),
+            curves: vec![],
+            failures: vec![],
+        })
+        .collect();
     for (job, outcome) in jobs.iter().zip(outcomes) {
-        let outcome = outcome.into_inner().expect("no poisoned outcome").unwrap_or_else(|| Err("not run".into()));
+        let outcome = outcome
+            .into_inner()
+            .expect("no poisoned outcome")
+            .unwrap_or_else(|| Err("not run".into()));
         let curve = outcome.and_then(|()| RunCurve::read(&job.dir).map_err(|e| format!("{e:#}")));
         match curve {
             Ok(curve) => runs[job.point].curves.push((job.seed, curve)),
             Err(why) => runs[job.point].failures.push((job.seed, why)),
         }
     }
-    let fmu_name = args.fmu.file_name().map(|n| n.to_string_lossy().into_owned()).unwrap_or_default();
-    let title = format!("Sweep on {fmu_name}: {} steps, seeds 0..{}", args.steps, args.seeds);
+    let fmu_name = args
+        .fmu
+        .file_name()
+        .map(|n| n.to_string_lossy().into_owned())
+        .unwrap_or_default();
+    let title = format!(
+        "Sweep on {fmu_name}: {} steps, seeds 0..{}",
+        args.steps, args.seeds
+    );
     let table = summary::table(&title, &runs);
     std::fs::write(args.out.join("table.md"), &table).context("write table.md")?;
     curves::draw(&args.out.join("curves.png"), &title, &runs)?;
     print!("{table}");
-    println!("\nwrote {} and {}", args.out.join("table.md").display(), args.out.join("curves.png").display());
+    println!(
+        "\nwrote {} and {}",
+        args.out.join("table.md").display(),
+        args.out.join("curves.png").display()
+    );
     if runs.iter().all(|p| p.curves.is_empty()) {
-        bail!("every run failed (see the fit.log files under {})", args.out.display());
+        bail!(
+            "every run failed (see the fit.log files under {})",
+            args.out.display()
+        );
     }
     Ok(())
 }
@@ -123,15 +163,28 @@ pub fn run(args: &SweepArgs) -> anyhow::Result<()> {
 fn run_child(exe: &Path, args: &SweepArgs, point: &Point, job: &Job) -> Result<(), String> {
     std::fs::create_dir_all(&job.dir).map_err(|e| format!("create {}: {e}", job.dir.display()))?;
     let log_path = job.dir.join("fit.log");
-    let log = std::fs::File::create(&log_path).map_err(|e| format!("create {}: {e}", log_path.display()))?;
-    let log_err = log.try_clone().map_err(|e| format!("{}: {e}", log_path.display()))?;
+    let log = std::fs::File::create(&log_path)
+        .map_err(|e| format!("create {}: {e}", log_path.display()))?;
+    let log_err = log
+        .try_clone()
+        .map_err(|e| format!("{}: {e}", log_path.display()))?;
     let mut command = Command::new(exe);
-    command.arg("fit").arg(&args.fmu).arg("--run-dir").arg(&job.dir).arg("--total-steps").arg(args.steps.to_string());
+    command
+        .arg("fit")
+        .arg(&args.fmu)
+        .arg("--run-dir")
+        .arg(&job.dir)
+        .arg("--total-steps")
+        .arg(args.steps.to_string());
     if crate::fit::checkpoint_path(&job.dir).exists() {
         command.arg("--resume");
     } else {
         command.arg("--seed").arg(job.seed.to_string());
-        let settings = args.set.iter().cloned().chain(point.settings.iter().map(|(k, v)| format!("{k}={v}")));
+        let settings = args
+            .set
+            .iter()
+            .cloned()
+            .chain(point.settings.iter().map(|(k, v)| format!("{k}={v}")));
         for setting in settings {
             command.arg("--set").arg(setting);
         }
@@ -148,6 +201,9 @@ fn run_child(exe: &Path, args: &SweepArgs, point: &Point, job: &Job) -> Result<(
     if status.success() {
         Ok(())
     } else {
-        Err(format!("trainer fit exited with {status}; see {}", log_path.display()))
+        Err(format!(
+            "trainer fit exited with {status}; see {}",
+            log_path.display()
+        ))
     }
 }

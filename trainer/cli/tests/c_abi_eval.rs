@@ -41,7 +41,10 @@ impl CPolicy {
         let path = std::ffi::CString::new(path.to_str().unwrap()).unwrap();
         let mut handle = std::ptr::null_mut();
         // SAFETY: a NUL-terminated path and a writable handle pointer, as the header asks.
-        assert_eq!(unsafe { policy_load_file(path.as_ptr(), &mut handle) }, POLICY_OK);
+        assert_eq!(
+            unsafe { policy_load_file(path.as_ptr(), &mut handle) },
+            POLICY_OK
+        );
         CPolicy(handle)
     }
 
@@ -49,7 +52,10 @@ impl CPolicy {
         let (mut observations, mut actions) = (0, 0);
         // SAFETY: a live handle and writable sizes.
         unsafe {
-            assert_eq!(policy_observation_size(self.0, &mut observations), POLICY_OK);
+            assert_eq!(
+                policy_observation_size(self.0, &mut observations),
+                POLICY_OK
+            );
             assert_eq!(policy_action_size(self.0, &mut actions), POLICY_OK);
         }
         (observations, actions)
@@ -57,8 +63,15 @@ impl CPolicy {
 
     fn act(&self, observation: &[f32], action: &mut [f32]) {
         // SAFETY: both buffers are as long as the lengths passed.
-        let status =
-            unsafe { policy_act(self.0, observation.as_ptr(), observation.len(), action.as_mut_ptr(), action.len()) };
+        let status = unsafe {
+            policy_act(
+                self.0,
+                observation.as_ptr(),
+                observation.len(),
+                action.as_mut_ptr(),
+                action.len(),
+            )
+        };
         assert_eq!(status, POLICY_OK);
     }
 }
@@ -76,7 +89,10 @@ fn c_episode(policy: &CPolicy, fmu_path: &Path, seed: u64, max_steps: usize) -> 
     let mut env = fmu_env::FmuEnv::load(fmu_path, None).expect("load the FMU");
     let spec = env.spec().clone();
     let (observations, actions) = policy.sizes();
-    assert_eq!((observations, actions), (spec.observation_names.len(), spec.action_names.len()));
+    assert_eq!(
+        (observations, actions),
+        (spec.observation_names.len(), spec.action_names.len())
+    );
     let mut observation = env.reset(seed).unwrap();
     let (mut action, mut ret, mut length) = (vec![0.0f32; actions], 0.0f64, 0);
     while length < max_steps {
@@ -84,7 +100,11 @@ fn c_episode(policy: &CPolicy, fmu_path: &Path, seed: u64, max_steps: usize) -> 
         let normalised: Vec<f32> = action
             .iter()
             .enumerate()
-            .map(|(i, &u)| (2.0 * (f64::from(u) - spec.action_low[i]) / (spec.action_high[i] - spec.action_low[i]) - 1.0) as f32)
+            .map(|(i, &u)| {
+                (2.0 * (f64::from(u) - spec.action_low[i])
+                    / (spec.action_high[i] - spec.action_low[i])
+                    - 1.0) as f32
+            })
             .collect();
         let step = env.step(&normalised).unwrap();
         ret += step.reward;
@@ -99,9 +119,23 @@ fn c_episode(policy: &CPolicy, fmu_path: &Path, seed: u64, max_steps: usize) -> 
 
 /// `trainer eval --json` episodes as (return as JSON text, length).
 fn rust_episodes(policy: &Path, fmu_path: &Path, seed: u64, episodes: u64) -> Vec<(String, u64)> {
-    let args = ["eval", policy.to_str().unwrap(), fmu_path.to_str().unwrap(), "--json", "--seed", &seed.to_string(), "--episodes", &episodes.to_string()];
+    let args = [
+        "eval",
+        policy.to_str().unwrap(),
+        fmu_path.to_str().unwrap(),
+        "--json",
+        "--seed",
+        &seed.to_string(),
+        "--episodes",
+        &episodes.to_string(),
+    ];
     let value: serde_json::Value = serde_json::from_slice(&trainer(&args).stdout).unwrap();
-    value["episodes"].as_array().unwrap().iter().map(|e| (e["return"].to_string(), e["length"].as_u64().unwrap())).collect()
+    value["episodes"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|e| (e["return"].to_string(), e["length"].as_u64().unwrap()))
+        .collect()
 }
 
 #[test]
@@ -109,13 +143,22 @@ fn c_abi_episodes_match_trainer_eval_bit_for_bit() {
     let dir = scratch();
     for (name, shape, seed) in [("hopper.fmu", &HOPPER, 3), ("pendulum.fmu", &PENDULUM, 4)] {
         let fmu_path = fmu(name);
-        let policy_path = write(dir.path(), &format!("{name}.policy"), &policy_bytes(shape, seed));
+        let policy_path = write(
+            dir.path(),
+            &format!("{name}.policy"),
+            &policy_bytes(shape, seed),
+        );
         let policy = CPolicy::load(&policy_path);
         let expected = rust_episodes(&policy_path, &fmu_path, seed, 2);
         for (i, (ret, length)) in expected.iter().enumerate() {
             let (c_ret, c_length) = c_episode(&policy, &fmu_path, seed + i as u64, 1000);
             // the JSON text of an f64 is its shortest round-trip form: equal text, equal bits
-            assert_eq!((serde_json::Value::from(c_ret).to_string(), c_length as u64), (ret.clone(), *length), "{name} seed {}", seed + i as u64);
+            assert_eq!(
+                (serde_json::Value::from(c_ret).to_string(), c_length as u64),
+                (ret.clone(), *length),
+                "{name} seed {}",
+                seed + i as u64
+            );
         }
     }
 }

@@ -11,14 +11,23 @@ use std::process::Command;
 /// `trainer eval --json` of `policy` on `fmu_name`: the stdout text.
 fn eval_json(policy: &std::path::Path, fmu_name: &str, extra: &[&str]) -> String {
     let fmu = fmu(fmu_name);
-    let mut args = vec!["eval", policy.to_str().unwrap(), fmu.to_str().unwrap(), "--json"];
+    let mut args = vec![
+        "eval",
+        policy.to_str().unwrap(),
+        fmu.to_str().unwrap(),
+        "--json",
+    ];
     args.extend_from_slice(extra);
     String::from_utf8(trainer(&args).stdout).expect("UTF-8 output")
 }
 
 /// Checks the JSON shape and the statistics; returns the episodes' (seed, return, length).
 fn check_shape(text: &str, first_seed: u64, episodes: usize) -> Vec<(u64, f64, u64)> {
-    assert_eq!(text.lines().count(), 1, "--json prints exactly one line: {text}");
+    assert_eq!(
+        text.lines().count(),
+        1,
+        "--json prints exactly one line: {text}"
+    );
     let value: serde_json::Value = serde_json::from_str(text).expect("one JSON object");
     let object = value.as_object().expect("a JSON object");
     let mut keys: Vec<&str> = object.keys().map(String::as_str).collect();
@@ -30,17 +39,31 @@ fn check_shape(text: &str, first_seed: u64, episodes: usize) -> Vec<(u64, f64, u
         .iter()
         .map(|e| {
             assert_eq!(e.as_object().unwrap().len(), 3, "{e}");
-            (e["seed"].as_u64().unwrap(), e["return"].as_f64().unwrap(), e["length"].as_u64().unwrap())
+            (
+                e["seed"].as_u64().unwrap(),
+                e["return"].as_f64().unwrap(),
+                e["length"].as_u64().unwrap(),
+            )
         })
         .collect();
     assert_eq!(rows.len(), episodes);
     let seeds: Vec<u64> = rows.iter().map(|r| r.0).collect();
-    assert_eq!(seeds, (first_seed..first_seed + episodes as u64).collect::<Vec<_>>(), "episode i uses seed S + i");
+    assert_eq!(
+        seeds,
+        (first_seed..first_seed + episodes as u64).collect::<Vec<_>>(),
+        "episode i uses seed S + i"
+    );
     let n = rows.len() as f64;
     let mean = rows.iter().map(|r| r.1).sum::<f64>() / n;
     let std = (rows.iter().map(|r| (r.1 - mean).powi(2)).sum::<f64>() / n).sqrt();
-    assert!((value["mean"].as_f64().unwrap() - mean).abs() <= 1e-9 * mean.abs().max(1.0), "{text}");
-    assert!((value["std"].as_f64().unwrap() - std).abs() <= 1e-9 * std.max(1.0), "{text}");
+    assert!(
+        (value["mean"].as_f64().unwrap() - mean).abs() <= 1e-9 * mean.abs().max(1.0),
+        "{text}"
+    );
+    assert!(
+        (value["std"].as_f64().unwrap() - std).abs() <= 1e-9 * std.max(1.0),
+        "{text}"
+    );
     rows
 }
 
@@ -52,16 +75,45 @@ fn pendulum_eval_is_bit_reproducible_and_prints_one_json_object() {
     let second = eval_json(&policy, "pendulum.fmu", &["--episodes", "3", "--seed", "5"]);
     assert_eq!(first, second, "two evaluations gave different bits");
     let rows = check_shape(&first, 5, 3);
-    assert!(rows.iter().all(|r| r.2 == 200), "Pendulum episodes are 200 steps: {first}");
-    assert!(rows[0].1 != rows[1].1 && rows[1].1 != rows[2].1, "seeds change the initial state: {first}");
-    let short = eval_json(&policy, "pendulum.fmu", &["--episodes", "1", "--seed", "5", "--max-steps", "50"]);
-    assert_eq!(check_shape(&short, 5, 1)[0].2, 50, "--max-steps cuts the episode");
+    assert!(
+        rows.iter().all(|r| r.2 == 200),
+        "Pendulum episodes are 200 steps: {first}"
+    );
+    assert!(
+        rows[0].1 != rows[1].1 && rows[1].1 != rows[2].1,
+        "seeds change the initial state: {first}"
+    );
+    let short = eval_json(
+        &policy,
+        "pendulum.fmu",
+        &["--episodes", "1", "--seed", "5", "--max-steps", "50"],
+    );
+    assert_eq!(
+        check_shape(&short, 5, 1)[0].2,
+        50,
+        "--max-steps cuts the episode"
+    );
 
     let fmu = fmu("pendulum.fmu");
-    let table = trainer(&["eval", policy.to_str().unwrap(), fmu.to_str().unwrap(), "--episodes", "3", "--seed", "5"]);
+    let table = trainer(&[
+        "eval",
+        policy.to_str().unwrap(),
+        fmu.to_str().unwrap(),
+        "--episodes",
+        "3",
+        "--seed",
+        "5",
+    ]);
     let table = String::from_utf8(table.stdout).unwrap();
-    assert!(table.contains("seed") && table.contains("mean") && table.contains("std"), "{table}");
-    assert_eq!(table.lines().count(), 5, "header, 3 episodes, statistics: {table}");
+    assert!(
+        table.contains("seed") && table.contains("mean") && table.contains("std"),
+        "{table}"
+    );
+    assert_eq!(
+        table.lines().count(),
+        5,
+        "header, 3 episodes, statistics: {table}"
+    );
 }
 
 #[test]
@@ -69,16 +121,27 @@ fn hopper_eval_is_bit_reproducible() {
     let dir = scratch();
     let policy = write(dir.path(), "hopper.policy", &policy_bytes(&HOPPER, 2));
     let first = eval_json(&policy, "hopper.fmu", &["--episodes", "3"]);
-    assert_eq!(first, eval_json(&policy, "hopper.fmu", &["--episodes", "3"]), "two evaluations gave different bits");
+    assert_eq!(
+        first,
+        eval_json(&policy, "hopper.fmu", &["--episodes", "3"]),
+        "two evaluations gave different bits"
+    );
     let rows = check_shape(&first, 0, 3);
     assert!(rows.iter().all(|r| (1..=1000).contains(&r.2)), "{first}");
 }
 
 /// Runs `trainer` expecting failure; returns stderr.
 fn failure(args: &[&str]) -> String {
-    let output = Command::new(env!("CARGO_BIN_EXE_trainer")).args(args).output().expect("run trainer");
+    let output = Command::new(env!("CARGO_BIN_EXE_trainer"))
+        .args(args)
+        .output()
+        .expect("run trainer");
     assert!(!output.status.success(), "trainer {args:?} should fail");
-    assert!(output.stdout.is_empty(), "nothing on stdout when failing: {}", String::from_utf8_lossy(&output.stdout));
+    assert!(
+        output.stdout.is_empty(),
+        "nothing on stdout when failing: {}",
+        String::from_utf8_lossy(&output.stdout)
+    );
     String::from_utf8(output.stderr).unwrap()
 }
 
@@ -87,27 +150,62 @@ fn eval_names_what_does_not_fit() {
     let dir = scratch();
     let (pendulum, hopper) = (fmu("pendulum.fmu"), fmu("hopper.fmu"));
     let hopper_policy = write(dir.path(), "hopper.policy", &policy_bytes(&HOPPER, 2));
-    let error = failure(&["eval", hopper_policy.to_str().unwrap(), pendulum.to_str().unwrap(), "--json"]);
-    assert!(error.contains("takes 15 observations and gives 3 actions"), "{error}");
-    assert!(error.contains("3 observations (cos_theta, sin_theta, angular_velocity) and 1 actions (torque)"), "{error}");
+    let error = failure(&[
+        "eval",
+        hopper_policy.to_str().unwrap(),
+        pendulum.to_str().unwrap(),
+        "--json",
+    ]);
+    assert!(
+        error.contains("takes 15 observations and gives 3 actions"),
+        "{error}"
+    );
+    assert!(
+        error.contains(
+            "3 observations (cos_theta, sin_theta, angular_velocity) and 1 actions (torque)"
+        ),
+        "{error}"
+    );
 
-    let wrong_range = fixtures::Shape { low: -1.0, high: 1.0, ..PENDULUM };
+    let wrong_range = fixtures::Shape {
+        low: -1.0,
+        high: 1.0,
+        ..PENDULUM
+    };
     let policy = write(dir.path(), "range.policy", &policy_bytes(&wrong_range, 1));
     let error = failure(&["eval", policy.to_str().unwrap(), pendulum.to_str().unwrap()]);
-    assert!(error.contains("action 0 (`torque`): the policy scales to [-1, 1], the FMU's range is [-2, 2]"), "{error}");
+    assert!(
+        error.contains(
+            "action 0 (`torque`): the policy scales to [-1, 1], the FMU's range is [-2, 2]"
+        ),
+        "{error}"
+    );
 
-    let renamed = fixtures::Shape { observations: &["cos_theta", "sin_theta", "omega"], ..PENDULUM };
+    let renamed = fixtures::Shape {
+        observations: &["cos_theta", "sin_theta", "omega"],
+        ..PENDULUM
+    };
     let policy = write(dir.path(), "names.policy", &policy_bytes(&renamed, 1));
     let error = failure(&["eval", policy.to_str().unwrap(), pendulum.to_str().unwrap()]);
-    assert!(error.contains("observation 2 of the policy is `omega`, of the FMU `angular_velocity`"), "{error}");
+    assert!(
+        error.contains("observation 2 of the policy is `omega`, of the FMU `angular_velocity`"),
+        "{error}"
+    );
 
     let mut corrupt = policy_bytes(&PENDULUM, 1);
     corrupt[40] ^= 1; // the lowest bit of the first weight: still a number, but the CRC-32 no longer matches
     let policy = write(dir.path(), "corrupt.policy", &corrupt);
     let error = failure(&["eval", policy.to_str().unwrap(), pendulum.to_str().unwrap()]);
-    assert!(error.contains("not a valid policy file") && error.contains("checksum mismatch"), "{error}");
+    assert!(
+        error.contains("not a valid policy file") && error.contains("checksum mismatch"),
+        "{error}"
+    );
 
-    let error = failure(&["eval", dir.path().join("absent.policy").to_str().unwrap(), hopper.to_str().unwrap()]);
+    let error = failure(&[
+        "eval",
+        dir.path().join("absent.policy").to_str().unwrap(),
+        hopper.to_str().unwrap(),
+    ]);
     assert!(error.contains("absent.policy"), "{error}");
 }
 
@@ -116,10 +214,20 @@ fn render_writes_an_animated_gif_of_the_hopper() {
     let dir = scratch();
     let policy = write(dir.path(), "hopper.policy", &policy_bytes(&HOPPER, 2));
     let (hopper, gif_path) = (fmu("hopper.fmu"), dir.path().join("episode.gif"));
-    let args = ["render", policy.to_str().unwrap(), hopper.to_str().unwrap(), "--seed", "1", "--out", gif_path.to_str().unwrap()];
+    let args = [
+        "render",
+        policy.to_str().unwrap(),
+        hopper.to_str().unwrap(),
+        "--seed",
+        "1",
+        "--out",
+        gif_path.to_str().unwrap(),
+    ];
     let printed = String::from_utf8(trainer(&args).stdout).unwrap();
 
-    let mut decoder = gif::DecodeOptions::new().read_info(std::fs::File::open(&gif_path).unwrap()).expect("a GIF");
+    let mut decoder = gif::DecodeOptions::new()
+        .read_info(std::fs::File::open(&gif_path).unwrap())
+        .expect("a GIF");
     assert_eq!((decoder.width(), decoder.height()), (480, 270));
     let mut frames = 0;
     let mut first_and_last = Vec::new();
@@ -128,18 +236,31 @@ fn render_writes_an_animated_gif_of_the_hopper() {
         first_and_last.truncate(1);
         first_and_last.push(frame.buffer.to_vec());
     }
-    assert!(frames > 1, "an animation has more than one frame, found {frames}");
+    assert!(
+        frames > 1,
+        "an animation has more than one frame, found {frames}"
+    );
     assert!(printed.contains(&format!("{frames} frames")), "{printed}");
     assert_ne!(first_and_last[0], first_and_last[1], "the hopper moved");
 
     // the episode drawn is the one `trainer eval` scores
     let evaluation = eval_json(&policy, "hopper.fmu", &["--episodes", "1", "--seed", "1"]);
     let length = check_shape(&evaluation, 1, 1)[0].2 as usize;
-    assert_eq!(frames, length / 2 + 1, "one frame every 2 steps of the {length} steps, and the initial state");
+    assert_eq!(
+        frames,
+        length / 2 + 1,
+        "one frame every 2 steps of the {length} steps, and the initial state"
+    );
 
     let pendulum = fmu("pendulum.fmu");
     let pendulum_policy = write(dir.path(), "pendulum.policy", &policy_bytes(&PENDULUM, 1));
-    let error = failure(&["render", pendulum_policy.to_str().unwrap(), pendulum.to_str().unwrap(), "--out", gif_path.to_str().unwrap()]);
+    let error = failure(&[
+        "render",
+        pendulum_policy.to_str().unwrap(),
+        pendulum.to_str().unwrap(),
+        "--out",
+        gif_path.to_str().unwrap(),
+    ]);
     assert!(error.contains("has no output `torso.x`"), "{error}");
 }
 
@@ -149,27 +270,67 @@ fn sweep_runs_the_grid_in_parallel_and_reports_failed_runs() {
     let (pendulum, out) = (fmu("pendulum.fmu"), dir.path().join("sweep"));
     // 2 gammas x 2 taus x 1 seed; tau = 7 is outside [0, 1], so those two runs fail
     let args = [
-        "sweep", "--fmu", pendulum.to_str().unwrap(), "--grid", "gamma=0.9,0.99", "--grid", "tau=0.01,7", "--seeds", "1",
-        "--steps", "400", "--parallel", "2", "--out", out.to_str().unwrap(), "--set", "warmup_steps=200", "--set",
-        "hidden=[32,32]", "--set", "batch_size=32", "--set", "eval_interval=400", "--set", "eval_episodes=1",
+        "sweep",
+        "--fmu",
+        pendulum.to_str().unwrap(),
+        "--grid",
+        "gamma=0.9,0.99",
+        "--grid",
+        "tau=0.01,7",
+        "--seeds",
+        "1",
+        "--steps",
+        "400",
+        "--parallel",
+        "2",
+        "--out",
+        out.to_str().unwrap(),
+        "--set",
+        "warmup_steps=200",
+        "--set",
+        "hidden=[32,32]",
+        "--set",
+        "batch_size=32",
+        "--set",
+        "eval_interval=400",
+        "--set",
+        "eval_episodes=1",
     ];
     let printed = String::from_utf8(trainer(&args).stdout).unwrap();
     let table = std::fs::read_to_string(out.join("table.md")).expect("table.md written");
     assert!(printed.contains(&table), "the table is printed too");
     for point in ["gamma=0.9 tau=0.01", "gamma=0.99 tau=0.01"] {
-        let row = table.lines().find(|l| l.starts_with(&format!("| {point} |"))).unwrap_or_else(|| panic!("{point}: {table}"));
+        let row = table
+            .lines()
+            .find(|l| l.starts_with(&format!("| {point} |")))
+            .unwrap_or_else(|| panic!("{point}: {table}"));
         assert!(row.contains("| 1/1 |") && !row.contains('—'), "{row}");
     }
     for point in ["gamma=0.9 tau=7", "gamma=0.99 tau=7"] {
-        assert!(table.contains(&format!("| {point} | 0/1 | — | — |")), "{table}");
-        assert!(table.contains(&format!("- {point} seed 0: trainer fit exited")), "{table}");
+        assert!(
+            table.contains(&format!("| {point} | 0/1 | — | — |")),
+            "{table}"
+        );
+        assert!(
+            table.contains(&format!("- {point} seed 0: trainer fit exited")),
+            "{table}"
+        );
     }
     let log = std::fs::read_to_string(out.join("gamma-0.9_tau-7/seed0/fit.log")).unwrap();
     assert!(log.contains("tau"), "the failed run's log says why: {log}");
-    let episodes = std::fs::read_to_string(out.join("gamma-0.99_tau-0.01/seed0/episodes.csv")).unwrap();
-    assert_eq!(episodes.lines().count(), 3, "two 200-step episodes: {episodes}");
-    let config = std::fs::read_to_string(out.join("gamma-0.99_tau-0.01/seed0/config.toml")).unwrap();
-    assert!(config.contains("hidden = [32, 32]") && config.contains("total_steps = 400"), "{config}");
+    let episodes =
+        std::fs::read_to_string(out.join("gamma-0.99_tau-0.01/seed0/episodes.csv")).unwrap();
+    assert_eq!(
+        episodes.lines().count(),
+        3,
+        "two 200-step episodes: {episodes}"
+    );
+    let config =
+        std::fs::read_to_string(out.join("gamma-0.99_tau-0.01/seed0/config.toml")).unwrap();
+    assert!(
+        config.contains("hidden = [32, 32]") && config.contains("total_steps = 400"),
+        "{config}"
+    );
     let png = std::fs::read(out.join("curves.png")).expect("curves.png written");
     assert_eq!(&png[..8], b"\x89PNG\r\n\x1a\n");
 }

@@ -11,8 +11,14 @@
 //! ```
 
 /// The FMU outputs a pose is read from, in [`Pose::from_outputs`] order.
-pub const POSITION_OUTPUTS: [&str; 6] =
-    ["torso.x", "torso.z", "torso.pitch", "joint.thigh_angle", "joint.leg_angle", "joint.foot_angle"];
+pub const POSITION_OUTPUTS: [&str; 6] = [
+    "torso.x",
+    "torso.z",
+    "torso.pitch",
+    "joint.thigh_angle",
+    "joint.leg_angle",
+    "joint.foot_angle",
+];
 
 /// The torso's centre of mass in the model frame (the middle of its capsule).
 const TORSO_CENTRE: Point = (0.0, 1.25);
@@ -35,10 +41,26 @@ pub struct Capsule {
 
 /// The capsules of the MJCF (torso, thigh, leg, foot), in the model frame.
 const BODY: [Capsule; 4] = [
-    Capsule { from: (0.0, 1.45), to: (0.0, 1.05), radius: 0.05 },
-    Capsule { from: (0.0, 1.05), to: (0.0, 0.6), radius: 0.05 },
-    Capsule { from: (0.0, 0.6), to: (0.0, 0.1), radius: 0.04 },
-    Capsule { from: (-0.13, 0.1), to: (0.26, 0.1), radius: 0.06 },
+    Capsule {
+        from: (0.0, 1.45),
+        to: (0.0, 1.05),
+        radius: 0.05,
+    },
+    Capsule {
+        from: (0.0, 1.05),
+        to: (0.0, 0.6),
+        radius: 0.05,
+    },
+    Capsule {
+        from: (0.0, 0.6),
+        to: (0.0, 0.1),
+        radius: 0.04,
+    },
+    Capsule {
+        from: (-0.13, 0.1),
+        to: (0.26, 0.1),
+        radius: 0.06,
+    },
 ];
 
 /// Where the Hopper is: torso centre of mass, torso pitch and the three joint angles.
@@ -65,7 +87,11 @@ impl Rigid {
     fn rotation(angle: f64, centre: Point, shift: Point) -> Rigid {
         let (sin, cos) = angle.sin_cos();
         let turned = rotate(cos, sin, centre);
-        Rigid { cos, sin, shift: (centre.0 - turned.0 + shift.0, centre.1 - turned.1 + shift.1) }
+        Rigid {
+            cos,
+            sin,
+            shift: (centre.0 - turned.0 + shift.0, centre.1 - turned.1 + shift.1),
+        }
     }
 
     fn apply(&self, q: Point) -> Point {
@@ -75,8 +101,15 @@ impl Rigid {
 
     /// `self` after `inner`: q ↦ self(inner(q)).
     fn after(&self, inner: &Rigid) -> Rigid {
-        let (cos, sin) = (self.cos * inner.cos - self.sin * inner.sin, self.sin * inner.cos + self.cos * inner.sin);
-        Rigid { cos, sin, shift: self.apply(inner.shift) }
+        let (cos, sin) = (
+            self.cos * inner.cos - self.sin * inner.sin,
+            self.sin * inner.cos + self.cos * inner.sin,
+        );
+        Rigid {
+            cos,
+            sin,
+            shift: self.apply(inner.shift),
+        }
     }
 }
 
@@ -89,20 +122,36 @@ impl Pose {
     /// The pose from the values of [`POSITION_OUTPUTS`].
     pub fn from_outputs(values: &[f32]) -> Pose {
         let v = |i: usize| f64::from(values[i]);
-        Pose { torso: (v(0), v(1)), pitch: v(2), joints: [v(3), v(4), v(5)] }
+        Pose {
+            torso: (v(0), v(1)),
+            pitch: v(2),
+            joints: [v(3), v(4), v(5)],
+        }
     }
 
     /// The four capsules (torso, thigh, leg, foot) in world coordinates.
     pub fn capsules(&self) -> [Capsule; 4] {
         // world(q) = p + R(θ)(q - c): a rotation about c, then a shift by p - c
-        let world = Rigid::rotation(self.pitch, TORSO_CENTRE, (self.torso.0 - TORSO_CENTRE.0, self.torso.1 - TORSO_CENTRE.1));
+        let world = Rigid::rotation(
+            self.pitch,
+            TORSO_CENTRE,
+            (self.torso.0 - TORSO_CENTRE.0, self.torso.1 - TORSO_CENTRE.1),
+        );
         let mut frame = world;
         let mut out = BODY;
         for (part, capsule) in out.iter_mut().enumerate() {
             if part > 0 {
-                frame = frame.after(&Rigid::rotation(-self.joints[part - 1], HINGES[part - 1], (0.0, 0.0)));
+                frame = frame.after(&Rigid::rotation(
+                    -self.joints[part - 1],
+                    HINGES[part - 1],
+                    (0.0, 0.0),
+                ));
             }
-            *capsule = Capsule { from: frame.apply(capsule.from), to: frame.apply(capsule.to), radius: capsule.radius };
+            *capsule = Capsule {
+                from: frame.apply(capsule.from),
+                to: frame.apply(capsule.to),
+                radius: capsule.radius,
+            };
         }
         out
     }
@@ -118,10 +167,20 @@ mod tests {
 
     #[test]
     fn upright_pose_is_the_model_shifted_to_the_torso() {
-        let pose = Pose { torso: (2.0, 1.0), pitch: 0.0, joints: [0.0; 3] };
+        let pose = Pose {
+            torso: (2.0, 1.0),
+            pitch: 0.0,
+            joints: [0.0; 3],
+        };
         for (drawn, model) in pose.capsules().iter().zip(&BODY) {
-            assert!(close(drawn.from, (model.from.0 + 2.0, model.from.1 - 0.25)), "{drawn:?}");
-            assert!(close(drawn.to, (model.to.0 + 2.0, model.to.1 - 0.25)), "{drawn:?}");
+            assert!(
+                close(drawn.from, (model.from.0 + 2.0, model.from.1 - 0.25)),
+                "{drawn:?}"
+            );
+            assert!(
+                close(drawn.to, (model.to.0 + 2.0, model.to.1 - 0.25)),
+                "{drawn:?}"
+            );
         }
     }
 
@@ -129,13 +188,30 @@ mod tests {
     fn joints_turn_everything_below_them_about_their_hinge() {
         let half_pi = std::f64::consts::FRAC_PI_2;
         // knee at -90 degrees: axis -y, so R(+90°) sends the shin (0, -0.5) from the knee to (-0.5, 0)
-        let pose = Pose { torso: (0.0, 1.25), pitch: 0.0, joints: [0.0, -half_pi, 0.0] };
+        let pose = Pose {
+            torso: (0.0, 1.25),
+            pitch: 0.0,
+            joints: [0.0, -half_pi, 0.0],
+        };
         let [torso, thigh, leg, foot] = pose.capsules();
         assert!(close(torso.from, BODY[0].from) && close(thigh.to, (0.0, 0.6)));
-        assert!(close(leg.from, (0.0, 0.6)) && close(leg.to, (-0.5, 0.6)), "{leg:?}");
-        assert!(close(foot.from, (-0.5, 0.6 + 0.13)) && close(foot.to, (-0.5, 0.6 - 0.26)), "{foot:?}");
+        assert!(
+            close(leg.from, (0.0, 0.6)) && close(leg.to, (-0.5, 0.6)),
+            "{leg:?}"
+        );
+        assert!(
+            close(foot.from, (-0.5, 0.6 + 0.13)) && close(foot.to, (-0.5, 0.6 - 0.26)),
+            "{foot:?}"
+        );
         // pitch turns the whole body about the torso's centre of mass
-        let pitched = Pose { pitch: half_pi, ..pose }.capsules();
-        assert!(close(pitched[0].from, (0.2, 1.25)) && close(pitched[1].to, (-0.65, 1.25)), "{pitched:?}");
+        let pitched = Pose {
+            pitch: half_pi,
+            ..pose
+        }
+        .capsules();
+        assert!(
+            close(pitched[0].from, (0.2, 1.25)) && close(pitched[1].to, (-0.65, 1.25)),
+            "{pitched:?}"
+        );
     }
 }

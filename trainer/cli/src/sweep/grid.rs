@@ -16,8 +16,11 @@ impl std::str::FromStr for Axis {
 
     /// `key=v1,v2,...`; commas inside brackets belong to the value (`hidden=[64,64],[256,256]`).
     fn from_str(text: &str) -> anyhow::Result<Axis> {
-        let Some((key, values)) = text.split_once('=') else { bail!("--grid {text:?}: expected key=v1,v2,...") };
-        let (key, mut parts, mut depth, mut current) = (key.trim(), Vec::new(), 0i32, String::new());
+        let Some((key, values)) = text.split_once('=') else {
+            bail!("--grid {text:?}: expected key=v1,v2,...")
+        };
+        let (key, mut parts, mut depth, mut current) =
+            (key.trim(), Vec::new(), 0i32, String::new());
         for c in values.chars() {
             match c {
                 '[' | '{' => depth += 1,
@@ -35,7 +38,10 @@ impl std::str::FromStr for Axis {
         if key.is_empty() || values.iter().any(String::is_empty) || depth != 0 {
             bail!("--grid {text:?}: expected key=v1,v2,... with non-empty values and balanced brackets");
         }
-        Ok(Axis { key: key.to_string(), values })
+        Ok(Axis {
+            key: key.to_string(),
+            values,
+        })
     }
 }
 
@@ -49,7 +55,11 @@ pub struct Point {
 impl Point {
     /// `key=value key=value`, for tables and legends.
     pub fn label(&self) -> String {
-        let pairs: Vec<String> = self.settings.iter().map(|(k, v)| format!("{k}={v}")).collect();
+        let pairs: Vec<String> = self
+            .settings
+            .iter()
+            .map(|(k, v)| format!("{k}={v}"))
+            .collect();
         if pairs.is_empty() {
             "defaults".to_string()
         } else {
@@ -60,24 +70,34 @@ impl Point {
     /// The label as a folder name: anything but letters, digits, `.` and `-` becomes `_`.
     pub fn folder(&self) -> String {
         let label = self.label().replace('=', "-");
-        label.chars().map(|c| if c.is_ascii_alphanumeric() || c == '.' || c == '-' { c } else { '_' }).collect()
+        label
+            .chars()
+            .map(|c| {
+                if c.is_ascii_alphanumeric() || c == '.' || c == '-' {
+                    c
+                } else {
+                    '_'
+                }
+            })
+            .collect()
     }
 }
 
 /// Every combination of the axes' values, the last axis varying fastest.
 pub fn points(axes: &[Axis]) -> Vec<Point> {
-    axes.iter().fold(vec![Point { settings: vec![] }], |points, axis| {
-        points
-            .iter()
-            .flat_map(|p| {
-                axis.values.iter().map(move |v| {
-                    let mut settings = p.settings.clone();
-                    settings.push((axis.key.clone(), v.clone()));
-                    Point { settings }
+    axes.iter()
+        .fold(vec![Point { settings: vec![] }], |points, axis| {
+            points
+                .iter()
+                .flat_map(|p| {
+                    axis.values.iter().map(move |v| {
+                        let mut settings = p.settings.clone();
+                        settings.push((axis.key.clone(), v.clone()));
+                        Point { settings }
+                    })
                 })
-            })
-            .collect()
-    })
+                .collect()
+        })
 }
 
 #[cfg(test)]
@@ -91,14 +111,28 @@ mod tests {
         assert_eq!(hidden.values, ["[64,64]", "[256]"]);
         let grid = points(&[gamma, hidden]);
         let labels: Vec<String> = grid.iter().map(Point::label).collect();
-        assert_eq!(labels, ["gamma=0.9 hidden=[64,64]", "gamma=0.9 hidden=[256]", "gamma=0.99 hidden=[64,64]", "gamma=0.99 hidden=[256]"]);
+        assert_eq!(
+            labels,
+            [
+                "gamma=0.9 hidden=[64,64]",
+                "gamma=0.9 hidden=[256]",
+                "gamma=0.99 hidden=[64,64]",
+                "gamma=0.99 hidden=[256]"
+            ]
+        );
         assert_eq!(grid[0].folder(), "gamma-0.9_hidden-_64_64_");
         assert_eq!(points(&[])[0].label(), "defaults");
     }
 
     #[test]
     fn malformed_axes_are_named() {
-        for bad in ["gamma", "gamma=", "gamma=0.9,,0.99", "=1,2", "hidden=[64,64"] {
+        for bad in [
+            "gamma",
+            "gamma=",
+            "gamma=0.9,,0.99",
+            "=1,2",
+            "hidden=[64,64",
+        ] {
             let error = bad.parse::<Axis>().unwrap_err().to_string();
             assert!(error.contains(bad), "{bad}: {error}");
         }

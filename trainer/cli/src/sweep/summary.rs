@@ -29,15 +29,32 @@ pub struct RunCurve {
 impl RunCurve {
     /// Reads episodes.csv and evals.csv of a `trainer fit` run folder.
     pub fn read(run_dir: &Path) -> anyhow::Result<RunCurve> {
-        let columns = read_columns(&run_dir.join("episodes.csv"), &["step", "return", "running_mean_30"])?;
-        let [steps, returns, running_mean]: [Vec<f64>; 3] = columns.try_into().expect("three columns asked");
+        let columns = read_columns(
+            &run_dir.join("episodes.csv"),
+            &["step", "return", "running_mean_30"],
+        )?;
+        let [steps, returns, running_mean]: [Vec<f64>; 3] =
+            columns.try_into().expect("three columns asked");
         if steps.is_empty() {
-            anyhow::bail!("{}: no episode finished", run_dir.join("episodes.csv").display());
+            anyhow::bail!(
+                "{}: no episode finished",
+                run_dir.join("episodes.csv").display()
+            );
         }
         let evals_path = run_dir.join("evals.csv");
-        let final_evaluation =
-            if evals_path.exists() { read_columns(&evals_path, &["mean_return"])?[0].last().copied() } else { None };
-        Ok(RunCurve { steps, returns, running_mean, final_evaluation })
+        let final_evaluation = if evals_path.exists() {
+            read_columns(&evals_path, &["mean_return"])?[0]
+                .last()
+                .copied()
+        } else {
+            None
+        };
+        Ok(RunCurve {
+            steps,
+            returns,
+            running_mean,
+            final_evaluation,
+        })
     }
 
     /// The final return (see the module's definition) and whether it came from an evaluation.
@@ -55,7 +72,10 @@ impl RunCurve {
             return self.returns.first().copied().unwrap_or(f64::NAN);
         }
         let pairs = self.steps.windows(2).zip(self.returns.windows(2));
-        pairs.map(|(s, r)| (s[1] - s[0]) * (r[0] + r[1]) / 2.0).sum::<f64>() / span
+        pairs
+            .map(|(s, r)| (s[1] - s[0]) * (r[0] + r[1]) / 2.0)
+            .sum::<f64>()
+            / span
     }
 }
 
@@ -63,7 +83,10 @@ impl RunCurve {
 pub fn mean_std(values: &[f64]) -> (f64, f64) {
     let n = values.len() as f64;
     let mean = values.iter().sum::<f64>() / n;
-    (mean, (values.iter().map(|v| (v - mean) * (v - mean)).sum::<f64>() / n).sqrt())
+    (
+        mean,
+        (values.iter().map(|v| (v - mean) * (v - mean)).sum::<f64>() / n).sqrt(),
+    )
 }
 
 /// A grid point's runs: the ones that finished, and why the others did not.
@@ -83,12 +106,22 @@ pub fn table(title: &str, points: &[PointRuns]) -> String {
     for point in points {
         let runs = point.curves.len() + point.failures.len();
         let finals: Vec<(f64, bool)> = point.curves.iter().map(|(_, c)| c.final_return()).collect();
-        let aucs: Vec<f64> = point.curves.iter().map(|(_, c)| c.area_under_curve()).collect();
+        let aucs: Vec<f64> = point
+            .curves
+            .iter()
+            .map(|(_, c)| c.area_under_curve())
+            .collect();
         let (final_mean, final_std) = mean_std(&finals.iter().map(|f| f.0).collect::<Vec<_>>());
         let (auc_mean, auc_std) = mean_std(&aucs);
         let marker = if finals.iter().any(|f| !f.1) { "*" } else { "" };
         any_training_fallback |= !marker.is_empty();
-        let cell = |n: usize, mean: f64, std: f64| if n == 0 { "—".to_string() } else { format!("{mean:.1} ± {std:.1}") };
+        let cell = |n: usize, mean: f64, std: f64| {
+            if n == 0 {
+                "—".to_string()
+            } else {
+                format!("{mean:.1} ± {std:.1}")
+            }
+        };
         out += &format!(
             "| {} | {}/{runs} | {}{marker} | {} |\n",
             point.label,
@@ -105,7 +138,11 @@ pub fn table(title: &str, points: &[PointRuns]) -> String {
             (the average return while learning). Mean and std (ddof = 0) over the runs that finished.\n";
     let failures: Vec<String> = points
         .iter()
-        .flat_map(|p| p.failures.iter().map(move |(seed, why)| format!("- {} seed {seed}: {why}", p.label)))
+        .flat_map(|p| {
+            p.failures
+                .iter()
+                .map(move |(seed, why)| format!("- {} seed {seed}: {why}", p.label))
+        })
         .collect();
     if !failures.is_empty() {
         out += &format!("\nFailed runs:\n\n{}\n", failures.join("\n"));
@@ -118,32 +155,60 @@ mod tests {
     use super::*;
 
     fn curve(steps: &[f64], returns: &[f64], evaluation: Option<f64>) -> RunCurve {
-        RunCurve { steps: steps.to_vec(), returns: returns.to_vec(), running_mean: returns.to_vec(), final_evaluation: evaluation }
+        RunCurve {
+            steps: steps.to_vec(),
+            returns: returns.to_vec(),
+            running_mean: returns.to_vec(),
+            final_evaluation: evaluation,
+        }
     }
 
     #[test]
     fn area_under_curve_is_the_trapezoid_over_the_span() {
         // (100 - 0)(0 + 10)/2 + (300 - 100)(10 + 10)/2 = 500 + 2000, over a span of 300
-        assert_eq!(curve(&[0.0, 100.0, 300.0], &[0.0, 10.0, 10.0], None).area_under_curve(), 2500.0 / 300.0);
+        assert_eq!(
+            curve(&[0.0, 100.0, 300.0], &[0.0, 10.0, 10.0], None).area_under_curve(),
+            2500.0 / 300.0
+        );
         assert_eq!(curve(&[200.0], &[-7.0], None).area_under_curve(), -7.0);
     }
 
     #[test]
     fn final_return_prefers_the_evaluation() {
-        assert_eq!(curve(&[1.0, 2.0], &[1.0, 3.0], Some(5.0)).final_return(), (5.0, true));
-        assert_eq!(curve(&[1.0, 2.0], &[1.0, 3.0], None).final_return(), (3.0, false));
+        assert_eq!(
+            curve(&[1.0, 2.0], &[1.0, 3.0], Some(5.0)).final_return(),
+            (5.0, true)
+        );
+        assert_eq!(
+            curve(&[1.0, 2.0], &[1.0, 3.0], None).final_return(),
+            (3.0, false)
+        );
         assert_eq!(mean_std(&[1.0, 3.0]), (2.0, 1.0));
     }
 
     #[test]
     fn table_lists_points_and_failures() {
         let points = [
-            PointRuns { label: "gamma=0.9".into(), curves: vec![(0, curve(&[1.0, 2.0], &[1.0, 3.0], Some(4.0)))], failures: vec![] },
-            PointRuns { label: "gamma=0.99".into(), curves: vec![], failures: vec![(0, "exit status 1".into())] },
+            PointRuns {
+                label: "gamma=0.9".into(),
+                curves: vec![(0, curve(&[1.0, 2.0], &[1.0, 3.0], Some(4.0)))],
+                failures: vec![],
+            },
+            PointRuns {
+                label: "gamma=0.99".into(),
+                curves: vec![],
+                failures: vec![(0, "exit status 1".into())],
+            },
         ];
         let text = table("Sweep", &points);
-        assert!(text.contains("| gamma=0.9 | 1/1 | 4.0 ± 0.0 | 2.0 ± 0.0 |"), "{text}");
+        assert!(
+            text.contains("| gamma=0.9 | 1/1 | 4.0 ± 0.0 | 2.0 ± 0.0 |"),
+            "{text}"
+        );
         assert!(text.contains("| gamma=0.99 | 0/1 | — | — |"), "{text}");
-        assert!(text.contains("- gamma=0.99 seed 0: exit status 1"), "{text}");
+        assert!(
+            text.contains("- gamma=0.99 seed 0: exit status 1"),
+            "{text}"
+        );
     }
 }

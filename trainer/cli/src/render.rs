@@ -109,7 +109,7 @@ pub fn run(args: &RenderArgs) -> anyhow::Result<()> {
         args.seed,
         args.max_steps,
         |observation, ret| {
-            if step % args.frame_every == 0 {
+            if step.is_multiple_of(args.frame_every) {
                 let pose = Pose::from_outputs(&observation[policy_observations..]);
                 frames.push(Frame {
                     pose,

@@ -84,11 +84,12 @@ fn dot4(rows: [&[LeF32]; ROW_BLOCK], x: &[f32]) -> [f32; ROW_BLOCK] {
     let rows = rows.map(|row| row.as_chunks::<LANES>());
     let mut sums = full_chunks(rows.map(|(chunks, _)| chunks), x_chunks);
     if !x_tail.is_empty() {
-        // The last `n mod 8` inputs go to lanes 0.. (kept apart so the loop above vectorises).
+        // The last `n mod 8` inputs go to lanes 0.., as one more chunk padded with +0 (whose
+        // products leave the lane sums unchanged: a lane sum starts at +0 and so is never -0).
+        let x_last = core::array::from_fn(|k| x_tail.get(k).copied().unwrap_or(0.0));
         for (lanes, (_, tail)) in sums.iter_mut().zip(rows) {
-            for ((s, w), x) in lanes.iter_mut().zip(tail).zip(x_tail) {
-                *s += f32_at(w) * x;
-            }
+            let w_last = core::array::from_fn(|k| tail.get(k).copied().unwrap_or_default());
+            mul_add(lanes, &w_last, &x_last);
         }
     }
     sums.map(pairwise_sum)

@@ -1,21 +1,32 @@
-//! A counting global allocator proves `Policy::parse` and `act()` allocate nothing.
-//! (One test in this binary, so no other test thread allocates while it counts.)
+//! A counting global allocator proves `Policy::parse` and `act()` allocate nothing. It counts per
+//! thread, so the test harness's own threads do not disturb the count.
 
 mod support;
 
 use std::alloc::{GlobalAlloc, Layout, System};
-use std::sync::atomic::{AtomicUsize, Ordering};
+use std::cell::Cell;
 
 use policy_runtime::Policy;
 
 /// Forwards to the system allocator, counting every allocation and reallocation.
 struct CountingAllocator;
 
-static ALLOCATIONS: AtomicUsize = AtomicUsize::new(0);
+thread_local! {
+    /// Allocations and reallocations made by this thread (const-initialised: itself allocation-free).
+    static ALLOCATIONS: Cell<usize> = const { Cell::new(0) };
+}
+
+fn count() {
+    let _ = ALLOCATIONS.try_with(|n| n.set(n.get() + 1));
+}
+
+fn allocations() -> usize {
+    ALLOCATIONS.with(Cell::get)
+}
 
 unsafe impl GlobalAlloc for CountingAllocator {
     unsafe fn alloc(&self, layout: Layout) -> *mut u8 {
-        ALLOCATIONS.fetch_add(1, Ordering::SeqCst);
+        count();
         unsafe { System.alloc(layout) }
     }
 
@@ -24,7 +35,7 @@ unsafe impl GlobalAlloc for CountingAllocator {
     }
 
     unsafe fn realloc(&self, ptr: *mut u8, layout: Layout, new_size: usize) -> *mut u8 {
-        ALLOCATIONS.fetch_add(1, Ordering::SeqCst);
+        count();
         unsafe { System.realloc(ptr, layout, new_size) }
     }
 }
@@ -39,18 +50,18 @@ fn parse_and_act_allocate_nothing() {
     let mut action = [0.0f32; 3];
     let mut checksum = 0u32;
 
-    let before = ALLOCATIONS.load(Ordering::SeqCst);
+    let before = allocations();
     let policy = Policy::parse(&bytes).unwrap();
     for observation in &cases {
         policy.act(observation, &mut action).unwrap();
         checksum ^= action.iter().fold(0, |c, a| c ^ a.to_bits());
     }
     let errors = policy.act(&cases[0][..3], &mut action).is_err();
-    let after = ALLOCATIONS.load(Ordering::SeqCst);
+    let after = allocations();
 
     assert!(errors && checksum != 0, "the loop really ran");
     assert!(
-        ALLOCATIONS.load(Ordering::SeqCst) > 0,
+        allocations() > 0,
         "the counter counts (the encoder allocated)"
     );
     assert_eq!(

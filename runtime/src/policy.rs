@@ -57,34 +57,13 @@ impl<'a> Policy<'a> {
         if flags & !KNOWN_FLAGS != 0 {
             return Err(LoadError::UnknownFlags { flags });
         }
-        let count = reader.u32()?;
-        let layer_count = usize::try_from(count).unwrap_or(usize::MAX);
-        if layer_count == 0 || layer_count > MAX_LAYERS {
-            return Err(LoadError::BadLayerCount {
-                count,
-                max: MAX_LAYERS,
-            });
-        }
-
-        let mut widths = [0usize; MAX_LAYERS + 1];
-        for (index, slot) in widths.iter_mut().take(layer_count + 1).enumerate() {
-            let width = reader.u32()?;
-            *slot = usize::try_from(width).unwrap_or(usize::MAX);
-            if *slot == 0 || *slot > MAX_WIDTH {
-                return Err(LoadError::BadLayerWidth {
-                    index,
-                    width,
-                    max: MAX_WIDTH,
-                });
-            }
-        }
+        let (layer_count, widths) = read_widths(&mut reader)?;
         let observation_size = widths[0];
         let action_size = widths.get(layer_count).copied().unwrap_or(0);
         let mut activation_codes = [0u32; MAX_LAYERS];
         for code in activation_codes.iter_mut().take(layer_count) {
             *code = reader.u32()?;
         }
-
         let action_low = reader.f32s(action_size)?;
         let action_high = reader.f32s(action_size)?;
         let normalisation = if flags & FLAG_NORMALISATION != 0 {
@@ -104,34 +83,30 @@ impl<'a> Policy<'a> {
             layer.bias = reader.f32s(outputs)?;
         }
         let names = if flags & FLAG_NAMES != 0 {
-            Some(names::take_section(
-                &mut reader,
-                observation_size + action_size,
-            )?)
+            let count = observation_size + action_size;
+            Some(names::take_section(&mut reader, count)?)
         } else {
             None
         };
+        verify_checksum(reader)?;
 
-        let body = reader.since(0);
-        let stored = reader.u32()?;
-        if reader.remaining() != 0 {
-            return Err(LoadError::TrailingBytes {
-                extra: reader.remaining(),
-            });
-        }
-        let computed = CHECKSUM.checksum(body);
-        // Fuzzing builds (`cargo fuzz` sets `cfg(fuzzing)`) skip this one check so that mutated
-        // inputs reach the validation and `act()` behind it.
-        if stored != computed && !cfg!(fuzzing) {
-            return Err(LoadError::ChecksumMismatch { stored, computed });
-        }
+        let mut policy = Policy {
+            layer_count,
+            layers,
+            action_low,
+            action_high,
+            normalisation,
+            names,
+        };
+        policy.validate(&activation_codes)?;
+        Ok(policy)
+    }
 
-        for (index, (layer, &code)) in layers
-            .iter_mut()
-            .zip(&activation_codes)
-            .take(layer_count)
-            .enumerate()
-        {
+    /// The content checks, once the structure and the checksum are known good: activation codes
+    /// (stored into the layers), finite parameters, action ranges, normalisation, UTF-8 names.
+    fn validate(&mut self, activation_codes: &[u32; MAX_LAYERS]) -> Result<(), LoadError> {
+        let layers = self.layers.iter_mut().take(self.layer_count);
+        for (index, (layer, &code)) in layers.zip(activation_codes).enumerate() {
             layer.activation = Activation::from_code(code)
                 .ok_or(LoadError::UnknownActivation { layer: index, code })?;
             let parameters = layer.weights.iter().chain(layer.bias);
@@ -142,41 +117,23 @@ impl<'a> Policy<'a> {
                 });
             }
         }
-        for (index, (low, high)) in action_low
-            .iter()
-            .map(f32_at)
-            .zip(action_high.iter().map(f32_at))
-            .enumerate()
-        {
+        for (index, (low, high)) in self.action_ranges().enumerate() {
             if !(low.is_finite() && high.is_finite() && low <= high) {
                 return Err(LoadError::BadActionRange { index });
             }
         }
-        if let Some(n) = normalisation {
-            for (index, (mean, std)) in n
-                .mean
-                .iter()
-                .map(f32_at)
-                .zip(n.std.iter().map(f32_at))
-                .enumerate()
-            {
+        if let Some(n) = self.normalisation {
+            let pairs = n.mean.iter().map(f32_at).zip(n.std.iter().map(f32_at));
+            for (index, (mean, std)) in pairs.enumerate() {
                 if !(mean.is_finite() && std.is_finite() && std > 0.0) {
                     return Err(LoadError::BadNormalisation { index });
                 }
             }
         }
-        if let Some(section) = names {
-            names::validate(section)?;
+        match self.names {
+            Some(section) => names::validate(section),
+            None => Ok(()),
         }
-
-        Ok(Policy {
-            layer_count,
-            layers,
-            action_low,
-            action_high,
-            normalisation,
-            names,
-        })
     }
 
     /// The mean action for `observation`, written to `action` (lengths and finiteness checked first;
@@ -274,4 +231,47 @@ impl<'a> Policy<'a> {
         let skip = self.observation_size();
         self.names.map(|section| Names::new(section).skip(skip))
     }
+}
+
+/// The layer count and the `L + 1` widths, each bounded.
+fn read_widths(reader: &mut Reader) -> Result<(usize, [usize; MAX_LAYERS + 1]), LoadError> {
+    let count = reader.u32()?;
+    let layer_count = usize::try_from(count).unwrap_or(usize::MAX);
+    if layer_count == 0 || layer_count > MAX_LAYERS {
+        return Err(LoadError::BadLayerCount {
+            count,
+            max: MAX_LAYERS,
+        });
+    }
+    let mut widths = [0usize; MAX_LAYERS + 1];
+    for (index, slot) in widths.iter_mut().take(layer_count + 1).enumerate() {
+        let width = reader.u32()?;
+        *slot = usize::try_from(width).unwrap_or(usize::MAX);
+        if *slot == 0 || *slot > MAX_WIDTH {
+            return Err(LoadError::BadLayerWidth {
+                index,
+                width,
+                max: MAX_WIDTH,
+            });
+        }
+    }
+    Ok((layer_count, widths))
+}
+
+/// Reads the trailing CRC-32 and checks it covers exactly the bytes read so far.
+fn verify_checksum(mut reader: Reader) -> Result<(), LoadError> {
+    let body = reader.since(0);
+    let stored = reader.u32()?;
+    if reader.remaining() != 0 {
+        return Err(LoadError::TrailingBytes {
+            extra: reader.remaining(),
+        });
+    }
+    let computed = CHECKSUM.checksum(body);
+    // Fuzzing builds (`cargo fuzz` sets `cfg(fuzzing)`) skip this one check so that mutated
+    // inputs reach the validation and `act()` behind it.
+    if stored != computed && !cfg!(fuzzing) {
+        return Err(LoadError::ChecksumMismatch { stored, computed });
+    }
+    Ok(())
 }

@@ -58,8 +58,9 @@ fn updates_table(args: &BenchArgs) {
     println!(
         "SAC updates, Table 1 settings (2x256, batch 256), obs {obs_dim}, actions {action_dim}:"
     );
-    println!("| threads | kernel | updates/s | MFLOP/update | update GFLOP/s | sgemm GFLOP/s (kernel) | update/sgemm | sgemm GFLOP/s (gemm crate) |");
-    println!("|---|---|---|---|---|---|---|---|");
+    println!("(per CPU-s: per second of this process's CPU time, all threads; robust to a shared machine)");
+    println!("| threads | kernel | updates/s | updates per CPU-s | MFLOP/update | update GFLOP per CPU-s | sgemm GFLOP per CPU-s (kernel) | update/sgemm | sgemm GFLOP per CPU-s (gemm crate) |");
+    println!("|---|---|---|---|---|---|---|---|---|");
     for &threads in &args.threads {
         let config = Config {
             threads,
@@ -67,9 +68,10 @@ fn updates_table(args: &BenchArgs) {
         };
         let t = update_throughput(&config, obs_dim, action_dim, args.updates);
         println!(
-            "| {threads} | {:?} | {:.1} | {:.0} | {:.1} | {:.1} | {:.2} | {:.1} |",
+            "| {threads} | {:?} | {:.1} | {:.1} | {:.0} | {:.1} | {:.1} | {:.2} | {:.1} |",
             t.kernel,
             t.updates_per_s,
+            t.updates_per_cpu_s,
             t.flops_per_update / 1e6,
             t.update_gflops,
             t.sgemm_gflops,

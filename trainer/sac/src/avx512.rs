@@ -1,7 +1,7 @@
 //! An AVX-512 single-precision matrix product for the small shapes SAC multiplies
 //! (batch 256 by widths up to a few hundred, everything in L2): an 8 x 32 register-blocked
-//! kernel that broadcasts A straight from its strided storage and streams B rows, packing B into
-//! 32-column panels only when its rows are not contiguous (a transposed weight).
+//! kernel that broadcasts A straight from its strided storage and streams B rows, packing a
+//! 32-column panel of B only when its rows are not contiguous (a transposed weight).
 //!
 //! Why not `gemm` alone: on stable Rust its f32 kernels stop at AVX2 (its AVX-512 kernels need
 //! its `nightly` feature), half this CPU's vector width. Each output element is one fixed-order
@@ -9,7 +9,6 @@
 
 use crate::matmul::Mat;
 use std::arch::x86_64::*;
-use std::cell::RefCell;
 
 const MR: usize = 8;
 const NR: usize = 32;
@@ -19,72 +18,97 @@ pub fn available() -> bool {
     is_x86_feature_detected!("avx512f")
 }
 
-thread_local! {
-    static PACKED_B: RefCell<Vec<f32>> = const { RefCell::new(Vec::new()) };
-}
-
 /// `out (+)= a b`, `out` dense row-major `a.rows x b.cols`. Caller checks `available()`.
+///
+/// Threads split the 32-column panels of B (and of `out`) between them; each packs its own
+/// panels (when B's rows are not contiguous) and runs them over every MR-row band of A.
 pub fn matmul(out: &mut [f32], accumulate: bool, a: Mat<'_>, b: Mat<'_>, threads: usize) {
-    if b.col_stride == 1 {
-        return matmul_b_rows(out, accumulate, a, b.data, b.row_stride, b.cols, threads);
+    let (m, n) = (a.rows, b.cols);
+    assert!(
+        out.len() >= m * n && b.rows == a.cols,
+        "shapes checked by matmul_with"
+    );
+    let n_panels = n.div_ceil(NR);
+    let threads = threads.min(n_panels).max(1);
+    let out = OutPtr(out.as_mut_ptr());
+    let per_thread = n_panels.div_ceil(threads);
+    let run = |t: usize| {
+        let panels = t * per_thread..((t + 1) * per_thread).min(n_panels);
+        // SAFETY: thread t writes only the columns of its own panels; the shapes were asserted.
+        unsafe { panels_of(out, accumulate, a, b, panels) }
+    };
+    if threads == 1 {
+        return run(0);
     }
-    PACKED_B.with_borrow_mut(|packed| {
-        pack_b(b, packed);
-        // panel jp starts at jp * k * NR; as one matrix, B(p, j) sits at (j / NR) k NR + p NR + j % NR
-        matmul_packed(out, accumulate, a, packed, b.rows, b.cols, threads)
-    })
-}
-
-/// B given row by row (row stride `ldb`): panels are read in place.
-fn matmul_b_rows(
-    out: &mut [f32],
-    acc: bool,
-    a: Mat<'_>,
-    b: &[f32],
-    ldb: usize,
-    n: usize,
-    threads: usize,
-) {
-    let k = a.cols;
-    assert!(k == 0 || b.len() >= (k - 1) * ldb + n, "B buffer too small");
-    tiles(out, a, n, threads, |c, a_rows, a_view, jp| {
-        let cols = NR.min(n - jp * NR);
-        // SAFETY: B rows p < k hold n >= jp*NR + cols values at stride ldb (asserted above).
-        unsafe {
-            kernel(
-                k,
-                a_view,
-                a_rows,
-                b.as_ptr().add(jp * NR),
-                ldb,
-                c,
-                n,
-                cols,
-                acc,
-            )
+    rayon::scope(|s| {
+        for t in 0..threads {
+            let run = &run;
+            s.spawn(move |_| run(t));
         }
     });
 }
 
-/// B packed by `pack_b`.
-fn matmul_packed(
-    out: &mut [f32],
-    acc: bool,
+/// The output pointer, shared by threads that write disjoint columns.
+#[derive(Clone, Copy)]
+struct OutPtr(*mut f32);
+// SAFETY: each thread writes a disjoint set of columns (see `matmul`).
+unsafe impl Send for OutPtr {}
+unsafe impl Sync for OutPtr {}
+
+/// Columns `panels` (in units of NR) of `out (+)= a b`, over all rows.
+unsafe fn panels_of(
+    out: OutPtr,
+    accumulate: bool,
     a: Mat<'_>,
-    packed: &[f32],
-    k: usize,
-    n: usize,
-    threads: usize,
+    b: Mat<'_>,
+    panels: std::ops::Range<usize>,
 ) {
-    tiles(out, a, n, threads, |c, a_rows, a_view, jp| {
+    let (m, k, n) = (a.rows, a.cols, b.cols);
+    // the last band of fewer than MR rows is copied into a zero-padded MR x k block
+    let full_bands = m / MR;
+    let mut padded = vec![0.0; if m % MR == 0 { 0 } else { MR * k }];
+    for ii in 0..m % MR {
+        for p in 0..k {
+            padded[ii * k + p] = a.at(full_bands * MR + ii, p);
+        }
+    }
+    let mut packed = Vec::new();
+    for jp in panels {
         let cols = NR.min(n - jp * NR);
-        let panel = &packed[jp * k * NR..(jp + 1) * k * NR];
-        // SAFETY: the panel holds k rows of NR values.
-        unsafe { kernel(k, a_view, a_rows, panel.as_ptr(), NR, c, n, cols, acc) }
-    });
+        let (b_ptr, ldb) = if b.col_stride == 1 {
+            (b.data[jp * NR..].as_ptr(), b.row_stride)
+        } else {
+            pack_panel(b, jp, &mut packed);
+            (packed.as_ptr(), NR)
+        };
+        for band in 0..m.div_ceil(MR) {
+            let (view, rows) = if band < full_bands {
+                let ptr = a.data[band * MR * a.row_stride..].as_ptr();
+                (
+                    RowsOfA {
+                        ptr,
+                        row_stride: a.row_stride,
+                        col_stride: a.col_stride,
+                    },
+                    MR,
+                )
+            } else {
+                (
+                    RowsOfA {
+                        ptr: padded.as_ptr(),
+                        row_stride: k,
+                        col_stride: 1,
+                    },
+                    m % MR,
+                )
+            };
+            let c = out.0.add(band * MR * n + jp * NR);
+            kernel(k, view, rows, b_ptr, ldb, c, n, cols, accumulate);
+        }
+    }
 }
 
-/// A view of up to MR rows of A for the kernel: pointer, row stride, column stride.
+/// A view of MR readable rows of A for the kernel: pointer, row stride, column stride.
 #[derive(Clone, Copy)]
 struct RowsOfA {
     ptr: *const f32,
@@ -92,76 +116,17 @@ struct RowsOfA {
     col_stride: usize,
 }
 
-/// Runs `tile(c, rows, a_rows, jp)` over every MR x NR output tile, splitting whole MR-row
-/// bands between `threads`; a last band shorter than MR is copied into a zero-padded panel.
-fn tiles<F>(out: &mut [f32], a: Mat<'_>, n: usize, threads: usize, tile: F)
-where
-    F: Fn(&mut [f32], usize, RowsOfA, usize) + Sync,
-{
-    let (m, k) = (a.rows, a.cols);
-    let n_panels = n.div_ceil(NR);
-    let band = |out_rows: &mut [f32], first_row: usize| {
-        let rows_here = out_rows.len() / n;
-        let mut padded = Vec::new();
-        for ib in (0..rows_here).step_by(MR) {
-            let rows = MR.min(rows_here - ib);
-            let i0 = first_row + ib;
-            let view = if rows == MR {
-                RowsOfA {
-                    ptr: a.data[i0 * a.row_stride..].as_ptr(),
-                    row_stride: a.row_stride,
-                    col_stride: a.col_stride,
-                }
-            } else {
-                padded.clear();
-                padded.resize(MR * k, 0.0);
-                for ii in 0..rows {
-                    for p in 0..k {
-                        padded[ii * k + p] = a.at(i0 + ii, p);
-                    }
-                }
-                RowsOfA {
-                    ptr: padded.as_ptr(),
-                    row_stride: k,
-                    col_stride: 1,
-                }
-            };
-            for jp in 0..n_panels {
-                tile(&mut out_rows[ib * n + jp * NR..], rows, view, jp);
-            }
-        }
-    };
-    let m_bands = m.div_ceil(MR);
-    let threads = threads.min(m_bands).max(1);
-    if threads == 1 {
-        return band(&mut out[..m * n], 0);
-    }
-    let rows_per_thread = m_bands.div_ceil(threads) * MR;
-    rayon::scope(|s| {
-        for (t, chunk) in out[..m * n].chunks_mut(rows_per_thread * n).enumerate() {
-            let band = &band;
-            s.spawn(move |_| band(chunk, t * rows_per_thread));
-        }
-    });
-}
-
-// SAFETY (Send/Sync of the raw view): it only reads A, which outlives the scope.
-unsafe impl Send for RowsOfA {}
-unsafe impl Sync for RowsOfA {}
-
-/// B as panels of `k x NR`, zero-padded on the right: panel jp holds columns jp*NR...
-fn pack_b(b: Mat<'_>, packed: &mut Vec<f32>) {
-    let (k, n) = (b.rows, b.cols);
-    let n_panels = n.div_ceil(NR);
+/// Columns jp*NR.. of B as a `k x NR` row-major panel, zero-padded on the right.
+fn pack_panel(b: Mat<'_>, jp: usize, packed: &mut Vec<f32>) {
+    let k = b.rows;
+    let cols = NR.min(b.cols - jp * NR);
     packed.clear();
-    packed.resize(n_panels * k * NR, 0.0);
-    // B(p, j) = data[p rs + j cs]; for a transposed row-major matrix rs = 1, so walk j outer, p inner.
-    for j in 0..n {
-        let (panel, jj) = (j / NR, j % NR);
-        let dst = &mut packed[panel * k * NR + jj..];
-        let src = &b.data[j * b.col_stride..];
+    packed.resize(k * NR, 0.0);
+    // B(p, j) = data[p rs + j cs]; for a transposed row-major matrix rs = 1: walk j outer, p inner.
+    for jj in 0..cols {
+        let src = &b.data[(jp * NR + jj) * b.col_stride..];
         for p in 0..k {
-            dst[p * NR] = src[p * b.row_stride];
+            packed[p * NR + jj] = src[p * b.row_stride];
         }
     }
 }
@@ -176,7 +141,7 @@ unsafe fn kernel(
     rows: usize,
     b: *const f32,
     ldb: usize,
-    c: &mut [f32],
+    c: *mut f32,
     ldc: usize,
     cols: usize,
     accumulate: bool,
@@ -199,7 +164,7 @@ unsafe fn kernel(
         b_row = b_row.add(ldb);
     }
     for (i, row) in acc.iter().enumerate().take(rows) {
-        let dst = c.as_mut_ptr().add(i * ldc);
+        let dst = c.add(i * ldc);
         for (half, (&v, &mask)) in row.iter().zip(&masks).enumerate() {
             if mask == 0 {
                 continue;

@@ -12,15 +12,18 @@ use std::time::Instant;
 /// The result of [`update_throughput`].
 #[derive(Clone, Copy, Debug)]
 pub struct UpdateThroughput {
-    /// Gradient steps per second (minibatch sampling included).
+    /// Gradient steps per second of wall time (minibatch sampling included).
     pub updates_per_s: f64,
+    /// Gradient steps per second of this process's CPU time (all threads): what a machine
+    /// shared with other work would give with the CPU to itself, per core used.
+    pub updates_per_cpu_s: f64,
     /// Floating-point operations of one update.
     pub flops_per_update: f64,
-    /// Achieved GFLOP/s of the update.
+    /// Achieved GFLOP per CPU-second of the update.
     pub update_gflops: f64,
     /// The product kernel used.
     pub kernel: Kernel,
-    /// GFLOP/s of the `batch x hidden x hidden` product with that kernel, same threads.
+    /// GFLOP per CPU-second of the `batch x hidden x hidden` product with that kernel, same threads.
     pub sgemm_gflops: f64,
     /// The same with the `gemm` crate.
     pub gemm_crate_gflops: f64,
@@ -54,22 +57,24 @@ pub fn update_throughput(
         }
     };
     run(updates.div_ceil(10), &mut rng); // warm caches and buffers
-    let start = Instant::now();
+    let (start, cpu_start) = (Instant::now(), process_cpu_seconds());
     run(updates, &mut rng);
     let updates_per_s = updates as f64 / start.elapsed().as_secs_f64();
+    let updates_per_cpu_s = updates as f64 / (process_cpu_seconds() - cpu_start);
     let flops_per_update =
         Sac::new(config, obs_dim, action_dim, &mut rng).update_flops(config.batch_size);
     UpdateThroughput {
         updates_per_s,
+        updates_per_cpu_s,
         flops_per_update,
-        update_gflops: updates_per_s * flops_per_update / 1e9,
+        update_gflops: updates_per_cpu_s * flops_per_update / 1e9,
         kernel: kernel(),
         sgemm_gflops: sgemm_gflops(kernel(), config.hidden[0], config.batch_size),
         gemm_crate_gflops: sgemm_gflops(Kernel::Gemm, config.hidden[0], config.batch_size),
     }
 }
 
-/// GFLOP/s of `[batch x n] x [n x n]` products (the hidden-layer shape) on this machine.
+/// GFLOP per CPU-second of `[batch x n] x [n x n]` products (the hidden-layer shape) on this machine.
 pub fn sgemm_gflops(kernel: Kernel, n: usize, batch: usize) -> f64 {
     let a = vec![0.5f32; batch * n];
     let b = vec![0.25f32; n * n];
@@ -84,7 +89,7 @@ pub fn sgemm_gflops(kernel: Kernel, n: usize, batch: usize) -> f64 {
             Mat::new(&b, n, n).t(),
         );
     }
-    let start = Instant::now();
+    let start = process_cpu_seconds();
     for _ in 0..reps {
         matmul_with(
             kernel,
@@ -94,5 +99,16 @@ pub fn sgemm_gflops(kernel: Kernel, n: usize, batch: usize) -> f64 {
             Mat::new(&b, n, n).t(),
         );
     }
-    2.0 * (batch * n * n) as f64 * reps as f64 / start.elapsed().as_secs_f64() / 1e9
+    2.0 * (batch * n * n) as f64 * reps as f64 / (process_cpu_seconds() - start) / 1e9
+}
+
+/// CPU time used by this process so far, all threads, in seconds.
+pub fn process_cpu_seconds() -> f64 {
+    let mut t = libc::timespec {
+        tv_sec: 0,
+        tv_nsec: 0,
+    };
+    // SAFETY: clock_gettime writes one timespec; CLOCK_PROCESS_CPUTIME_ID is always available on Linux.
+    unsafe { libc::clock_gettime(libc::CLOCK_PROCESS_CPUTIME_ID, &mut t) };
+    t.tv_sec as f64 + t.tv_nsec as f64 * 1e-9
 }

@@ -138,7 +138,7 @@ pub fn run(args: &SweepArgs) -> anyhow::Result<()> {
         .map(|n| n.to_string_lossy().into_owned())
         .unwrap_or_default();
     let title = format!(
-        "Sweep on {fmu_name}: {} steps, seeds 0..{}",
+        "Sweep on {fmu_name}: {} steps, {} seeds per setting",
         args.steps, args.seeds
     );
     let table = summary::table(&title, &runs);

@@ -241,6 +241,9 @@ pub fn evaluate(
 
 /// Runs `trainer eval`.
 pub fn run(args: &EvalArgs) -> anyhow::Result<()> {
+    if args.episodes == 0 || args.max_steps == 0 {
+        bail!("--episodes and --max-steps must be at least 1");
+    }
     let bytes = read_policy_file(&args.policy)?;
     let mut env = load_env(&args.fmu, args.binding.as_deref())?;
     let evaluation = evaluate(&mut env, &bytes, args.seed, args.episodes, args.max_steps)

@@ -63,6 +63,14 @@ pub fn run(args: &SweepArgs) -> anyhow::Result<()> {
     if args.seeds == 0 || args.parallel == 0 || args.steps == 0 {
         bail!("--seeds, --parallel and --steps must be at least 1");
     }
+    for (i, axis) in args.grid.iter().enumerate() {
+        if args.grid[..i].iter().any(|a| a.key == axis.key) {
+            bail!(
+                "--grid repeats the key `{}`: give all its values in one --grid",
+                axis.key
+            );
+        }
+    }
     let points = grid::points(&args.grid);
     let jobs: Vec<Job> = points
         .iter()

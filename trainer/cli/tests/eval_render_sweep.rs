@@ -203,6 +203,18 @@ fn eval_names_what_does_not_fit() {
 
     let error = failure(&[
         "eval",
+        policy.to_str().unwrap(),
+        pendulum.to_str().unwrap(),
+        "--episodes",
+        "0",
+    ]);
+    assert!(
+        error.contains("--episodes and --max-steps must be at least 1"),
+        "{error}"
+    );
+
+    let error = failure(&[
+        "eval",
         dir.path().join("absent.policy").to_str().unwrap(),
         hopper.to_str().unwrap(),
     ]);
@@ -331,6 +343,20 @@ fn sweep_runs_the_grid_in_parallel_and_reports_failed_runs() {
         config.contains("hidden = [32, 32]") && config.contains("total_steps = 400"),
         "{config}"
     );
+    let args = [
+        "sweep",
+        "--fmu",
+        pendulum.to_str().unwrap(),
+        "--grid",
+        "gamma=0.9",
+        "--grid",
+        "gamma=0.99",
+        "--steps",
+        "400",
+        "--out",
+        out.to_str().unwrap(),
+    ];
+    assert!(failure(&args).contains("--grid repeats the key `gamma`"));
     let png = std::fs::read(out.join("curves.png")).expect("curves.png written");
     assert_eq!(&png[..8], b"\x89PNG\r\n\x1a\n");
 }

@@ -1,4 +1,4 @@
-"""Anchor for `cargo run --release -p hopper-fmu --example bench`: pybullet's HopperBulletEnv-v0
+"""Anchor for `cargo run --release -p hopper-fmu --example steps_per_second`: pybullet's HopperBulletEnv-v0
 control steps per second with random actions, with resets (at termination) and without.
 Prints one JSON object."""
 import json

@@ -1,7 +1,7 @@
 //! Control steps per second of the Hopper FMU (random actions, with and without resets),
 //! beside pybullet's HopperBulletEnv-v0 measured in the same run.
 //!
-//! `cargo run --release -p hopper-fmu --example bench [seconds]`
+//! `cargo run --release -p hopper-fmu --example steps_per_second [seconds]`
 
 use fmi2_export::testing::TestInstance;
 use fmi2_export::types::Fmi2Status;

@@ -1,11 +1,12 @@
 #!/usr/bin/env bash
 # Installs what building and testing need on a fresh Debian machine (run as root):
 # cmake for Bullet's build, libclang for the fmi crate's bindgen, valgrind and a C/C++ compiler
-# for the C ABI tests, and the Python test tools (FMPy, pybullet, gymnasium, pytest).
+# for the C ABI tests, DejaVu fonts for the text in PNG/GIF charts, and the Python test tools
+# (FMPy, pybullet, gymnasium, pytest).
 set -euo pipefail
 if command -v apt-get >/dev/null; then
     missing=""
-    for pkg in cmake libclang-dev valgrind gcc g++ pkg-config; do
+    for pkg in cmake libclang-dev valgrind gcc g++ pkg-config fonts-dejavu-core; do
         dpkg -s "$pkg" >/dev/null 2>&1 || missing="$missing $pkg"
     done
     if [ -n "$missing" ]; then

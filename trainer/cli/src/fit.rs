@@ -365,6 +365,7 @@ pub fn run(args: &FitArgs) -> anyhow::Result<()> {
         }
         progress.set_position(report.step);
         if config.eval_interval > 0 && report.step.is_multiple_of(config.eval_interval) {
+            logs.flush()?;
             evaluate(
                 &mut trainer,
                 &mut eval_env,

@@ -120,18 +120,19 @@ impl Mlp {
             let (before, after) = acts.outputs.split_at_mut(l);
             let x = if l == 0 { input } else { &before[l - 1] };
             let y = &mut after[0];
-            // y = 1 b^T + x W^T
-            for row in y.chunks_exact_mut(outputs) {
-                row.copy_from_slice(b);
-            }
+            // y = x W^T + 1 b^T, then relu(y) on hidden layers (bias and ReLU in one pass)
             matmul(
                 y,
-                true,
+                false,
                 Mat::new(x, batch, inputs),
                 Mat::new(w, outputs, inputs).t(),
             );
-            if l + 1 < self.layers() {
-                y.iter_mut().for_each(|v| *v = v.max(0.0));
+            let hidden = l + 1 < self.layers();
+            for row in y.chunks_exact_mut(outputs) {
+                for (v, &b) in row.iter_mut().zip(b) {
+                    let z = *v + b;
+                    *v = if hidden { z.max(0.0) } else { z };
+                }
             }
         }
     }

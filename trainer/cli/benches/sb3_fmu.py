@@ -1,6 +1,7 @@
 """Stable-Baselines3 SAC on an FMU through FMPy + gymnasium: the anchor of `trainer bench`.
 
-Prints one JSON line: training steps/s after warm-up with the report's Table 1 settings
+Prints one JSON line: training steps/s (wall and per CPU-second of this process) after warm-up
+with the report's Table 1 settings
 (Adam 3e-4, gamma 0.99, buffer 1e6, 2x256 ReLU, batch 256, tau 0.005, one gradient step per
 environment step), and the FMU's raw steps/s through this wrapper.
 
@@ -132,7 +133,7 @@ def main():
 
         def _on_step(self):
             if self.num_timesteps == args.warmup:
-                self.start = time.perf_counter()
+                self.start, self.cpu_start = time.perf_counter(), time.process_time()
             self.ret += float(self.locals["rewards"][0])
             self.len += 1
             if self.locals["dones"][0]:
@@ -148,9 +149,11 @@ def main():
                 policy_kwargs=dict(net_arch=[256, 256]), seed=args.seed, device="cpu", verbose=0)
     model.learn(total_timesteps=args.warmup + args.steps, callback=clock)
     train_steps_per_s = args.steps / (time.perf_counter() - clock.start)
+    train_steps_per_cpu_s = args.steps / (time.process_time() - clock.cpu_start)
     if clock.curve:
         clock.curve.close()
-    print(json.dumps({"train_steps_per_s": train_steps_per_s, "env_steps_per_s": env_steps_per_s,
+    print(json.dumps({"train_steps_per_s": train_steps_per_s, "train_steps_per_cpu_s": train_steps_per_cpu_s,
+                      "env_steps_per_s": env_steps_per_s,
                       "torch_threads": torch.get_num_threads(), "sb3": __import__("stable_baselines3").__version__}))
     env.close()
 

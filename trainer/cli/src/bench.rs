@@ -5,7 +5,7 @@ use crate::environment::FmuEnvironment;
 use anyhow::Context;
 use clap::Args;
 use rand::{Rng, SeedableRng};
-use sac::bench::update_throughput;
+use sac::bench::{process_cpu_seconds, update_throughput};
 use sac::{Config, Environment, Trainer};
 use std::path::PathBuf;
 use std::process::Command;
@@ -100,6 +100,12 @@ fn env_steps_per_s(env: &mut FmuEnvironment, steps: u64) -> anyhow::Result<f64> 
     Ok(steps as f64 / start.elapsed().as_secs_f64())
 }
 
+/// Training throughput of one implementation: steps per wall second and per CPU-second.
+struct Rate {
+    wall: f64,
+    cpu: f64,
+}
+
 fn fmu_table(args: &BenchArgs, fmu: &PathBuf) -> anyhow::Result<()> {
     let mut env = FmuEnvironment::load(fmu, None)?;
     let raw = env_steps_per_s(&mut env, args.steps)?;
@@ -108,58 +114,78 @@ fn fmu_table(args: &BenchArgs, fmu: &PathBuf) -> anyhow::Result<()> {
         env.spec().action_names.len(),
     );
     println!();
-    println!("Training on {} (obs {obs_dim}, actions {action_dim}), Table 1 settings, {} timed steps after {} warm-up steps:", fmu.display(), args.steps, args.warmup);
     println!(
-        "| implementation | threads | training steps/s | FMU steps/s (random actions) | vs SB3 |"
+        "Training on {} (obs {obs_dim}, actions {action_dim}), Table 1 settings, {} timed steps after {} warm-up steps:",
+        fmu.display(),
+        args.steps,
+        args.warmup
     );
-    println!("|---|---|---|---|---|");
+    println!("| implementation | threads | training steps/s | steps per CPU-s | FMU steps/s (random actions) | vs SB3 (wall) | vs SB3 (CPU) |");
+    println!("|---|---|---|---|---|---|---|");
     for &threads in &args.threads {
-        let sb3 = if args.no_sb3 {
-            Err("skipped (--no-sb3)".to_string())
-        } else {
-            sb3(args, fmu, threads)
+        let sb3 = match args.no_sb3 {
+            true => Err("skipped (--no-sb3)".to_string()),
+            false => sb3(args, fmu, threads),
         };
-        let ratio = |ours: f64| match &sb3 {
-            Ok((train, _)) => format!("{:.2}x", ours / train),
-            Err(_) => "-".into(),
+        let ours = train_rate(args, &mut env, threads, obs_dim, action_dim)?;
+        let (vs_wall, vs_cpu) = match &sb3 {
+            Ok((rate, _)) => (
+                format!("{:.2}x", ours.wall / rate.wall),
+                format!("{:.2}x", ours.cpu / rate.cpu),
+            ),
+            Err(_) => ("-".into(), "-".into()),
         };
-        let config = Config {
-            threads,
-            warmup_steps: args.warmup,
-            total_steps: args.warmup + args.steps,
-            eval_interval: 0,
-            ..Config::default()
-        };
-        let mut trainer = Trainer::new(config, obs_dim, action_dim);
-        let mut timed = None;
-        while !trainer.finished() {
-            if trainer.steps() == args.warmup {
-                timed = Some(Instant::now());
-            }
-            if let Err(e) = trainer.step(&mut env) {
-                eprintln!("step {}: {e}", trainer.steps());
-                trainer.abandon_episode();
-            }
-        }
-        let ours = args.steps as f64 / timed.context("no timed steps")?.elapsed().as_secs_f64();
         println!(
-            "| sac (this crate) | {threads} | {ours:.1} | {raw:.0} | {} |",
-            ratio(ours)
+            "| sac (this crate) | {threads} | {:.1} | {:.1} | {raw:.0} | {vs_wall} | {vs_cpu} |",
+            ours.wall, ours.cpu
         );
         match &sb3 {
-            Ok((train, env_rate)) => {
-                println!("| Stable-Baselines3 (FMPy + gymnasium) | {threads} | {train:.1} | {env_rate:.0} | 1.00x |")
-            }
-            Err(reason) => {
-                println!("| Stable-Baselines3 | {threads} | not measured: {reason} | - | - |")
-            }
+            Ok((rate, env_rate)) => println!(
+                "| Stable-Baselines3 (FMPy + gymnasium) | {threads} | {:.1} | {:.1} | {env_rate:.0} | 1.00x | 1.00x |",
+                rate.wall, rate.cpu
+            ),
+            Err(reason) => println!("| Stable-Baselines3 | {threads} | not measured: {reason} | - | - | - | - |"),
         }
     }
     Ok(())
 }
 
-/// (training steps/s, FMU steps/s) from the SB3 script with `threads` torch threads.
-fn sb3(args: &BenchArgs, fmu: &PathBuf, threads: usize) -> Result<(f64, f64), String> {
+/// Our training steps/s on `env` after the warm-up, Table 1 settings.
+fn train_rate(
+    args: &BenchArgs,
+    env: &mut FmuEnvironment,
+    threads: usize,
+    obs: usize,
+    act: usize,
+) -> anyhow::Result<Rate> {
+    let config = Config {
+        threads,
+        warmup_steps: args.warmup,
+        total_steps: args.warmup + args.steps,
+        eval_interval: 0,
+        ..Config::default()
+    };
+    let mut trainer = Trainer::new(config, obs, act);
+    let mut timed = None;
+    while !trainer.finished() {
+        if trainer.steps() == args.warmup && timed.is_none() {
+            timed = Some((Instant::now(), process_cpu_seconds()));
+        }
+        if let Err(e) = trainer.step(env) {
+            eprintln!("step {}: {e}", trainer.steps());
+            trainer.abandon_episode();
+        }
+    }
+    let (wall, cpu) = timed.context("no timed steps")?;
+    let steps = args.steps as f64;
+    Ok(Rate {
+        wall: steps / wall.elapsed().as_secs_f64(),
+        cpu: steps / (process_cpu_seconds() - cpu),
+    })
+}
+
+/// (training rate, FMU steps/s) from the SB3 script with `threads` torch threads.
+fn sb3(args: &BenchArgs, fmu: &PathBuf, threads: usize) -> Result<(Rate, f64), String> {
     let output = Command::new(&args.python)
         .arg(SB3_SCRIPT)
         .arg(fmu)
@@ -181,5 +207,9 @@ fn sb3(args: &BenchArgs, fmu: &PathBuf, threads: usize) -> Result<(f64, f64), St
     let value: serde_json::Value =
         serde_json::from_str(line).map_err(|e| format!("{e}: {line}"))?;
     let field = |k: &str| value[k].as_f64().ok_or_else(|| format!("no {k} in {line}"));
-    Ok((field("train_steps_per_s")?, field("env_steps_per_s")?))
+    let rate = Rate {
+        wall: field("train_steps_per_s")?,
+        cpu: field("train_steps_per_cpu_s")?,
+    };
+    Ok((rate, field("env_steps_per_s")?))
 }

@@ -135,11 +135,10 @@ fn fmu(root: &Path, only: &[String]) -> Result<()> {
         .iter()
         .filter(|f| only.is_empty() || only.iter().any(|n| n == f.identifier))
         .collect();
-    let mut args = vec!["build", "--release"];
-    for fmu in &chosen {
-        args.extend(["-p", fmu.package]);
-    }
-    cargo(root, &args)?;
+    // The whole workspace, not just the model crates: cargo unifies the features of shared build
+    // dependencies (cc's "parallel", brought by the fmi crate's zstd) over the packages it builds, and
+    // a different feature set would make the test build compile Bullet (15-20 minutes) a second time.
+    cargo(root, &["build", "--release", "--workspace"])?;
     for fmu in chosen {
         let out = package(root, fmu)?;
         println!("wrote {}", out.display());

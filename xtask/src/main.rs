@@ -10,21 +10,18 @@ use std::io::Write;
 use std::path::{Path, PathBuf};
 use std::process::Command;
 
-/// An FMU this workspace ships: its cargo package, its model identifier and its folder.
+/// An FMU this workspace ships: its model identifier and its folder.
 struct Fmu {
-    package: &'static str,
     identifier: &'static str,
     folder: &'static str,
 }
 
 const FMUS: [Fmu; 2] = [
     Fmu {
-        package: "pendulum-fmu",
         identifier: "pendulum",
         folder: "models/pendulum",
     },
     Fmu {
-        package: "hopper-fmu",
         identifier: "hopper",
         folder: "models/hopper",
     },

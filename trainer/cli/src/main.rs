@@ -14,7 +14,11 @@ mod sweep;
 use clap::{Parser, Subcommand};
 
 #[derive(Parser)]
-#[command(name = "trainer", version, about = "Learns an embedded controller for an FMU with Soft Actor-Critic")]
+#[command(
+    name = "trainer",
+    version,
+    about = "Learns an embedded controller for an FMU with Soft Actor-Critic"
+)]
 struct Cli {
     #[command(subcommand)]
     command: Command,

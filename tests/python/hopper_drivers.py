@@ -47,6 +47,13 @@ def _import_pybullet_envs():
         spaces.Box, gym.Env, gym.spaces, gym.utils = Box, Env, spaces, utils
         seeding.np_random, utils.seeding = np_random, seeding
         sys.modules.update({"gym": gym, "gym.spaces": spaces, "gym.utils": utils, "gym.utils.seeding": seeding})
+    if importlib.util.find_spec("pkg_resources") is None:
+        # pybullet_envs imports parse_version from pkg_resources, which setuptools >= 81 no longer ships.
+        from packaging.version import Version
+
+        shim = types.ModuleType("pkg_resources")
+        shim.parse_version = Version
+        sys.modules["pkg_resources"] = shim
     sys.path.insert(0, str(site / "pybullet_envs"))
     import pybullet_envs.gym_locomotion_envs as envs
 

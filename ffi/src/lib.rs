@@ -219,14 +219,17 @@ pub unsafe extern "C" fn policy_observation_name(
     buffer_len: usize,
     name_len: *mut usize,
 ) -> u32 {
-    guarded(|| {
-        handle::with_live(handle, |h| {
-            let policy = h.policy();
-            let name = policy.observation_names().map(|mut names| names.nth(index));
-            // SAFETY: the caller's guarantees, passed on.
-            unsafe { copy_name(name, buffer, buffer_len, name_len) }
-        })
-    })
+    // SAFETY: the caller's guarantees, passed on.
+    unsafe {
+        copy_listed_name(
+            handle,
+            NameList::Observations,
+            index,
+            buffer,
+            buffer_len,
+            name_len,
+        )
+    }
 }
 
 /// Copies the name of action `index` (its FMU variable), as `policy_observation_name` does.
@@ -241,10 +244,47 @@ pub unsafe extern "C" fn policy_action_name(
     buffer_len: usize,
     name_len: *mut usize,
 ) -> u32 {
+    // SAFETY: the caller's guarantees, passed on.
+    unsafe {
+        copy_listed_name(
+            handle,
+            NameList::Actions,
+            index,
+            buffer,
+            buffer_len,
+            name_len,
+        )
+    }
+}
+
+/// Which of the file's name lists a name call reads.
+#[derive(Clone, Copy)]
+enum NameList {
+    Observations,
+    Actions,
+}
+
+/// The body of `policy_observation_name` and `policy_action_name`.
+///
+/// # Safety
+/// As for `policy_observation_name`.
+unsafe fn copy_listed_name(
+    handle: *const PolicyHandle,
+    list: NameList,
+    index: usize,
+    buffer: *mut c_char,
+    buffer_len: usize,
+    name_len: *mut usize,
+) -> u32 {
     guarded(|| {
         handle::with_live(handle, |h| {
             let policy = h.policy();
-            let name = policy.action_names().map(|mut names| names.nth(index));
+            let name = match list {
+                NameList::Observations => {
+                    policy.observation_names().map(|mut names| names.nth(index))
+                }
+                NameList::Actions => policy.action_names().map(|mut names| names.nth(index)),
+            };
             // SAFETY: the caller's guarantees, passed on.
             unsafe { copy_name(name, buffer, buffer_len, name_len) }
         })

@@ -40,24 +40,72 @@ pub fn learning_curve(run_dir: &Path, out: &Path, title: &str) -> anyhow::Result
         [s, r] => s.iter().copied().zip(r.iter().copied()).collect(),
         _ => vec![],
     };
-    let all_y = returns
-        .iter()
-        .chain(eval_points.iter().map(|p| &p.1))
-        .filter(|v| v.is_finite());
-    let (lo, hi) = all_y.fold((f64::INFINITY, f64::NEG_INFINITY), |(lo, hi), &v| {
-        (lo.min(v), hi.max(v))
-    });
-    let (lo, hi) = if lo < hi {
-        (lo, hi)
-    } else {
-        (lo - 1.0, lo + 1.0)
-    };
     let x_max = steps
         .iter()
         .chain(eval_points.iter().map(|p| &p.0))
         .fold(1.0f64, |m, &v| m.max(v));
-    let with_text = register_font();
+    let all_y = returns
+        .iter()
+        .copied()
+        .chain(eval_points.iter().map(|p| p.1));
+    let legend = SeriesLabelPosition::MiddleRight;
+    returns_chart(
+        out,
+        title,
+        x_max,
+        all_y,
+        "return",
+        legend,
+        |chart, with_text| {
+            let episode_series = steps.iter().copied().zip(returns.iter().copied());
+            let mean_series = steps.iter().copied().zip(means.iter().copied());
+            let raw_color = RGBColor(170, 190, 230);
+            let raw = chart.draw_series(LineSeries::new(episode_series, raw_color))?;
+            if with_text {
+                raw.label("episode return")
+                    .legend(move |(x, y)| PathElement::new([(x, y), (x + 20, y)], raw_color));
+            }
+            let mean = chart.draw_series(LineSeries::new(mean_series, BLUE.stroke_width(2)))?;
+            if with_text {
+                mean.label("running mean of 30")
+                    .legend(|(x, y)| PathElement::new([(x, y), (x + 20, y)], BLUE));
+            }
+            let eval =
+                chart.draw_series(eval_points.iter().map(|&p| Circle::new(p, 4, RED.filled())))?;
+            if with_text {
+                eval.label("deterministic evaluation")
+                    .legend(|(x, y)| Circle::new((x + 10, y), 4, RED.filled()));
+            }
+            Ok(())
+        },
+    )
+}
 
+/// A 960x600 PNG at `out` of returns over environment steps: axes from 0 to `x_max` and over the
+/// finite `y_values`, a title, labels and a legend at `legend` when a font is available; `draw`
+/// adds the series and is told whether text can be drawn.
+pub fn returns_chart(
+    out: &Path,
+    title: &str,
+    x_max: f64,
+    y_values: impl Iterator<Item = f64>,
+    y_desc: &str,
+    legend: SeriesLabelPosition,
+    draw: impl FnOnce(&mut ReturnsChart<'_, '_>, bool) -> anyhow::Result<()>,
+) -> anyhow::Result<()> {
+    let (lo, hi) = y_values
+        .filter(|v| v.is_finite())
+        .fold((f64::INFINITY, f64::NEG_INFINITY), |(lo, hi), v| {
+            (lo.min(v), hi.max(v))
+        });
+    let (lo, hi) = if lo < hi {
+        (lo, hi)
+    } else if lo.is_finite() {
+        (lo - 1.0, lo + 1.0)
+    } else {
+        (0.0, 1.0)
+    };
+    let with_text = register_font();
     let root = BitMapBackend::new(out, (960, 600)).into_drawing_area();
     root.fill(&WHITE)?;
     let mut builder = ChartBuilder::on(&root);
@@ -73,28 +121,14 @@ pub fn learning_curve(run_dir: &Path, out: &Path, title: &str) -> anyhow::Result
         chart
             .configure_mesh()
             .x_desc("environment step")
-            .y_desc("return")
+            .y_desc(y_desc)
             .draw()?;
     }
-    let episode_series = steps.iter().copied().zip(returns.iter().copied());
-    let mean_series = steps.iter().copied().zip(means.iter().copied());
-    let raw_color = RGBColor(170, 190, 230);
-    let raw = chart.draw_series(LineSeries::new(episode_series, raw_color))?;
+    draw(&mut chart, with_text)?;
     if with_text {
-        raw.label("episode return")
-            .legend(move |(x, y)| PathElement::new([(x, y), (x + 20, y)], raw_color));
-    }
-    let mean = chart.draw_series(LineSeries::new(mean_series, BLUE.stroke_width(2)))?;
-    if with_text {
-        mean.label("running mean of 30")
-            .legend(|(x, y)| PathElement::new([(x, y), (x + 20, y)], BLUE));
-    }
-    let eval = chart.draw_series(eval_points.iter().map(|&p| Circle::new(p, 4, RED.filled())))?;
-    if with_text {
-        eval.label("deterministic evaluation")
-            .legend(|(x, y)| Circle::new((x + 10, y), 4, RED.filled()));
         chart
             .configure_series_labels()
+            .position(legend)
             .background_style(WHITE.mix(0.8))
             .border_style(BLACK)
             .draw()?;
@@ -102,3 +136,10 @@ pub fn learning_curve(run_dir: &Path, out: &Path, title: &str) -> anyhow::Result
     root.present()?;
     Ok(())
 }
+
+/// The chart [`returns_chart`] hands to its `draw`.
+pub type ReturnsChart<'a, 'b> = ChartContext<
+    'a,
+    BitMapBackend<'b>,
+    Cartesian2d<plotters::coord::types::RangedCoordf64, plotters::coord::types::RangedCoordf64>,
+>;

@@ -2,7 +2,7 @@
 //! with a band of ± one standard deviation, on a common grid of steps.
 
 use super::summary::{mean_std, PointRuns, RunCurve};
-use crate::plot::register_font;
+use crate::plot::returns_chart;
 use plotters::prelude::*;
 use std::path::Path;
 
@@ -48,63 +48,36 @@ pub fn draw(out: &Path, title: &str, points: &[PointRuns]) -> anyhow::Result<()>
         .fold(1.0f64, |m, &s| m.max(s));
     let bands: Vec<Vec<(f64, f64, f64)>> = points.iter().map(|p| band(p, max_step)).collect();
     let ys = bands.iter().flatten().flat_map(|&(_, m, s)| [m - s, m + s]);
-    let (lo, hi) = ys.fold((f64::INFINITY, f64::NEG_INFINITY), |(lo, hi), v| {
-        (lo.min(v), hi.max(v))
-    });
-    let (lo, hi) = if lo < hi {
-        (lo, hi)
-    } else if lo.is_finite() {
-        (lo - 1.0, lo + 1.0)
-    } else {
-        (0.0, 1.0)
-    };
-    let with_text = register_font();
-
-    let root = BitMapBackend::new(out, (960, 600)).into_drawing_area();
-    root.fill(&WHITE)?;
-    let mut builder = ChartBuilder::on(&root);
-    builder.margin(20);
-    if with_text {
-        builder
-            .caption(title, ("sans-serif", 22))
-            .x_label_area_size(40)
-            .y_label_area_size(70);
-    }
-    let mut chart = builder.build_cartesian_2d(0.0..max_step, lo..hi)?;
-    if with_text {
-        chart
-            .configure_mesh()
-            .x_desc("environment step")
-            .y_desc("return (running mean of 30 episodes)")
-            .draw()?;
-    }
-    for (i, (point, band)) in points.iter().zip(&bands).enumerate() {
-        let colour = Palette99::pick(i).to_rgba();
-        let upper = band.iter().map(|&(s, m, d)| (s, m + d));
-        let lower = band.iter().rev().map(|&(s, m, d)| (s, m - d));
-        chart.draw_series([Polygon::new(
-            upper.chain(lower).collect::<Vec<_>>(),
-            colour.mix(0.2).filled(),
-        )])?;
-        let line = chart.draw_series(LineSeries::new(
-            band.iter().map(|&(s, m, _)| (s, m)),
-            colour.stroke_width(2),
-        ))?;
-        if with_text {
-            let label = format!("{} ({} seeds)", point.label, point.curves.len());
-            line.label(label).legend(move |(x, y)| {
-                PathElement::new([(x, y), (x + 20, y)], colour.stroke_width(2))
-            });
-        }
-    }
-    if with_text {
-        chart
-            .configure_series_labels()
-            .position(SeriesLabelPosition::LowerRight)
-            .background_style(WHITE.mix(0.8))
-            .border_style(BLACK)
-            .draw()?;
-    }
-    root.present()?;
-    Ok(())
+    let y_desc = "return (running mean of 30 episodes)";
+    let legend = SeriesLabelPosition::LowerRight;
+    returns_chart(
+        out,
+        title,
+        max_step,
+        ys,
+        y_desc,
+        legend,
+        |chart, with_text| {
+            for (i, (point, band)) in points.iter().zip(&bands).enumerate() {
+                let colour = Palette99::pick(i).to_rgba();
+                let upper = band.iter().map(|&(s, m, d)| (s, m + d));
+                let lower = band.iter().rev().map(|&(s, m, d)| (s, m - d));
+                chart.draw_series([Polygon::new(
+                    upper.chain(lower).collect::<Vec<_>>(),
+                    colour.mix(0.2).filled(),
+                )])?;
+                let line = chart.draw_series(LineSeries::new(
+                    band.iter().map(|&(s, m, _)| (s, m)),
+                    colour.stroke_width(2),
+                ))?;
+                if with_text {
+                    let label = format!("{} ({} seeds)", point.label, point.curves.len());
+                    line.label(label).legend(move |(x, y)| {
+                        PathElement::new([(x, y), (x + 20, y)], colour.stroke_width(2))
+                    });
+                }
+            }
+            Ok(())
+        },
+    )
 }

@@ -151,8 +151,13 @@ fn c_example_linked_through_pkg_config_gives_the_golden_bits_under_valgrind() {
     args.extend(pkg_config(&prefix, &["--cflags", "--libs"]));
     args.push(format!("-Wl,-rpath,{}", prefix.join("lib").display()));
     compile("gcc", &args);
+    assert_golden_actions_under_valgrind(&binary);
+}
+
+/// Runs a demo binary on the golden policy and observations under memcheck; it must print the golden actions.
+fn assert_golden_actions_under_valgrind(binary: &Path) {
     let actions = memcheck(
-        &binary,
+        binary,
         &[&golden("golden.fpol")],
         Some(&golden("golden_observations.txt")),
     );
@@ -188,15 +193,7 @@ fn cpp_example_linked_statically_gives_the_golden_bits_under_valgrind() {
             .filter(|l| l != "-lpolicy_ffi"),
     );
     compile("g++", &args);
-    let actions = memcheck(
-        &binary,
-        &[&golden("golden.fpol")],
-        Some(&golden("golden_observations.txt")),
-    );
-    assert_eq!(
-        actions,
-        std::fs::read_to_string(golden("golden_actions.txt")).unwrap()
-    );
+    assert_golden_actions_under_valgrind(&binary);
 }
 
 #[test]

@@ -12,7 +12,8 @@ pub struct CsvLog {
 
 impl CsvLog {
     /// Opens `path` for appending; writes `header` if the file is new. With `resume_step`, first
-    /// drops the rows logged after that step (they came after the checkpoint).
+    /// drops the rows logged after that step (they came after the checkpoint) and pads rows of an
+    /// older, narrower header with empty fields.
     pub fn open(path: &Path, header: &[&str], resume_step: Option<u64>) -> anyhow::Result<CsvLog> {
         let context = || format!("log {}", path.display());
         if let (Some(step), true) = (resume_step, path.exists()) {
@@ -31,7 +32,9 @@ impl CsvLog {
             let mut writer = csv::Writer::from_path(path).with_context(context)?;
             writer.write_record(header).with_context(context)?;
             for row in rows {
-                writer.write_record(&row).with_context(context)?;
+                let padding = header.len().saturating_sub(row.len());
+                let fields = row.iter().chain(std::iter::repeat_n("", padding));
+                writer.write_record(fields).with_context(context)?;
             }
             writer.flush().with_context(context)?;
         }
@@ -66,6 +69,12 @@ impl CsvLog {
             .flush()
             .with_context(|| format!("log {}", self.path.display()))
     }
+}
+
+/// The last row's value of `column` in a CSV log, if the file, the column and a number are there.
+pub fn last_value(path: &Path, column: &str) -> Option<f64> {
+    let columns = read_columns(path, &[column]).ok()?;
+    columns[0].last().copied().filter(|v| v.is_finite())
 }
 
 /// Reads the numeric columns `columns` of a CSV log written by [`CsvLog`] (NaN where empty).

@@ -1,7 +1,8 @@
 //! `trainer export`: the deterministic policy a ↦ low + (tanh(μ(s)) + 1)(high - low)/2 of a run,
 //! written as a policy file with policy-runtime's encoder, then loaded back and checked
-//! against the trainer's own forward pass.
+//! against the trainer's own forward pass; a JSON sidecar records where it came from.
 
+use crate::sidecar::Sidecar;
 use anyhow::{bail, Context};
 use clap::Args;
 use policy_runtime::{Activation, LayerDef, NamesDef, Policy, PolicyDef};
@@ -41,6 +42,13 @@ pub struct ExportArgs {
     /// Leave the observation and action names out of the file.
     #[arg(long)]
     pub no_names: bool,
+    /// Also evaluate the written file on this FMU through policy-runtime (as `trainer eval` does,
+    /// seeds 0 ..) and record the episodes in the sidecar.
+    #[arg(long, value_name = "FMU")]
+    pub eval_fmu: Option<PathBuf>,
+    /// Episodes of that evaluation.
+    #[arg(long, default_value_t = 10)]
+    pub eval_episodes: u64,
 }
 
 /// The policy of a trained actor: its hidden layers, and its mean rows under tanh.
@@ -98,15 +106,36 @@ pub fn run(args: &ExportArgs) -> anyhow::Result<()> {
         .out
         .clone()
         .unwrap_or_else(|| args.run_dir.join("policy.bin"));
+    if Sidecar::path_for(&out) == out {
+        bail!(
+            "{}: a .json policy path would be overwritten by its own sidecar; choose another extension",
+            out.display()
+        );
+    }
+    let evaluation = match &args.eval_fmu {
+        Some(fmu) => {
+            let mut env = crate::eval::load_env(fmu, None)?;
+            let episodes = args.eval_episodes;
+            Some(crate::eval::evaluate(&mut env, &bytes, 0, episodes, 1000)?)
+        }
+        None => None,
+    };
+    let sidecar = Sidecar::new(&trainer, &args.run_dir, &env, &out, bytes.len(), evaluation)?;
     let tmp = out.with_extension("tmp");
     std::fs::write(&tmp, &bytes).with_context(|| format!("write {}", tmp.display()))?;
     std::fs::rename(&tmp, &out).with_context(|| format!("write {}", out.display()))?;
+    let sidecar_path = Sidecar::path_for(&out);
+    sidecar.write(&sidecar_path)?;
     println!(
-        "{}: {} bytes, step {} policy; max |runtime - trainer| over 1000 observations {worst:.2e}",
+        "{}: {} bytes, step {} policy; max |runtime - trainer| over 1000 observations {worst:.2e}; record in {}",
         out.display(),
         bytes.len(),
-        trainer.steps()
+        trainer.steps(),
+        sidecar_path.display()
     );
+    if let Some(evaluation) = &sidecar.evaluation {
+        print!("{}", evaluation.table());
+    }
     Ok(())
 }
 

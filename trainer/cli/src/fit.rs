@@ -3,7 +3,7 @@
 //! checkpoint.bin (the whole training state, written atomically). `--resume` continues a run
 //! bit-identically; Ctrl-C writes a checkpoint and exits.
 
-use crate::csv_log::CsvLog;
+use crate::csv_log::{self, CsvLog};
 use crate::environment::{FmuEnvironment, StepError};
 use crate::export::{record_path, EnvironmentRecord};
 use crate::plot::learning_curve;
@@ -25,7 +25,8 @@ pub struct FitArgs {
     /// Run folder (default: runs/<fmu name>-seed<seed>).
     #[arg(long)]
     pub run_dir: Option<PathBuf>,
-    /// Continue the run in --run-dir from its checkpoint (only --total-steps may change).
+    /// Continue the run in --run-dir from its checkpoint (only the schedule may change:
+    /// --total-steps, --eval-interval, and --set of eval_episodes or checkpoint_interval).
     #[arg(long)]
     pub resume: bool,
     /// TOML file with hyperparameters (fields of the config.toml a run writes).
@@ -124,6 +125,59 @@ fn effective_config(args: &FitArgs) -> anyhow::Result<Config> {
     Ok(Config::from_toml(&toml::to_string(&table)?)?)
 }
 
+/// The config keys a resumed run may change: when to stop, evaluate and checkpoint. None of them
+/// touches the learning, so the run stays bit-identical to an uninterrupted one.
+const SCHEDULE_KEYS: [&str; 4] = [
+    "total_steps",
+    "eval_interval",
+    "eval_episodes",
+    "checkpoint_interval",
+];
+
+/// Applies --total-steps, --eval-interval and schedule `--set`s to a resumed run's config;
+/// any other change is an error that names it.
+fn resume_schedule(config: &mut Config, args: &FitArgs) -> anyhow::Result<()> {
+    let learning_flags = [
+        ("--config", args.config.is_some()),
+        ("--seed", args.seed.is_some()),
+        ("--warmup-steps", args.warmup_steps.is_some()),
+        ("--algorithm", args.algorithm.is_some()),
+        ("--alpha", args.alpha.is_some()),
+        ("--critics", args.critics.is_some()),
+        ("--mean-actions", args.mean_actions),
+        ("--threads", args.threads.is_some()),
+    ];
+    if let Some((flag, _)) = learning_flags.iter().find(|(_, given)| *given) {
+        bail!("--resume keeps the run's config: {flag} cannot change");
+    }
+    let mut table: toml::Table = config.to_toml().parse()?;
+    if let Some(v) = args.total_steps {
+        table.insert("total_steps".into(), toml::Value::Integer(v as i64));
+    }
+    if let Some(v) = args.eval_interval {
+        table.insert("eval_interval".into(), toml::Value::Integer(v as i64));
+    }
+    for pair in &args.set {
+        let (key, value) = pair
+            .split_once('=')
+            .with_context(|| format!("--set {pair:?}: expected KEY=VALUE"))?;
+        let key = key.trim();
+        if !SCHEDULE_KEYS.contains(&key) {
+            bail!(
+                "--resume keeps the run's config: `{key}` cannot change (only {})",
+                SCHEDULE_KEYS.join(", ")
+            );
+        }
+        let value: i64 = value
+            .trim()
+            .parse()
+            .with_context(|| format!("--set {pair:?}: expected a whole number"))?;
+        table.insert(key.into(), toml::Value::Integer(value));
+    }
+    *config = Config::from_toml(&toml::to_string(&table)?)?;
+    Ok(())
+}
+
 /// Statistics of one deterministic evaluation.
 struct EvalSummary {
     mean: f64,
@@ -145,11 +199,18 @@ impl EvalSummary {
     }
 
     /// The evals.csv row.
-    fn row(&self, step: u64) -> Vec<String> {
-        [step as f64, self.mean, self.std, self.min, self.max]
-            .iter()
-            .map(|v| v.to_string())
-            .collect()
+    fn row(&self, step: u64, wall_clock_s: f64) -> Vec<String> {
+        [
+            step as f64,
+            self.mean,
+            self.std,
+            self.min,
+            self.max,
+            wall_clock_s,
+        ]
+        .iter()
+        .map(|v| v.to_string())
+        .collect()
     }
 }
 
@@ -162,10 +223,29 @@ struct RunLogs {
     episodes: CsvLog,
     losses: CsvLog,
     evals: CsvLog,
+    /// When this `trainer fit` started, and the training seconds of the sessions before it (the
+    /// last kept evals.csv row's wall_clock_s on resume).
+    clock: (Instant, f64),
 }
 
 impl RunLogs {
     fn open(dir: &Path, resume_step: Option<u64>) -> anyhow::Result<RunLogs> {
+        let evals_path = dir.join("evals.csv");
+        let evals = CsvLog::open(
+            &evals_path,
+            &[
+                "step",
+                "mean_return",
+                "std_return",
+                "min_return",
+                "max_return",
+                "wall_clock_s",
+            ],
+            resume_step,
+        )?;
+        let before = resume_step
+            .and_then(|_| csv_log::last_value(&evals_path, "wall_clock_s"))
+            .unwrap_or(0.0);
         Ok(RunLogs {
             episodes: CsvLog::open(
                 &dir.join("episodes.csv"),
@@ -185,18 +265,14 @@ impl RunLogs {
                 ],
                 resume_step,
             )?,
-            evals: CsvLog::open(
-                &dir.join("evals.csv"),
-                &[
-                    "step",
-                    "mean_return",
-                    "std_return",
-                    "min_return",
-                    "max_return",
-                ],
-                resume_step,
-            )?,
+            evals,
+            clock: (Instant::now(), before),
         })
+    }
+
+    /// Seconds of training so far, over all sessions of the run.
+    fn wall_clock_s(&self) -> f64 {
+        self.clock.1 + self.clock.0.elapsed().as_secs_f64()
     }
 
     fn flush(&mut self) -> anyhow::Result<()> {
@@ -258,9 +334,7 @@ pub fn run(args: &FitArgs) -> anyhow::Result<()> {
     let (mut trainer, run_dir) = if args.resume {
         let run_dir = args.run_dir.clone().context("--resume needs --run-dir")?;
         let mut trainer = Trainer::load(&checkpoint_path(&run_dir))?;
-        if let Some(total) = args.total_steps {
-            trainer.config.total_steps = total;
-        }
+        resume_schedule(&mut trainer.config, args)?;
         trainer
             .restore_environment(&mut env)
             .map_err(|e| anyhow::anyhow!("resume: {e}"))?;
@@ -415,7 +489,8 @@ fn evaluate(
             progress.suspend(|| {
                 eprintln!("step {step}: evaluation mean return {mean:.2} (std {std:.2})")
             });
-            logs.evals.row(&summary.row(step))
+            let wall_clock_s = logs.wall_clock_s();
+            logs.evals.row(&summary.row(step, wall_clock_s))
         }
         Err(StepError::Failed(reason)) => {
             progress

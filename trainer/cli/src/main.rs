@@ -9,6 +9,7 @@ mod fit;
 mod inspect;
 mod plot;
 mod render;
+mod sidecar;
 mod sweep;
 
 use clap::{Parser, Subcommand};

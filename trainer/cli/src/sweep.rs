@@ -28,6 +28,10 @@ pub struct SweepArgs {
     /// buffer_size, alpha, critics, stochastic_acting) and TOML values; repeat for more axes.
     #[arg(long = "grid", value_name = "KEY=V1,V2")]
     pub grid: Vec<Axis>,
+    /// Instead of every combination: the defaults plus each grid value on its own (a
+    /// sensitivity study / ablation, where each point changes one key).
+    #[arg(long)]
+    pub one_at_a_time: bool,
     /// Seeds per grid point: 0 .. n.
     #[arg(long, default_value_t = 2)]
     pub seeds: u64,
@@ -71,7 +75,11 @@ pub fn run(args: &SweepArgs) -> anyhow::Result<()> {
             );
         }
     }
-    let points = grid::points(&args.grid);
+    let points = if args.one_at_a_time {
+        grid::one_at_a_time(&args.grid)
+    } else {
+        grid::points(&args.grid)
+    };
     let jobs: Vec<Job> = points
         .iter()
         .enumerate()

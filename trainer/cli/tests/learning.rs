@@ -63,10 +63,50 @@ fn pendulum_reaches_minus_200_within_10k_steps() {
     );
     assert!(run.join("learning_curve.png").is_file());
 
-    trainer(&["export", run.to_str().unwrap()]);
+    let fmu = pendulum_fmu();
+    let export = [
+        "export",
+        run.to_str().unwrap(),
+        "--eval-fmu",
+        fmu.to_str().unwrap(),
+    ];
+    trainer(&export);
     let shipped = runtime_mean_return(&run.join("policy.bin"), 10);
     assert!(
         (shipped - mean).abs() < 1.0,
         "policy file scores {shipped}, the trainer's evaluation {mean}"
     );
+
+    // the sidecar says where the policy came from and what `trainer eval` measures for it
+    let sidecar: serde_json::Value =
+        serde_json::from_slice(&std::fs::read(run.join("policy.json")).unwrap()).unwrap();
+    assert_eq!(sidecar["policy"], "policy.bin");
+    assert_eq!(
+        (sidecar["steps"].as_u64(), sidecar["seed"].as_u64()),
+        (Some(10000), Some(0))
+    );
+    assert_eq!(sidecar["config"]["warmup_steps"], 1000);
+    assert!(
+        sidecar["wall_clock_s"].as_f64().is_some_and(|s| s > 0.0),
+        "{sidecar}"
+    );
+    let last = sidecar["training_evaluations"]
+        .as_array()
+        .unwrap()
+        .last()
+        .unwrap()
+        .clone();
+    assert_eq!(
+        (last["step"].as_u64(), last["mean"].as_f64()),
+        (Some(10000), Some(mean))
+    );
+    let policy = run.join("policy.bin");
+    let eval = [
+        "eval",
+        policy.to_str().unwrap(),
+        fmu.to_str().unwrap(),
+        "--json",
+    ];
+    let evaluation: serde_json::Value = serde_json::from_slice(&trainer(&eval).stdout).unwrap();
+    assert_eq!(sidecar["evaluation"], evaluation);
 }

@@ -44,6 +44,42 @@ fn resume_mid_episode_is_bit_identical_to_an_uninterrupted_run() {
 }
 
 #[test]
+fn resume_changes_the_schedule_only() {
+    let dir = scratch();
+    let run = dir.path().join("run");
+    fit(&run, &[RUN, &["--total-steps", "350"]].concat());
+    let fmu = pendulum_fmu();
+    let resume = |extra: &[&str]| {
+        let run = run.to_str().unwrap();
+        let args = [
+            &["fit", fmu.to_str().unwrap(), "--run-dir", run, "--resume"],
+            extra,
+        ]
+        .concat();
+        Command::new(env!("CARGO_BIN_EXE_trainer"))
+            .args(args)
+            .output()
+            .unwrap()
+    };
+    for (extra, named) in [
+        (&["--set", "gamma=0.5"][..], "`gamma` cannot change"),
+        (&["--seed", "9"][..], "--seed cannot change"),
+        (&["--set", "eval_episodes=two"][..], "eval_episodes=two"),
+    ] {
+        let output = resume(extra);
+        let stderr = String::from_utf8_lossy(&output.stderr);
+        assert!(
+            !output.status.success() && stderr.contains(named),
+            "{extra:?}: {stderr}"
+        );
+    }
+    let output = resume(&["--total-steps", "400", "--set", "checkpoint_interval=50"]);
+    assert!(output.status.success(), "{output:?}");
+    let config = std::fs::read_to_string(run.join("config.toml")).unwrap();
+    assert!(config.contains("checkpoint_interval = 50"), "{config}");
+}
+
+#[test]
 fn ctrl_c_writes_a_checkpoint_that_resumes_bit_identically() {
     let dir = scratch();
     let (whole, interrupted) = (dir.path().join("whole"), dir.path().join("interrupted"));

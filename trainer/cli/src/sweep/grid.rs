@@ -1,4 +1,5 @@
-//! The grid of a sweep: `--grid key=v1,v2` options, expanded into their Cartesian product.
+//! The grid of a sweep: `--grid key=v1,v2` options, expanded into their Cartesian product or,
+//! for a sensitivity study, into the defaults plus one changed key at a time.
 
 use anyhow::bail;
 
@@ -100,6 +101,18 @@ pub fn points(axes: &[Axis]) -> Vec<Point> {
         })
 }
 
+/// The defaults, then every axis value on its own (all other keys at their defaults).
+pub fn one_at_a_time(axes: &[Axis]) -> Vec<Point> {
+    let changed = axes.iter().flat_map(|axis| {
+        axis.values.iter().map(|v| Point {
+            settings: vec![(axis.key.clone(), v.clone())],
+        })
+    });
+    std::iter::once(Point { settings: vec![] })
+        .chain(changed)
+        .collect()
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -122,6 +135,19 @@ mod tests {
         );
         assert_eq!(grid[0].folder(), "gamma-0.9_hidden-_64_64_");
         assert_eq!(points(&[])[0].label(), "defaults");
+    }
+
+    #[test]
+    fn one_at_a_time_changes_one_key_per_point() {
+        let axes: Vec<Axis> = ["gamma=0.9,0.999", "critics=1"]
+            .iter()
+            .map(|a| a.parse().unwrap())
+            .collect();
+        let labels: Vec<String> = one_at_a_time(&axes).iter().map(Point::label).collect();
+        assert_eq!(
+            labels,
+            ["defaults", "gamma=0.9", "gamma=0.999", "critics=1"]
+        );
     }
 
     #[test]

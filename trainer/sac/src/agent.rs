@@ -67,8 +67,9 @@ impl Agent {
         }
     }
 
-    /// One gradient step on every network.
+    /// One gradient step on every network, with subnormals flushed to zero (see `denormals`).
     pub fn update(&mut self, batch: &Batch, rng: &mut impl Rng) -> Losses {
+        let _flush = crate::denormals::FlushToZero::enable();
         match self {
             Agent::Sac(a) => a.update(batch, rng),
             Agent::Sac2018(a) => a.update(batch, rng),

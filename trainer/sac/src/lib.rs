@@ -14,6 +14,7 @@ pub mod bench;
 pub mod checkpoint;
 pub mod config;
 pub mod critics;
+pub mod denormals;
 pub mod matmul;
 pub mod mlp;
 pub mod network;

@@ -12,7 +12,16 @@ static THREADS: AtomicUsize = AtomicUsize::new(1);
 /// Sets how many threads every following product may use (1 = the calling thread only).
 ///
 /// The result does not depend on it: both kernels split the output between threads, never a sum.
+/// The first call also starts the worker pool with flush-to-zero on (as the calling thread has
+/// it inside [`crate::Agent::update`]; see `denormals`).
 pub fn set_threads(threads: usize) {
+    static WORKERS: std::sync::Once = std::sync::Once::new();
+    WORKERS.call_once(|| {
+        // Err only if another part of the process built rayon's global pool first.
+        let _ = rayon::ThreadPoolBuilder::new()
+            .start_handler(|_| crate::denormals::enable_for_thread())
+            .build_global();
+    });
     THREADS.store(threads.max(1), Ordering::Relaxed);
 }
 

@@ -122,6 +122,8 @@ pub fn returns_chart(
             .configure_mesh()
             .x_desc("environment step")
             .y_desc(y_desc)
+            .x_label_formatter(&|step| whole(*step))
+            .y_label_formatter(&|value| whole(*value))
             .draw()?;
     }
     draw(&mut chart, with_text)?;
@@ -143,3 +145,8 @@ pub type ReturnsChart<'a, 'b> = ChartContext<
     BitMapBackend<'b>,
     Cartesian2d<plotters::coord::types::RangedCoordf64, plotters::coord::types::RangedCoordf64>,
 >;
+
+/// An axis label without the float's decimals: 150000, -200.
+fn whole(value: f64) -> String {
+    format!("{value:.0}")
+}

@@ -26,7 +26,7 @@ pub struct EvalArgs {
     #[arg(long, default_value_t = 0)]
     pub seed: u64,
     /// Steps after which an episode is cut (the FMU's own time limit may cut it earlier).
-    #[arg(long, default_value_t = 1000)]
+    #[arg(long, default_value_t = MAX_STEPS)]
     pub max_steps: usize,
     /// fmu-env binding TOML (default: the FMU's resources/rl_binding.toml or the default rules).
     #[arg(long)]
@@ -35,6 +35,9 @@ pub struct EvalArgs {
     #[arg(long)]
     pub json: bool,
 }
+
+/// Steps after which an evaluation episode is cut unless told otherwise (HopperBulletEnv-v0's limit).
+pub const MAX_STEPS: usize = 1000;
 
 /// One evaluation episode.
 #[derive(Clone, Debug, Serialize)]

@@ -116,7 +116,13 @@ pub fn run(args: &ExportArgs) -> anyhow::Result<()> {
         Some(fmu) => {
             let mut env = crate::eval::load_env(fmu, None)?;
             let episodes = args.eval_episodes;
-            Some(crate::eval::evaluate(&mut env, &bytes, 0, episodes, 1000)?)
+            Some(crate::eval::evaluate(
+                &mut env,
+                &bytes,
+                0,
+                episodes,
+                crate::eval::MAX_STEPS,
+            )?)
         }
         None => None,
     };

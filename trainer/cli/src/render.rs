@@ -32,7 +32,7 @@ pub struct RenderArgs {
     #[arg(long, short, default_value = "episode.gif")]
     pub out: PathBuf,
     /// Steps after which the episode is cut.
-    #[arg(long, default_value_t = 1000)]
+    #[arg(long, default_value_t = crate::eval::MAX_STEPS)]
     pub max_steps: usize,
     /// Draw every n-th step (the GIF plays in real time).
     #[arg(long, default_value_t = 2)]

@@ -4,9 +4,8 @@
 mod common;
 mod fixtures;
 
-use common::{scratch, trainer};
+use common::{failure, scratch, trainer};
 use fixtures::{fmu, policy_bytes, write, HOPPER, PENDULUM};
-use std::process::Command;
 
 /// `trainer eval --json` of `policy` on `fmu_name`: the stdout text.
 fn eval_json(policy: &std::path::Path, fmu_name: &str, extra: &[&str]) -> String {
@@ -128,21 +127,6 @@ fn hopper_eval_is_bit_reproducible() {
     );
     let rows = check_shape(&first, 0, 3);
     assert!(rows.iter().all(|r| (1..=1000).contains(&r.2)), "{first}");
-}
-
-/// Runs `trainer` expecting failure; returns stderr.
-fn failure(args: &[&str]) -> String {
-    let output = Command::new(env!("CARGO_BIN_EXE_trainer"))
-        .args(args)
-        .output()
-        .expect("run trainer");
-    assert!(!output.status.success(), "trainer {args:?} should fail");
-    assert!(
-        output.stdout.is_empty(),
-        "nothing on stdout when failing: {}",
-        String::from_utf8_lossy(&output.stdout)
-    );
-    String::from_utf8(output.stderr).unwrap()
 }
 
 #[test]

@@ -49,32 +49,24 @@ fn resume_changes_the_schedule_only() {
     let run = dir.path().join("run");
     fit(&run, &[RUN, &["--total-steps", "350"]].concat());
     let fmu = pendulum_fmu();
-    let resume = |extra: &[&str]| {
-        let run = run.to_str().unwrap();
-        let args = [
-            &["fit", fmu.to_str().unwrap(), "--run-dir", run, "--resume"],
-            extra,
-        ]
-        .concat();
-        Command::new(env!("CARGO_BIN_EXE_trainer"))
-            .args(args)
-            .output()
-            .unwrap()
-    };
+    let run_str = run.to_str().unwrap();
+    let resume = [
+        "fit",
+        fmu.to_str().unwrap(),
+        "--run-dir",
+        run_str,
+        "--resume",
+    ];
     for (extra, named) in [
         (&["--set", "gamma=0.5"][..], "`gamma` cannot change"),
         (&["--seed", "9"][..], "--seed cannot change"),
         (&["--set", "eval_episodes=two"][..], "eval_episodes=two"),
     ] {
-        let output = resume(extra);
-        let stderr = String::from_utf8_lossy(&output.stderr);
-        assert!(
-            !output.status.success() && stderr.contains(named),
-            "{extra:?}: {stderr}"
-        );
+        let stderr = common::failure(&[&resume[..], extra].concat());
+        assert!(stderr.contains(named), "{extra:?}: {stderr}");
     }
-    let output = resume(&["--total-steps", "400", "--set", "checkpoint_interval=50"]);
-    assert!(output.status.success(), "{output:?}");
+    let schedule = ["--total-steps", "400", "--set", "checkpoint_interval=50"];
+    common::trainer(&[&resume[..], &schedule[..]].concat());
     let config = std::fs::read_to_string(run.join("config.toml")).unwrap();
     assert!(config.contains("checkpoint_interval = 50"), "{config}");
 }

@@ -83,12 +83,7 @@ fn bad_configuration_is_refused_with_the_field_name() {
             run.to_str().unwrap(),
         ];
         args.extend(flags.iter());
-        let output = std::process::Command::new(env!("CARGO_BIN_EXE_trainer"))
-            .args(&args)
-            .output()
-            .unwrap();
-        assert!(!output.status.success(), "{flags:?} was accepted");
-        let stderr = String::from_utf8_lossy(&output.stderr);
+        let stderr = common::failure(&args);
         assert!(stderr.contains(expected), "{flags:?}: {stderr}");
     }
 }

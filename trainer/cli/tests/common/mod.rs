@@ -31,6 +31,21 @@ pub fn trainer(args: &[&str]) -> Output {
     output
 }
 
+/// Runs `trainer` expecting failure; returns stderr.
+pub fn failure(args: &[&str]) -> String {
+    let output = std::process::Command::new(env!("CARGO_BIN_EXE_trainer"))
+        .args(args)
+        .output()
+        .expect("run trainer");
+    assert!(!output.status.success(), "trainer {args:?} should fail");
+    assert!(
+        output.stdout.is_empty(),
+        "nothing on stdout when failing: {}",
+        String::from_utf8_lossy(&output.stdout)
+    );
+    String::from_utf8(output.stderr).unwrap()
+}
+
 /// A fresh temporary folder.
 pub fn scratch() -> tempfile::TempDir {
     tempfile::tempdir().expect("temporary folder")

@@ -1,8 +1,8 @@
 //! Update throughput: gradient steps per second with a given configuration, against the
 //! machine's sgemm measured in the same run.
 
-use crate::config::Config;
-use crate::matmul::{kernel, matmul_with, Kernel, Mat};
+use crate::config::{Config, ConfigError};
+use crate::matmul::{matmul_with, use_kernel, Kernel, Mat};
 use crate::replay::{Batch, ReplayBuffer};
 use crate::sac::Sac;
 use rand::{Rng, SeedableRng};
@@ -23,19 +23,23 @@ pub struct UpdateThroughput {
     pub update_gflops: f64,
     /// The product kernel used.
     pub kernel: Kernel,
-    /// GFLOP per CPU-second of the `batch x hidden x hidden` product with that kernel, same threads.
+    /// GFLOP per CPU-second of the `batch x hidden x hidden` product with that kernel, same threads
+    /// (for AMX, counted as the f32 product's flops: 2 per multiply-add of the logical product).
     pub sgemm_gflops: f64,
     /// The same with the `gemm` crate.
     pub gemm_crate_gflops: f64,
 }
 
-/// Times `updates` SAC updates on random transitions of the given dimensions.
+/// Times `updates` SAC updates on random transitions of the given dimensions, with the
+/// products of `config.matmul` (an error if this machine cannot run them).
 pub fn update_throughput(
     config: &Config,
     obs_dim: usize,
     action_dim: usize,
     updates: usize,
-) -> UpdateThroughput {
+) -> Result<UpdateThroughput, ConfigError> {
+    let kernel = config.matmul.kernel()?;
+    let _products = use_kernel(kernel);
     crate::matmul::set_threads(config.threads);
     let mut rng = ChaCha8Rng::seed_from_u64(config.seed);
     let mut sac = Sac::new(config, obs_dim, action_dim, &mut rng);
@@ -63,15 +67,15 @@ pub fn update_throughput(
     let updates_per_cpu_s = updates as f64 / (process_cpu_seconds() - cpu_start);
     let flops_per_update =
         Sac::new(config, obs_dim, action_dim, &mut rng).update_flops(config.batch_size);
-    UpdateThroughput {
+    Ok(UpdateThroughput {
         updates_per_s,
         updates_per_cpu_s,
         flops_per_update,
         update_gflops: updates_per_cpu_s * flops_per_update / 1e9,
-        kernel: kernel(),
-        sgemm_gflops: sgemm_gflops(kernel(), config.hidden[0], config.batch_size),
+        kernel,
+        sgemm_gflops: sgemm_gflops(kernel, config.hidden[0], config.batch_size),
         gemm_crate_gflops: sgemm_gflops(Kernel::Gemm, config.hidden[0], config.batch_size),
-    }
+    })
 }
 
 /// GFLOP per CPU-second of `[batch x n] x [n x n]` products (the hidden-layer shape) on this machine.

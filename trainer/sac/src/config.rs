@@ -1,6 +1,7 @@
 //! Hyperparameters: the report's Table 1 as defaults, plus the run's own settings. Read from
 //! TOML, overridable field by field, written back into the run folder as the effective config.
 
+use crate::matmul::{f32_kernel, Kernel, Precision};
 use serde::{Deserialize, Serialize};
 use std::fmt;
 
@@ -56,6 +57,60 @@ impl fmt::Display for Alpha {
     }
 }
 
+/// How the learner's matrix products are computed (acting and evaluation are always f32).
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum Matmul {
+    /// The default: f32 for now (no learning curves measured yet show bf16 learning as well).
+    #[default]
+    Auto,
+    /// f32: the AVX-512 kernel where the CPU has it, else the `gemm` crate.
+    F32,
+    /// AMX-BF16 tiles, one bf16 product per term (PyTorch autocast's numerics).
+    Bf16,
+    /// AMX-BF16 tiles, hi·hi + hi·lo + lo·hi of x = hi + lo (about 16 significant bits).
+    Bf16x3,
+}
+
+impl Matmul {
+    /// The mode `auto` stands for; other modes are themselves.
+    pub fn resolved(self) -> Matmul {
+        match self {
+            Matmul::Auto => Matmul::F32,
+            mode => mode,
+        }
+    }
+
+    /// The product kernel of this mode on this machine, or why the machine cannot run it.
+    pub fn kernel(self) -> Result<Kernel, ConfigError> {
+        let amx = |precision| {
+            match crate::amx::available() {
+            true => Ok(Kernel::Amx(precision)),
+            false => Err(ConfigError::Invalid(format!(
+                "matmul = \"{self}\" needs AMX-BF16 tiles (CPUID AMX-TILE and AMX-BF16, AVX-512 BF16, the tile state enabled by the OS and granted by Linux), which this machine does not give; use matmul = \"f32\""
+            ))),
+        }
+        };
+        match self.resolved() {
+            Matmul::Bf16 => amx(Precision::Bf16),
+            Matmul::Bf16x3 => amx(Precision::Bf16x3),
+            _ => Ok(f32_kernel()),
+        }
+    }
+}
+
+impl fmt::Display for Matmul {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        let name = match self {
+            Matmul::Auto => "auto",
+            Matmul::F32 => "f32",
+            Matmul::Bf16 => "bf16",
+            Matmul::Bf16x3 => "bf16x3",
+        };
+        f.write_str(name)
+    }
+}
+
 /// Everything a run depends on.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(default, deny_unknown_fields)]
@@ -100,6 +155,9 @@ pub struct Config {
     pub checkpoint_interval: u64,
     /// Threads for the matrix products.
     pub threads: usize,
+    /// The learner's product precision: "auto", "f32", "bf16" or "bf16x3" (a run records the
+    /// mode `auto` stood for).
+    pub matmul: Matmul,
 }
 
 impl Default for Config {
@@ -125,6 +183,7 @@ impl Default for Config {
             eval_episodes: 10,
             checkpoint_interval: 50_000,
             threads: 1,
+            matmul: Matmul::Auto,
         }
     }
 }

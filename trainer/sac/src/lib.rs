@@ -9,8 +9,10 @@
 pub mod actor;
 pub mod adam;
 pub mod agent;
+pub mod amx;
 pub mod avx512;
 pub mod bench;
+pub mod bf16;
 pub mod checkpoint;
 pub mod config;
 pub mod critics;
@@ -27,5 +29,5 @@ pub mod training;
 
 pub use agent::{Agent, Losses};
 pub use checkpoint::CheckpointError;
-pub use config::{Algorithm, Alpha, Config, ConfigError};
+pub use config::{Algorithm, Alpha, Config, ConfigError, Matmul};
 pub use training::{Environment, EpisodeEnd, Outcome, StepReport, Trainer};

@@ -1,10 +1,13 @@
-//! Dense row-major matrix products: the AVX-512 kernel of `avx512` where the CPU has it, else
-//! the `gemm` crate (the kernels candle uses on the CPU).
+//! Dense row-major matrix products: in f32 the AVX-512 kernel of `avx512` where the CPU has it,
+//! else the `gemm` crate (the kernels candle uses on the CPU); in bf16 on AMX tiles (`amx`).
+//! Which kernel a thread's products use is chosen per thread ([`use_kernel`]), f32 by default.
 //!
 //! Every matrix here is a row-major `f32` slice; a transposed operand is the same slice read
 //! with swapped strides, so no product ever copies or transposes a buffer.
 
+pub use crate::amx::Precision;
 use gemm::Parallelism;
+use std::cell::Cell;
 use std::sync::atomic::{AtomicUsize, Ordering};
 
 static THREADS: AtomicUsize = AtomicUsize::new(1);
@@ -73,18 +76,49 @@ impl<'a> Mat<'a> {
 /// The product kernels.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum Kernel {
-    /// This crate's AVX-512 kernel.
+    /// This crate's AVX-512 f32 kernel.
     Avx512,
-    /// The `gemm` crate.
+    /// The `gemm` crate (f32).
     Gemm,
+    /// AMX tiles with bf16 operands (`amx`), at the given precision.
+    Amx(Precision),
 }
 
-/// The kernel `matmul` uses on this CPU.
-pub fn kernel() -> Kernel {
+/// The f32 kernel on this CPU: AVX-512 where the CPU has it, else the `gemm` crate.
+pub fn f32_kernel() -> Kernel {
     if crate::avx512::available() {
         Kernel::Avx512
     } else {
         Kernel::Gemm
+    }
+}
+
+thread_local! {
+    /// The kernel chosen for this thread's products by [`use_kernel`] (none: [`f32_kernel`]).
+    static CHOSEN: Cell<Option<Kernel>> = const { Cell::new(None) };
+}
+
+/// The kernel `matmul` uses on this thread now.
+pub fn kernel() -> Kernel {
+    CHOSEN.get().unwrap_or_else(f32_kernel)
+}
+
+/// While alive, `matmul` on this thread uses `kernel`; dropping it restores the previous choice.
+#[must_use = "the previous kernel comes back when the guard drops"]
+pub struct KernelGuard {
+    previous: Option<Kernel>,
+}
+
+/// Chooses the kernel of this thread's products until the guard drops.
+pub fn use_kernel(kernel: Kernel) -> KernelGuard {
+    KernelGuard {
+        previous: CHOSEN.replace(Some(kernel)),
+    }
+}
+
+impl Drop for KernelGuard {
+    fn drop(&mut self) {
+        CHOSEN.set(self.previous);
     }
 }
 
@@ -94,15 +128,21 @@ pub fn matmul(out: &mut [f32], accumulate: bool, a: Mat<'_>, b: Mat<'_>) {
     matmul_with(kernel(), out, accumulate, a, b)
 }
 
-/// [`matmul`] with a chosen kernel (`Avx512` only where `kernel()` says so).
+/// [`matmul`] with a chosen kernel (`Avx512` and `Amx` only where the CPU has them).
 pub fn matmul_with(kernel: Kernel, out: &mut [f32], accumulate: bool, a: Mat<'_>, b: Mat<'_>) {
     let (m, k, n) = (a.rows, a.cols, b.cols);
     assert_eq!(k, b.rows, "inner dimensions differ");
     assert!(out.len() >= m * n, "output buffer too small");
     let threads = threads();
-    if kernel == Kernel::Avx512 {
-        assert!(crate::avx512::available(), "this CPU has no AVX-512");
-        return crate::avx512::matmul(out, accumulate, a, b, threads);
+    match kernel {
+        Kernel::Avx512 => {
+            assert!(crate::avx512::available(), "this CPU has no AVX-512");
+            return crate::avx512::matmul(out, accumulate, a, b, threads);
+        }
+        Kernel::Amx(precision) => {
+            return crate::amx::matmul(out, accumulate, a, b, precision, threads);
+        }
+        Kernel::Gemm => {}
     }
     let parallelism = if threads > 1 {
         Parallelism::Rayon(threads)
@@ -139,64 +179,200 @@ pub fn matmul_with(kernel: Kernel, out: &mut [f32], accumulate: bool, a: Mat<'_>
 #[cfg(test)]
 mod tests {
     use super::*;
+    use rand::{Rng, SeedableRng};
+    use rand_chacha::ChaCha8Rng;
 
-    fn naive(a: &[f32], b: &[f32], m: usize, k: usize, n: usize) -> Vec<f32> {
-        let mut c = vec![0.0; m * n];
-        for i in 0..m {
-            for j in 0..n {
-                c[i * n + j] = (0..k).map(|p| a[i * k + p] * b[p * n + j]).sum();
-            }
+    /// Every kernel this machine runs.
+    fn kernels() -> Vec<Kernel> {
+        let mut kernels = vec![Kernel::Gemm];
+        if crate::avx512::available() {
+            kernels.push(Kernel::Avx512);
         }
-        c
+        if crate::amx::available() {
+            kernels.extend([Kernel::Amx(Precision::Bf16), Kernel::Amx(Precision::Bf16x3)]);
+        } else {
+            eprintln!("bf16 and bf16x3 not checked: this machine has no AMX-BF16");
+        }
+        kernels
     }
 
+    /// The largest error a kernel may make in one output element c = c0 + Σ_p a_p b_p over k
+    /// terms, given S = Σ_p |a_p b_p| and |c0| (c0 = 0 unless accumulating). Derived, not fitted:
+    ///
+    /// - f32 (u = 2^-24, γ_n = n u / (1 - n u)): k products and k + 1 sums, each rounded once
+    ///   (or fused), in some fixed order: |ĉ - c| ≤ γ_{k+1} (S + |c0|) (Higham, Accuracy and
+    ///   Stability of Numerical Algorithms, §3.1).
+    /// - bf16 (v = 2^-8): each operand is rounded to 8 significant bits, a' = a(1 + α), |α| ≤ v;
+    ///   the product of two bf16 is exact in f32; the tile sums k of them in f32 and the result
+    ///   is added to c0 once more: |ĉ - c| ≤ (2v + v²) S + γ_{k+1} ((1 + v)² S + |c0|).
+    /// - bf16x3: a = hi + lo + r with |hi| ≤ (1 + v)|a|, |lo| ≤ v(1 + v)|a|, |r| ≤ v²|a|; the
+    ///   three products hi·hi + hi·lo + lo·hi drop hi_a r_b + lo_a lo_b + lo_a r_b + r_a b, at
+    ///   most v²((1 + v) + (1 + v)² + v(1 + v) + 1) |ab|; the 3k exact terms, at most
+    ///   (1 + v)²(1 + 2v)|ab| each, are summed in f32: |ĉ - c| ≤ v²(…) S + γ_{3k+1}((1 + v)²(1 + 2v) S + |c0|).
+    ///
+    /// The tile flushes subnormal sums to zero: at most 2^-126 per sum more (the test data stay
+    /// far from that range). The f64 reference itself is within γ_{k+1} at u = 2^-53 of c.
+    fn bound(kernel: Kernel, k: usize, s: f64, c0: f64) -> f64 {
+        let gamma = |n: usize, u: f64| n as f64 * u / (1.0 - n as f64 * u);
+        let (u, v) = (2f64.powi(-24), 2f64.powi(-8));
+        let reference = gamma(k + 1, 2f64.powi(-53)) * (s + c0);
+        let flushes = (3 * k + 1) as f64 * 2f64.powi(-126);
+        let own = match kernel {
+            Kernel::Gemm | Kernel::Avx512 => gamma(k + 1, u) * (s + c0),
+            Kernel::Amx(Precision::Bf16) => {
+                (2.0 * v + v * v) * s + gamma(k + 1, u) * ((1.0 + v).powi(2) * s + c0)
+            }
+            Kernel::Amx(Precision::Bf16x3) => {
+                let dropped = v * v * ((1.0 + v) + (1.0 + v).powi(2) + v * (1.0 + v) + 1.0);
+                let terms = (1.0 + v).powi(2) * (1.0 + 2.0 * v);
+                dropped * s + gamma(3 * k + 1, u) * (terms * s + c0)
+            }
+        };
+        own + reference + flushes
+    }
+
+    /// Operand values: random in [-1, 1], or all 1 + 3·2^-10 (bf16 rounds every one down by
+    /// the same 3·2^-10, so bf16's error grows like k, not like √k, and reaches its bound's order).
+    #[derive(Clone, Copy, Debug)]
+    enum Values {
+        Random,
+        Biased,
+    }
+
+    /// A `rows x cols` operand stored row-major, or stored transposed and viewed back (`t`).
+    fn operand(
+        rows: usize,
+        cols: usize,
+        transposed: bool,
+        values: Values,
+        rng: &mut ChaCha8Rng,
+    ) -> (Vec<f32>, bool) {
+        let data = (0..rows * cols)
+            .map(|_| match values {
+                Values::Random => rng.random_range(-1.0..1.0),
+                Values::Biased => 1.0 + 3.0 * 2f32.powi(-10),
+            })
+            .collect();
+        (data, transposed)
+    }
+
+    fn view(data: &[f32], rows: usize, cols: usize, transposed: bool) -> Mat<'_> {
+        match transposed {
+            false => Mat::new(data, rows, cols),
+            true => Mat::new(data, cols, rows).t(),
+        }
+    }
+
+    /// The largest |ĉ - c| / bound over the output, for one product `c0 (+)= a b`.
+    fn worst_ratio(
+        kernel: Kernel,
+        (m, k, n): (usize, usize, usize),
+        layout: (bool, bool),
+        accumulate: bool,
+        values: Values,
+    ) -> f64 {
+        let mut rng = ChaCha8Rng::seed_from_u64((m * 7 + k * 13 + n) as u64);
+        let (a, ta) = operand(m, k, layout.0, values, &mut rng);
+        let (b, tb) = operand(k, n, layout.1, values, &mut rng);
+        let (a, b) = (view(&a, m, k, ta), view(&b, k, n, tb));
+        let c0: Vec<f32> = (0..m * n).map(|_| rng.random_range(-1.0..1.0)).collect();
+        let mut c = c0.clone();
+        matmul_with(kernel, &mut c, accumulate, a, b);
+        let mut worst = 0.0f64;
+        for i in 0..m {
+            for j in 0..n {
+                let terms = (0..k).map(|p| a.at(i, p) as f64 * b.at(p, j) as f64);
+                let start = if accumulate {
+                    c0[i * n + j] as f64
+                } else {
+                    0.0
+                };
+                let exact = start + terms.clone().sum::<f64>();
+                let s = terms.map(f64::abs).sum::<f64>();
+                let error = (c[i * n + j] as f64 - exact).abs();
+                worst = worst.max(error / bound(kernel, k, s, start.abs()));
+            }
+        }
+        worst
+    }
+
+    /// The shapes of an update (batch 256, hidden 256, Hopper's 15 + 3 inputs, 6 actor outputs,
+    /// 1 critic output) in the layouts `mlp` uses, plus odd sizes; 1 and 2 threads.
     #[test]
-    fn products_and_transposes_match_the_definition() {
-        for threads in [1, 2] {
-            set_threads(threads);
-            for (m, k, n) in [(5, 7, 3), (37, 70, 45), (256, 19, 256)] {
-                check(Kernel::Gemm, m, k, n);
-                if kernel() == Kernel::Avx512 {
-                    check(Kernel::Avx512, m, k, n);
+    fn every_kernel_is_within_its_derived_error_bound_of_an_f64_reference() {
+        let shapes = [
+            (256, 18, 256),
+            (256, 256, 256),
+            (256, 256, 1),
+            (256, 256, 6),
+            (6, 256, 256),
+            (256, 6, 256),
+            (5, 7, 3),
+            (37, 70, 45),
+            (1, 15, 256),
+        ];
+        // (A transposed, B transposed): forward x W^T, weight gradient dz^T x, input gradient dz W, both
+        let layouts = [(false, true), (true, false), (false, false), (true, true)];
+        for kernel in kernels() {
+            for threads in [1, 2] {
+                set_threads(threads);
+                for shape in shapes {
+                    for layout in layouts {
+                        for accumulate in [false, true] {
+                            for values in [Values::Random, Values::Biased] {
+                                let ratio = worst_ratio(kernel, shape, layout, accumulate, values);
+                                assert!(ratio <= 1.0, "{kernel:?} {shape:?} {layout:?} accumulate {accumulate} {values:?}: error {ratio:.3} x the bound");
+                            }
+                        }
+                    }
                 }
             }
         }
         set_threads(1);
     }
 
-    fn check(kernel: Kernel, m: usize, k: usize, n: usize) {
-        let a: Vec<f32> = (0..m * k).map(|i| (i as f32 * 0.37).sin()).collect();
-        let b: Vec<f32> = (0..k * n).map(|i| (i as f32 * 0.11).cos()).collect();
-        let expected = naive(&a, &b, m, k, n);
-        let mut c = vec![0.0; m * n];
-        matmul_with(
-            kernel,
-            &mut c,
+    #[test]
+    fn the_bounds_tell_the_precisions_apart() {
+        if !crate::amx::available() {
+            eprintln!("skipped: this machine has no AMX-BF16");
+            return;
+        }
+        // bf16's error on biased operands is far outside bf16x3's bound (and f32's), so the
+        // bound test above would catch a bf16x3 that dropped its low parts.
+        let shape = (64, 256, 64);
+        let bf16 = worst_ratio(
+            Kernel::Amx(Precision::Bf16),
+            shape,
+            (false, true),
             false,
-            Mat::new(&a, m, k),
-            Mat::new(&b, k, n),
+            Values::Biased,
         );
-        for (x, y) in c.iter().zip(&expected) {
-            assert!((x - y).abs() < 1e-4, "{kernel:?} {m}x{k}x{n}: {x} vs {y}");
-        }
-        // (b^T a^T)^T = a b: compute c^T = b^T a^T into an n x m buffer.
-        let mut ct = vec![0.0; n * m];
-        matmul_with(
-            kernel,
-            &mut ct,
-            false,
-            Mat::new(&b, k, n).t(),
-            Mat::new(&a, m, k).t(),
+        let as_x3 = bf16 * bound(Kernel::Amx(Precision::Bf16), 256, 256.0, 0.0)
+            / bound(Kernel::Amx(Precision::Bf16x3), 256, 256.0, 0.0);
+        assert!(
+            bf16 > 0.1 && as_x3 > 10.0,
+            "bf16 error {bf16:.3} of its bound, {as_x3:.1} of bf16x3's"
         );
-        for i in 0..m {
-            for j in 0..n {
-                assert!((ct[j * m + i] - expected[i * n + j]).abs() < 1e-4);
-            }
+    }
+
+    #[test]
+    fn products_are_the_same_bits_with_one_or_two_threads() {
+        for kernel in kernels() {
+            let run = |threads| {
+                set_threads(threads);
+                let a: Vec<f32> = (0..256 * 256).map(|i| (i as f32 * 0.37).sin()).collect();
+                let mut c = vec![0.0; 256 * 256];
+                matmul_with(
+                    kernel,
+                    &mut c,
+                    false,
+                    Mat::new(&a, 256, 256),
+                    Mat::new(&a, 256, 256).t(),
+                );
+                c
+            };
+            assert_eq!(run(1), run(2), "{kernel:?}");
         }
-        // Accumulating adds the product once more.
-        matmul_with(kernel, &mut c, true, Mat::new(&a, m, k), Mat::new(&b, k, n));
-        for (x, y) in c.iter().zip(&expected) {
-            assert!((x - 2.0 * y).abs() < 2e-4);
-        }
+        set_threads(1);
     }
 }

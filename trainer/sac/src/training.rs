@@ -1,7 +1,7 @@
 //! The training loop: act, step the environment while the learner updates, store, repeat.
 
 use crate::agent::{Agent, Losses};
-use crate::config::Config;
+use crate::config::{Config, Matmul};
 use crate::matmul;
 use crate::replay::{Batch, ReplayBuffer};
 use rand::{Rng, SeedableRng};
@@ -110,8 +110,10 @@ pub struct Trainer {
 }
 
 impl Trainer {
-    /// A fresh run for an environment with the given dimensions.
-    pub fn new(config: Config, obs_dim: usize, action_dim: usize) -> Trainer {
+    /// A fresh run for an environment with the given dimensions; `config.matmul = "auto"` is
+    /// recorded as the mode it stands for.
+    pub fn new(mut config: Config, obs_dim: usize, action_dim: usize) -> Trainer {
+        config.matmul = config.matmul.resolved();
         let mut rng = ChaCha8Rng::seed_from_u64(config.seed);
         let agent = Agent::new(&config, obs_dim, action_dim, &mut rng);
         let buffer = ReplayBuffer::new(config.buffer_size, obs_dim, action_dim);
@@ -132,6 +134,10 @@ impl Trainer {
     /// Restores buffers a checkpoint does not hold.
     pub(crate) fn after_load(mut self) -> Trainer {
         self.buffer = self.buffer.reserved();
+        // A checkpoint without a resolved mode predates the key, when every product was f32.
+        if self.config.matmul == Matmul::Auto {
+            self.config.matmul = Matmul::F32;
+        }
         matmul::set_threads(self.config.threads);
         self
     }
@@ -196,7 +202,9 @@ impl Trainer {
     }
 
     /// One environment step, and `gradient_steps` updates once warm-up is over. The update runs
-    /// between `start_step` and `finish_step`, on the transitions stored before this step.
+    /// between `start_step` and `finish_step`, on the transitions stored before this step, with
+    /// the products of `config.matmul` (panics if this machine cannot run it: check
+    /// [`Matmul::kernel`] before).
     pub fn step<E: Environment>(&mut self, env: &mut E) -> Result<StepReport, E::Error> {
         if self.episode.is_none() {
             let obs = env.reset(self.episode_seed())?;
@@ -220,6 +228,12 @@ impl Trainer {
         env.start_step(&action)?;
         let mut losses = None;
         if !warming_up && !self.buffer.is_empty() {
+            let kernel = self
+                .config
+                .matmul
+                .kernel()
+                .unwrap_or_else(|e| panic!("{e}"));
+            let _products = matmul::use_kernel(kernel);
             for _ in 0..self.config.gradient_steps {
                 self.buffer
                     .sample(self.config.batch_size, &mut self.rng, &mut self.batch);

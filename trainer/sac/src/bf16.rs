@@ -1,0 +1,295 @@
+//! f32 to bf16 (round to nearest even, AVX-512 BF16 `vcvtne2ps2bf16`) and the packing of one
+//! operand of a product `C = A B` into AMX tiles, converted on the fly from the f32 master copy.
+//!
+//! A tile is 16 rows of 64 bytes; here always 16 x 16 `u32`, each `u32` a pair of bf16 that are
+//! neighbours along k (the lower half the even k). An A tile holds rows i, pair-columns q
+//! (16 rows x 32 k); a B tile holds pair-rows q, columns j (the VNNI layout). Both come from the
+//! same "pair block" P[o][q] of the operand seen as `outer x k` (A: outer = rows, B: outer =
+//! columns), stored as is for A and transposed for B.
+//!
+//! `bf16x3` splits x = hi + lo (hi = bf16(x), lo = bf16(x - hi); x - hi is exact in f32) and packs
+//! A as [hi | hi | lo] and B as [hi ; lo ; hi] along k, so that one bf16 product over 3k terms
+//! is hi·hi + hi·lo + lo·hi.
+
+use crate::matmul::Mat;
+use std::arch::x86_64::*;
+
+/// `u32` pairs per tile row, and rows per tile.
+pub const TILE: usize = 16;
+/// k values per tile (16 pairs).
+pub const TILE_K: usize = 32;
+
+/// Which bf16 part of an f32 value (x ≈ hi + lo).
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Part {
+    /// bf16(x).
+    Hi,
+    /// bf16(x - bf16(x)).
+    Lo,
+}
+
+/// The operand's role in `C = A B`: which way its tiles are laid out.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Side {
+    /// Rows of A are tile rows.
+    A,
+    /// Columns of B are tile columns (VNNI).
+    B,
+}
+
+/// An operand viewed as `outer x k`: A's rows, or B's columns, each a sequence over k.
+#[derive(Clone, Copy)]
+struct Lines<'a> {
+    data: &'a [f32],
+    outer: usize,
+    k: usize,
+    outer_stride: usize,
+    k_stride: usize,
+}
+
+impl Lines<'_> {
+    fn at(&self, o: usize, p: usize) -> f32 {
+        self.data[o * self.outer_stride + p * self.k_stride]
+    }
+}
+
+/// An operand converted to bf16 tiles, ordered [outer block][k block], each `TILE x TILE` u32.
+#[derive(Clone, Debug, Default)]
+pub struct Packed {
+    tiles: Vec<u32>,
+    /// k blocks per outer block (parts x ceil(k / 32)).
+    pub k_tiles: usize,
+}
+
+impl Packed {
+    /// The first tile of outer block `ob` (its k tiles follow, `TILE * TILE` u32 apart).
+    pub fn block(&self, ob: usize) -> *const u32 {
+        self.tiles[ob * self.k_tiles * TILE * TILE..].as_ptr()
+    }
+}
+
+/// Whether this CPU converts with AVX-512 BF16 and permutes 16-bit lanes (AVX-512 BW).
+pub fn available() -> bool {
+    is_x86_feature_detected!("avx512bf16") && is_x86_feature_detected!("avx512bw")
+}
+
+/// Packs `m` (A or B of a product) with the k-segments `parts` into `packed`, padding the outer
+/// dimension to `outer_blocks` tiles and k to whole tiles with zeros. Caller checks `available()`.
+pub fn pack(m: Mat<'_>, side: Side, parts: &[Part], outer_blocks: usize, packed: &mut Packed) {
+    let lines = match side {
+        Side::A => Lines {
+            data: m.data,
+            outer: m.rows,
+            k: m.cols,
+            outer_stride: m.row_stride,
+            k_stride: m.col_stride,
+        },
+        Side::B => Lines {
+            data: m.data,
+            outer: m.cols,
+            k: m.rows,
+            outer_stride: m.col_stride,
+            k_stride: m.row_stride,
+        },
+    };
+    assert!(outer_blocks * TILE >= lines.outer, "too few outer blocks");
+    let k_blocks = lines.k.div_ceil(TILE_K);
+    packed.k_tiles = parts.len() * k_blocks;
+    packed.tiles.clear();
+    packed
+        .tiles
+        .resize(outer_blocks * packed.k_tiles * TILE * TILE, 0);
+    let mut tile = 0;
+    for ob in 0..outer_blocks {
+        for &part in parts {
+            for kb in 0..k_blocks {
+                let dst = &mut packed.tiles[tile * TILE * TILE..(tile + 1) * TILE * TILE];
+                // SAFETY: `available()` was checked by the caller; `pair_block` reads only
+                // elements inside `lines` (masked loads) and writes the 256 u32 of `dst`.
+                unsafe { pair_block(lines, ob, kb, part, side, dst) };
+                tile += 1;
+            }
+        }
+    }
+}
+
+/// Writes the tile of outer block `ob`, k block `kb`: P[o][q] for A, P[q][o] for B.
+#[target_feature(enable = "avx512f,avx512bw,avx512bf16")]
+unsafe fn pair_block(
+    lines: Lines<'_>,
+    ob: usize,
+    kb: usize,
+    part: Part,
+    side: Side,
+    dst: &mut [u32],
+) {
+    let o0 = ob * TILE;
+    let k0 = kb * TILE_K;
+    let outer = lines.outer.saturating_sub(o0).min(TILE);
+    let ks = lines.k - k0;
+    let dst = dst.as_mut_ptr();
+    if outer == 0 {
+        return; // a padding block: stays zero
+    }
+    if lines.k_stride == 1 || lines.outer_stride != 1 {
+        // One line o: 32 consecutive k, i.e. row o of P.
+        let mut gathered = [0.0f32; TILE_K];
+        for o in 0..outer {
+            let src = if lines.k_stride == 1 {
+                lines.data[(o0 + o) * lines.outer_stride + k0..].as_ptr()
+            } else {
+                for (p, g) in gathered.iter_mut().enumerate().take(ks.min(TILE_K)) {
+                    *g = lines.at(o0 + o, k0 + p);
+                }
+                gathered.as_ptr()
+            };
+            let lo = _mm512_maskz_loadu_ps(mask(ks), src);
+            let hi = _mm512_maskz_loadu_ps(mask(ks.saturating_sub(16)), src.wrapping_add(16));
+            put(dst, o, convert(lo, hi, part), side == Side::A);
+        }
+    } else {
+        // Contiguous along outer: for pair q, 16 lines at k = 2q and 2q + 1, i.e. column q of P.
+        let lanes = mask(outer);
+        let pairs = _mm512_set_epi16(
+            31, 15, 30, 14, 29, 13, 28, 12, 27, 11, 26, 10, 25, 9, 24, 8, 23, 7, 22, 6, 21, 5, 20,
+            4, 19, 3, 18, 2, 17, 1, 16, 0,
+        );
+        for q in 0..TILE.min(ks.div_ceil(2)) {
+            let row = |p: usize| match p < ks {
+                true => _mm512_maskz_loadu_ps(
+                    lanes,
+                    lines.data[(k0 + p) * lines.k_stride + o0..].as_ptr(),
+                ),
+                false => _mm512_setzero_ps(),
+            };
+            let v = convert(row(2 * q), row(2 * q + 1), part);
+            put(dst, q, _mm512_permutexvar_epi16(pairs, v), side == Side::B);
+        }
+    }
+}
+
+/// Stores 16 u32 as row `line` of the tile (`as_row`) or as its column `line`.
+#[target_feature(enable = "avx512f")]
+unsafe fn put(tile: *mut u32, line: usize, v: __m512i, as_row: bool) {
+    match as_row {
+        true => _mm512_storeu_si512(tile.add(line * TILE) as *mut __m512i, v),
+        false => {
+            let rows = _mm512_set_epi32(
+                240, 224, 208, 192, 176, 160, 144, 128, 112, 96, 80, 64, 48, 32, 16, 0,
+            );
+            _mm512_i32scatter_epi32::<4>(tile.add(line) as *mut i32, rows, v)
+        }
+    }
+}
+
+/// 32 bf16 (as 16-bit lanes: `lo`'s 16 values, then `hi`'s) of the chosen part.
+#[target_feature(enable = "avx512f,avx512bw,avx512bf16")]
+unsafe fn convert(lo: __m512, hi: __m512, part: Part) -> __m512i {
+    let rounded: __m512i = std::mem::transmute(_mm512_cvtne2ps_pbh(hi, lo));
+    if part == Part::Hi {
+        return rounded;
+    }
+    // bf16 -> f32 is exact: the 16 bits become the top of the f32.
+    let widen =
+        |half: __m256i| _mm512_castsi512_ps(_mm512_slli_epi32(_mm512_cvtepu16_epi32(half), 16));
+    let lo_hi = widen(_mm512_castsi512_si256(rounded));
+    let hi_hi = widen(_mm512_extracti64x4_epi64::<1>(rounded));
+    std::mem::transmute(_mm512_cvtne2ps_pbh(
+        _mm512_sub_ps(hi, hi_hi),
+        _mm512_sub_ps(lo, lo_hi),
+    ))
+}
+
+fn mask(valid: usize) -> __mmask16 {
+    if valid >= 16 {
+        0xffff
+    } else {
+        ((1u32 << valid) - 1) as __mmask16
+    }
+}
+
+/// bf16(x) as an f32, round to nearest even (the conversion `pack` uses, one value at a time).
+pub fn round(x: f32) -> f32 {
+    let v = [x; 16];
+    // SAFETY: guarded by `available()`; loads 16 f32 from `v`.
+    assert!(available(), "this CPU has no AVX-512 BF16");
+    let bits: [u16; 32] = unsafe {
+        let lanes = _mm512_loadu_ps(v.as_ptr());
+        std::mem::transmute(convert(lanes, lanes, Part::Hi))
+    };
+    f32::from_bits((bits[0] as u32) << 16)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn conversion_rounds_to_nearest_even() {
+        if !available() {
+            eprintln!("skipped: this CPU has no AVX-512 BF16");
+            return;
+        }
+        let ulp = 2f32.powi(-7); // bf16 spacing in [1, 2)
+        assert_eq!(
+            round(1.0 + ulp / 2.0),
+            1.0,
+            "tie goes to the even neighbour"
+        );
+        assert_eq!(
+            round(1.0 + 1.5 * ulp),
+            1.0 + 2.0 * ulp,
+            "tie goes to the even neighbour"
+        );
+        assert_eq!(
+            round(1.0 + ulp / 2.0 + 2f32.powi(-20)),
+            1.0 + ulp,
+            "above the tie rounds up"
+        );
+        assert_eq!(round(-3.0), -3.0);
+        assert_eq!(round(f32::INFINITY), f32::INFINITY);
+        assert!(round(f32::NAN).is_nan());
+    }
+
+    #[test]
+    fn packing_lays_out_a_rows_and_b_columns_in_pairs() {
+        if !available() {
+            eprintln!("skipped: this CPU has no AVX-512 BF16");
+            return;
+        }
+        // small integers are exact in bf16, so the tile holds them unchanged
+        let (rows, cols) = (5, 3);
+        let data: Vec<f32> = (0..rows * cols).map(|v| v as f32).collect();
+        let m = Mat::new(&data, rows, cols);
+        let value =
+            |t: u32, high: bool| f32::from_bits(if high { t & 0xffff_0000 } else { t << 16 });
+        for (view, side) in [
+            (m, Side::A),
+            (m.t(), Side::A),
+            (m, Side::B),
+            (m.t(), Side::B),
+        ] {
+            let mut packed = Packed::default();
+            pack(view, side, &[Part::Hi], 1, &mut packed);
+            let (outer, k) = match side {
+                Side::A => (view.rows, view.cols),
+                Side::B => (view.cols, view.rows),
+            };
+            for o in 0..TILE {
+                for p in 0..TILE_K {
+                    let (q, high) = (p / 2, p % 2 == 1);
+                    let t = match side {
+                        Side::A => packed.tiles[o * TILE + q],
+                        Side::B => packed.tiles[q * TILE + o],
+                    };
+                    let expected = match (o < outer && p < k, side) {
+                        (false, _) => 0.0,
+                        (true, Side::A) => view.at(o, p),
+                        (true, Side::B) => view.at(p, o),
+                    };
+                    assert_eq!(value(t, high), expected, "{side:?} o {o} k {p}");
+                }
+            }
+        }
+    }
+}

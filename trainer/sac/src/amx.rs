@@ -149,13 +149,16 @@ unsafe fn blocks(
         let b = [pb.block(2 * jb), pb.block(2 * jb + 1)];
         for ib in 0..m.div_ceil(BLOCK) {
             let a = [pa.block(2 * ib), pa.block(2 * ib + 1)];
-            block(a, b, pa.k_tiles, &mut c);
             let (rows, cols) = ((m - ib * BLOCK).min(BLOCK), (n - jb * BLOCK).min(BLOCK));
+            let corner = out.0.add(ib * BLOCK * n + jb * BLOCK);
+            if rows == BLOCK && cols == BLOCK && !accumulate {
+                block(a, b, pa.k_tiles, corner, n);
+                continue;
+            }
+            // a block at the edge, or accumulating: through a buffer (the same values)
+            block(a, b, pa.k_tiles, c.as_mut_ptr(), BLOCK);
             for (i, c_row) in c.chunks_exact(BLOCK).take(rows).enumerate() {
-                let dst = std::slice::from_raw_parts_mut(
-                    out.0.add((ib * BLOCK + i) * n + jb * BLOCK),
-                    cols,
-                );
+                let dst = std::slice::from_raw_parts_mut(corner.add(i * n), cols);
                 match accumulate {
                     true => dst.iter_mut().zip(c_row).for_each(|(d, &v)| *d += v),
                     false => dst.copy_from_slice(&c_row[..cols]),
@@ -184,13 +187,8 @@ fn configure_tiles() {
     CONFIGURED.set(true);
 }
 
-/// c (32 x 32, row-major) = Σ_k A[2 tiles] B[2 tiles] over `k_tiles` tiles of 32 k.
-unsafe fn block(
-    a: [*const u32; 2],
-    b: [*const u32; 2],
-    k_tiles: usize,
-    c: &mut [f32; BLOCK * BLOCK],
-) {
+/// c (32 x 32, rows `ldc` f32 apart) = Σ_k A[2 tiles] B[2 tiles] over `k_tiles` tiles of 32 k.
+unsafe fn block(a: [*const u32; 2], b: [*const u32; 2], k_tiles: usize, c: *mut f32, ldc: usize) {
     let stride = 4 * TILE; // bytes per packed tile row
     asm!(
         "tilezero tmm0",
@@ -218,8 +216,7 @@ unsafe fn block(
             options(nostack, readonly),
         );
     }
-    let row = 4 * BLOCK; // bytes per row of c
-    let c = c.as_mut_ptr();
+    let row = 4 * ldc; // bytes per row of c
     asm!(
         "tilestored [{c0} + {s}], tmm0",
         "tilestored [{c1} + {s}], tmm1",
@@ -227,8 +224,8 @@ unsafe fn block(
         "tilestored [{c3} + {s}], tmm3",
         c0 = in(reg) c,
         c1 = in(reg) c.add(TILE),
-        c2 = in(reg) c.add(TILE * BLOCK),
-        c3 = in(reg) c.add(TILE * BLOCK + TILE),
+        c2 = in(reg) c.add(TILE * ldc),
+        c3 = in(reg) c.add(TILE * ldc + TILE),
         s = in(reg) row,
         options(nostack),
     );

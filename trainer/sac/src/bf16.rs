@@ -95,7 +95,7 @@ pub fn pack(m: Mat<'_>, side: Side, parts: &[Part], outer_blocks: usize, packed:
     assert!(outer_blocks * TILE >= lines.outer, "too few outer blocks");
     let k_blocks = lines.k.div_ceil(TILE_K);
     packed.k_tiles = parts.len() * k_blocks;
-    packed.tiles.clear();
+    // every tile is written in full: no clearing
     packed
         .tiles
         .resize(outer_blocks * packed.k_tiles * TILE * TILE, 0);
@@ -113,7 +113,7 @@ pub fn pack(m: Mat<'_>, side: Side, parts: &[Part], outer_blocks: usize, packed:
     }
 }
 
-/// Writes the tile of outer block `ob`, k block `kb`: P[o][q] for A, P[q][o] for B.
+/// Writes the whole tile of outer block `ob`, k block `kb`: P[o][q] for A, P[q][o] for B.
 #[target_feature(enable = "avx512f,avx512bw,avx512bf16")]
 unsafe fn pair_block(
     lines: Lines<'_>,
@@ -127,14 +127,12 @@ unsafe fn pair_block(
     let k0 = kb * TILE_K;
     let outer = lines.outer.saturating_sub(o0).min(TILE);
     let ks = lines.k - k0;
-    let dst = dst.as_mut_ptr();
-    if outer == 0 {
-        return; // a padding block: stays zero
-    }
-    if lines.k_stride == 1 || lines.outer_stride != 1 {
+    let mut v = [_mm512_setzero_si512(); TILE];
+    let rows_of_p = lines.k_stride == 1 || lines.outer_stride != 1;
+    if rows_of_p {
         // One line o: 32 consecutive k, i.e. row o of P.
         let mut gathered = [0.0f32; TILE_K];
-        for o in 0..outer {
+        for (o, v) in v.iter_mut().enumerate().take(outer) {
             let src = if lines.k_stride == 1 {
                 lines.data[(o0 + o) * lines.outer_stride + k0..].as_ptr()
             } else {
@@ -145,39 +143,57 @@ unsafe fn pair_block(
             };
             let lo = _mm512_maskz_loadu_ps(mask(ks), src);
             let hi = _mm512_maskz_loadu_ps(mask(ks.saturating_sub(16)), src.wrapping_add(16));
-            put(dst, o, convert(lo, hi, part), side == Side::A);
+            *v = convert(lo, hi, part);
         }
-    } else {
+    } else if outer > 0 {
         // Contiguous along outer: for pair q, 16 lines at k = 2q and 2q + 1, i.e. column q of P.
         let lanes = mask(outer);
         let pairs = _mm512_set_epi16(
             31, 15, 30, 14, 29, 13, 28, 12, 27, 11, 26, 10, 25, 9, 24, 8, 23, 7, 22, 6, 21, 5, 20,
             4, 19, 3, 18, 2, 17, 1, 16, 0,
         );
-        for q in 0..TILE.min(ks.div_ceil(2)) {
-            let row = |p: usize| match p < ks {
+        for (q, v) in v.iter_mut().enumerate().take(ks.div_ceil(2)) {
+            let line = |p: usize| match p < ks {
                 true => _mm512_maskz_loadu_ps(
                     lanes,
                     lines.data[(k0 + p) * lines.k_stride + o0..].as_ptr(),
                 ),
                 false => _mm512_setzero_ps(),
             };
-            let v = convert(row(2 * q), row(2 * q + 1), part);
-            put(dst, q, _mm512_permutexvar_epi16(pairs, v), side == Side::B);
+            *v = _mm512_permutexvar_epi16(pairs, convert(line(2 * q), line(2 * q + 1), part));
         }
+    }
+    // v holds rows of P (or its columns); A tiles are P, B tiles are P transposed
+    if rows_of_p == (side == Side::B) {
+        transpose(&mut v);
+    }
+    assert_eq!(dst.len(), TILE * TILE, "one tile");
+    for (row, v) in v.iter().enumerate() {
+        _mm512_storeu_si512(dst.as_mut_ptr().add(row * TILE) as *mut __m512i, *v);
     }
 }
 
-/// Stores 16 u32 as row `line` of the tile (`as_row`) or as its column `line`.
+/// Transposes 16 x 16 u32 in registers: four butterfly stages, each swapping bit s of the row
+/// index with bit s of the column index (s = 8, 4, 2, 1).
 #[target_feature(enable = "avx512f")]
-unsafe fn put(tile: *mut u32, line: usize, v: __m512i, as_row: bool) {
-    match as_row {
-        true => _mm512_storeu_si512(tile.add(line * TILE) as *mut __m512i, v),
-        false => {
-            let rows = _mm512_set_epi32(
-                240, 224, 208, 192, 176, 160, 144, 128, 112, 96, 80, 64, 48, 32, 16, 0,
-            );
-            _mm512_i32scatter_epi32::<4>(tile.add(line) as *mut i32, rows, v)
+unsafe fn transpose(v: &mut [__m512i; TILE]) {
+    for s in [8, 4, 2, 1] {
+        // low row i (bit s clear) keeps its columns with bit s clear and takes row i + s's
+        // columns c - s for c with bit s set; the high row the other way round
+        let index = |high: bool| {
+            let lanes: [i32; TILE] = std::array::from_fn(|c| match (c & s == 0, high) {
+                (true, false) => c as i32,
+                (false, false) => (TILE + c - s) as i32,
+                (true, true) => (c + s) as i32,
+                (false, true) => (TILE + c) as i32,
+            });
+            _mm512_loadu_si512(lanes.as_ptr() as *const __m512i)
+        };
+        let (low, high) = (index(false), index(true));
+        for i in (0..TILE).filter(|i| i & s == 0) {
+            let (a, b) = (v[i], v[i + s]);
+            v[i] = _mm512_permutex2var_epi32(a, low, b);
+            v[i + s] = _mm512_permutex2var_epi32(a, high, b);
         }
     }
 }

@@ -263,6 +263,10 @@ mod tests {
             (c.alpha, c.algorithm, c.seed, c.batch_size),
             (Alpha::Fixed(0.2), Algorithm::Sac2018, 7, 256)
         );
+        let c = Config::from_toml("matmul = \"bf16x3\"").unwrap();
+        assert_eq!(c.matmul, Matmul::Bf16x3);
+        let e = Config::from_toml("matmul = \"fp16\"").unwrap_err().to_string();
+        assert!(e.contains("fp16") && e.contains("bf16x3"), "{e}");
         let e = Config::from_toml("batch_sise = 3").unwrap_err().to_string();
         assert!(e.contains("batch_sise"), "{e}");
         let e = Config::from_toml("algorithm = \"sac2018\"")

@@ -62,6 +62,12 @@ impl Critics {
         &self.nets
     }
 
+    /// The target copies' parameters (empty without targets).
+    #[cfg(test)]
+    pub(crate) fn target_params(&self) -> &[Vec<f32>] {
+        &self.targets
+    }
+
     /// Floating-point operations of one forward pass of all critics over `batch` rows.
     pub fn forward_flops(&self, batch: usize) -> f64 {
         self.nets.iter().map(|n| n.mlp.forward_flops(batch)).sum()

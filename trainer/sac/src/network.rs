@@ -55,6 +55,12 @@ impl Network {
         self.adam.step(&mut self.params, &self.grads);
     }
 
+    /// The gradient the last `backward_and_step` fed to Adam.
+    #[cfg(test)]
+    pub(crate) fn gradient(&self) -> &[f32] {
+        &self.grads
+    }
+
     /// dL/d(input) only, from the last forward on `input`: no weight gradients are formed.
     pub fn input_grad(
         &self,

@@ -10,6 +10,9 @@ use crate::temperature::Temperature;
 use rand::Rng;
 use serde::{Deserialize, Serialize};
 
+#[cfg(test)]
+mod gradient_check;
+
 /// Actor, critics with target copies, temperature, and the update count.
 #[derive(Clone, Debug, Serialize, Deserialize)]
 pub struct Sac {

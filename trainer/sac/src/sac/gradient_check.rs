@@ -1,0 +1,284 @@
+//! One full SAC update checked against candle's autograd: the same losses written as candle
+//! tensor expressions in f64, differentiated by candle, compared with the gradients our
+//! hand-written backward passes fed to Adam (critics, actor) and with ∂J(α)/∂log α, for every
+//! product mode this machine runs, on small random networks.
+
+use super::Sac;
+use crate::config::{Config, Matmul};
+use crate::matmul::use_kernel;
+use crate::mlp::Mlp;
+use crate::replay::Batch;
+use crate::squashed_gaussian::{LOG_STD_MAX, LOG_STD_MIN};
+use crate::temperature::Temperature;
+use candle_core::{DType, Device, Result, Tensor, Var};
+use rand::{Rng, SeedableRng};
+use rand_chacha::ChaCha8Rng;
+use rand_distr::StandardNormal;
+
+const OBS: usize = 5;
+const ACT: usize = 2;
+const BATCH: usize = 32;
+const HIDDEN: usize = 64;
+
+/// An MLP's parameters as candle variables, layer by layer (W `[out][in]`, b).
+struct Layers(Vec<(Var, Var)>);
+
+impl Layers {
+    fn new(mlp: &Mlp, params: &[f32]) -> Result<Layers> {
+        let sizes = mlp.sizes();
+        let layers = (0..mlp.layers()).map(|l| {
+            let (w, b) = mlp.layer(params, l);
+            let w = Var::from_tensor(&f64_tensor(w, (sizes[l + 1], sizes[l]))?)?;
+            let b = Var::from_tensor(&f64_tensor(b, sizes[l + 1])?)?;
+            Ok((w, b))
+        });
+        Ok(Layers(layers.collect::<Result<_>>()?))
+    }
+
+    /// y = relu(… relu(x W₀ᵀ + b₀) …) W_Lᵀ + b_L.
+    fn forward(&self, x: &Tensor) -> Result<Tensor> {
+        let mut h = x.clone();
+        for (l, (w, b)) in self.0.iter().enumerate() {
+            h = h
+                .matmul(&w.as_tensor().t()?)?
+                .broadcast_add(b.as_tensor())?;
+            if l + 1 < self.0.len() {
+                h = h.relu()?;
+            }
+        }
+        Ok(h)
+    }
+
+    /// dL/dθ in our flat layout.
+    fn gradient(&self, grads: &candle_core::backprop::GradStore) -> Result<Vec<f64>> {
+        let mut flat = vec![];
+        for (w, b) in &self.0 {
+            for v in [w, b] {
+                let g = grads.get(v.as_tensor()).expect("parameter in the graph");
+                flat.extend(g.flatten_all()?.to_vec1::<f64>()?);
+            }
+        }
+        Ok(flat)
+    }
+}
+
+fn f64_tensor<S: Into<candle_core::Shape>>(values: &[f32], shape: S) -> Result<Tensor> {
+    Tensor::from_slice(values, shape, &Device::Cpu)?.to_dtype(DType::F64)
+}
+
+/// (ã, log π(ã|s)) of the squashed Gaussian for noise ε, as tensors.
+fn squashed(head: &Tensor, noise: &Tensor) -> Result<(Tensor, Tensor)> {
+    let mean = head.narrow(1, 0, ACT)?;
+    let log_std = head
+        .narrow(1, ACT, ACT)?
+        .clamp(LOG_STD_MIN as f64, LOG_STD_MAX as f64)?;
+    let u = (mean + log_std.exp()?.mul(noise)?)?;
+    // log N(u; μ, σ) - log(1 - tanh²u), the latter as 2 (log 2 - u - softplus(-2u))
+    let softplus = u.affine(-2.0, 0.0)?.exp()?.affine(1.0, 1.0)?.log()?;
+    let log_one_minus_tanh2 = ((u.affine(-1.0, std::f64::consts::LN_2)? - softplus)? * 2.0)?;
+    let gaussian = (noise
+        .sqr()?
+        .affine(-0.5, -0.5 * (2.0 * std::f64::consts::PI).ln())?
+        - log_std)?;
+    let log_prob = (gaussian - log_one_minus_tanh2)?.sum_keepdim(1)?;
+    Ok((u.tanh()?, log_prob))
+}
+
+/// Row-wise min over critics of Q(s, a).
+fn min_q(critics: &[Layers], obs: &Tensor, actions: &Tensor) -> Result<Tensor> {
+    let input = Tensor::cat(&[obs, actions], 1)?;
+    let mut q = critics[0].forward(&input)?;
+    for c in &critics[1..] {
+        q = q.minimum(&c.forward(&input)?)?;
+    }
+    Ok(q)
+}
+
+/// A random minibatch and the noise the update will draw from `rng` (in its order).
+fn batch(rng: &mut ChaCha8Rng) -> Batch {
+    let mut v = |n: usize| {
+        (0..n)
+            .map(|_| rng.random_range(-1.0f32..1.0))
+            .collect::<Vec<_>>()
+    };
+    Batch {
+        size: BATCH,
+        obs: v(BATCH * OBS),
+        actions: v(BATCH * ACT),
+        rewards: v(BATCH),
+        next_obs: v(BATCH * OBS),
+        terminated: (0..BATCH).map(|i| f32::from(i % 5 == 0)).collect(),
+    }
+}
+
+/// |g - reference| / |reference| (Euclidean norms).
+fn relative_error(g: &[f32], reference: &[f64]) -> f64 {
+    assert_eq!(g.len(), reference.len());
+    let diff: f64 = g
+        .iter()
+        .zip(reference)
+        .map(|(&a, &b)| (a as f64 - b).powi(2))
+        .sum();
+    let norm: f64 = reference.iter().map(|b| b * b).sum();
+    (diff / norm).sqrt()
+}
+
+/// The gradients candle finds for (critics, actor, log α), from the states before the update
+/// (`before`) and the critics after their step (`after`, which the actor loss sees).
+fn candle_gradients(
+    before: &Sac,
+    after: &Sac,
+    batch: &Batch,
+    noise: [&[f32]; 2],
+) -> Result<(Vec<Vec<f64>>, Vec<f64>, f64)> {
+    let b = BATCH;
+    let t = |v: &[f32], cols: usize| f64_tensor(v, (b, cols));
+    let (obs, actions, next_obs) = (
+        t(&batch.obs, OBS)?,
+        t(&batch.actions, ACT)?,
+        t(&batch.next_obs, OBS)?,
+    );
+    let (rewards, terminated) = (t(&batch.rewards, 1)?, t(&batch.terminated, 1)?);
+    let alpha = before.temperature.alpha() as f64;
+    let actor = Layers::new(&before.actor.network().mlp, &before.actor.network().params)?;
+    let critic_layers = |sac: &Sac, targets: bool| -> Result<Vec<Layers>> {
+        let nets = sac.critics.networks();
+        let params: Vec<&[f32]> = match targets {
+            true => sac
+                .critics
+                .target_params()
+                .iter()
+                .map(Vec::as_slice)
+                .collect(),
+            false => nets.iter().map(|n| n.params.as_slice()).collect(),
+        };
+        nets.iter()
+            .zip(params)
+            .map(|(n, p)| Layers::new(&n.mlp, p))
+            .collect()
+    };
+
+    // y = r + γ (1 - d) (min_k Q̄_k(s', ã') - α log π(ã'|s')), a constant
+    let (next_actions, next_log_prob) = squashed(&actor.forward(&next_obs)?, &t(noise[0], ACT)?)?;
+    let soft_value = (min_q(&critic_layers(before, true)?, &next_obs, &next_actions)?
+        - next_log_prob.affine(alpha, 0.0)?)?;
+    let gamma = before.gamma as f64;
+    let y = (rewards + (terminated.affine(-gamma, gamma)? * soft_value)?)?.detach();
+    // J_Q = Σ_k ½ mean (Q_k(s, a) - y)²
+    let critics = critic_layers(before, false)?;
+    let input = Tensor::cat(&[&obs, &actions], 1)?;
+    let mut critic_loss = Tensor::zeros((), DType::F64, &Device::Cpu)?;
+    for c in &critics {
+        critic_loss = (critic_loss
+            + (c.forward(&input)? - &y)?
+                .sqr()?
+                .mean_all()?
+                .affine(0.5, 0.0)?)?;
+    }
+    let grads = critic_loss.backward()?;
+    let critic_grads = critics
+        .iter()
+        .map(|c| c.gradient(&grads))
+        .collect::<Result<_>>()?;
+
+    // J_π = mean(α log π(ã|s) - min_k Q_k(s, ã)), with the critics after their step
+    let (sampled, log_prob) = squashed(&actor.forward(&obs)?, &t(noise[1], ACT)?)?;
+    let actor_loss = (log_prob.affine(alpha, 0.0)?
+        - min_q(&critic_layers(after, false)?, &obs, &sampled)?)?
+    .mean_all()?;
+    let actor_grad = actor.gradient(&actor_loss.backward()?)?;
+
+    // J(α) = mean(-log α (log π(ã|s) + H̄)), log π a constant
+    let Temperature::Learned {
+        log_alpha,
+        target_entropy,
+        ..
+    } = &before.temperature
+    else {
+        panic!("the check runs with a learned temperature");
+    };
+    let log_alpha = Var::new(log_alpha[0] as f64, &Device::Cpu)?;
+    let gap = log_prob
+        .detach()
+        .affine(1.0, *target_entropy as f64)?
+        .mean_all()?;
+    let temperature_loss = (log_alpha.as_tensor() * gap)?.neg()?;
+    let grads = temperature_loss.backward()?;
+    let log_alpha_grad = grads
+        .get(log_alpha.as_tensor())
+        .expect("log α in the graph")
+        .to_scalar::<f64>()?;
+    Ok((critic_grads, actor_grad, log_alpha_grad))
+}
+
+/// Tolerance of a mode's normwise relative gradient error: a gradient here passes through at
+/// most L = 12 products in sequence (actor forward 3, critic forward 3, critic input backward 3,
+/// actor backward 3), each with a normwise relative error of at most its unit bound ε_p times
+/// the conditioning of the product (|A||B| / |AB|, taken as κ = 10 for these random networks;
+/// a margin, not fitted), so ≤ κ L ε_p: ε_p = γ_65 (f32, k ≤ 64 here), 4·2^-16 + γ_193
+/// (bf16x3), 2^-7 + γ_65 (bf16).
+fn tolerance(matmul: Matmul) -> f64 {
+    let gamma = |n: f64| n * 2f64.powi(-24) / (1.0 - n * 2f64.powi(-24));
+    let unit = match matmul {
+        Matmul::Bf16 => 2f64.powi(-7) + gamma(65.0),
+        Matmul::Bf16x3 => 4.0 * 2f64.powi(-16) + gamma(193.0),
+        Matmul::F32 | Matmul::Auto => gamma(65.0),
+    };
+    10.0 * 12.0 * unit
+}
+
+#[test]
+fn one_update_has_the_gradients_of_candles_autograd_in_every_mode() {
+    let mut modes = vec![Matmul::F32];
+    match Matmul::Bf16.kernel() {
+        Ok(_) => modes.extend([Matmul::Bf16x3, Matmul::Bf16]),
+        Err(e) => eprintln!("bf16 and bf16x3 not checked: {e}"),
+    }
+    for matmul in modes {
+        let config = Config {
+            hidden: vec![HIDDEN, HIDDEN],
+            initial_alpha: 0.5, // log α ≠ 0, so ∂J/∂log α = J / log α can be read off J
+            ..Config::default()
+        };
+        let mut rng = ChaCha8Rng::seed_from_u64(11);
+        let mut sac = Sac::new(&config, OBS, ACT, &mut rng);
+        let batch = batch(&mut rng);
+        let before = sac.clone();
+        // the update draws ε for s' first, then for s
+        let mut noise_rng = rng.clone();
+        let mut draw = || {
+            (0..BATCH * ACT)
+                .map(|_| noise_rng.sample::<f32, _>(StandardNormal))
+                .collect::<Vec<_>>()
+        };
+        let noise = [draw(), draw()];
+        let losses = {
+            let _products = use_kernel(matmul.kernel().unwrap());
+            sac.update(&batch, &mut rng)
+        };
+        let (critic_grads, actor_grad, log_alpha_grad) =
+            candle_gradients(&before, &sac, &batch, [&noise[0], &noise[1]]).unwrap();
+        let tolerance = tolerance(matmul);
+        for (k, (net, reference)) in sac.critics.networks().iter().zip(&critic_grads).enumerate() {
+            let e = relative_error(net.gradient(), reference);
+            eprintln!(
+                "{matmul}: critic {k} gradient relative error {e:.2e} (tolerance {tolerance:.1e})"
+            );
+            assert!(e <= tolerance, "{matmul}: critic {k}: {e:.2e}");
+        }
+        let e = relative_error(sac.actor.network().gradient(), &actor_grad);
+        eprintln!("{matmul}: actor gradient relative error {e:.2e}");
+        assert!(e <= tolerance, "{matmul}: actor: {e:.2e}");
+        let Temperature::Learned { log_alpha, .. } = &before.temperature else {
+            unreachable!("checked by candle_gradients")
+        };
+        let log_alpha = log_alpha[0] as f64;
+        let ours = losses.temperature.unwrap() as f64 / log_alpha;
+        let e = (ours - log_alpha_grad).abs() / log_alpha_grad.abs();
+        eprintln!("{matmul}: ∂J(α)/∂log α relative error {e:.2e}");
+        assert!(
+            e <= tolerance,
+            "{matmul}: temperature: {ours} vs {log_alpha_grad}"
+        );
+    }
+}

@@ -13,6 +13,8 @@ pub mod amx;
 pub mod avx512;
 pub mod bench;
 pub mod bf16;
+#[cfg(any(test, feature = "candle"))]
+pub mod candle_sac;
 pub mod checkpoint;
 pub mod config;
 pub mod critics;

@@ -4,13 +4,14 @@
 //! product mode this machine runs, on small random networks.
 
 use super::Sac;
+use crate::candle_sac::{self, actor_loss, critic_loss, temperature_loss, Tensors};
 use crate::config::{Config, Matmul};
 use crate::matmul::use_kernel;
 use crate::mlp::Mlp;
 use crate::replay::Batch;
-use crate::squashed_gaussian::{LOG_STD_MAX, LOG_STD_MIN};
 use crate::temperature::Temperature;
 use candle_core::{DType, Device, Result, Tensor, Var};
+use candle_nn::Linear;
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 use rand_distr::StandardNormal;
@@ -20,43 +21,39 @@ const ACT: usize = 2;
 const BATCH: usize = 32;
 const HIDDEN: usize = 64;
 
-/// An MLP's parameters as candle variables, layer by layer (W `[out][in]`, b).
-struct Layers(Vec<(Var, Var)>);
+/// This crate's MLP parameters as candle variables (W `[out][in]`, b per layer) and the candle
+/// network made of them.
+struct Layers {
+    vars: Vec<Var>,
+    net: candle_sac::Mlp,
+}
 
 impl Layers {
     fn new(mlp: &Mlp, params: &[f32]) -> Result<Layers> {
         let sizes = mlp.sizes();
-        let layers = (0..mlp.layers()).map(|l| {
+        let (mut vars, mut linears) = (vec![], vec![]);
+        for l in 0..mlp.layers() {
             let (w, b) = mlp.layer(params, l);
             let w = Var::from_tensor(&f64_tensor(w, (sizes[l + 1], sizes[l]))?)?;
             let b = Var::from_tensor(&f64_tensor(b, sizes[l + 1])?)?;
-            Ok((w, b))
-        });
-        Ok(Layers(layers.collect::<Result<_>>()?))
-    }
-
-    /// y = relu(… relu(x W₀ᵀ + b₀) …) W_Lᵀ + b_L.
-    fn forward(&self, x: &Tensor) -> Result<Tensor> {
-        let mut h = x.clone();
-        for (l, (w, b)) in self.0.iter().enumerate() {
-            h = h
-                .matmul(&w.as_tensor().t()?)?
-                .broadcast_add(b.as_tensor())?;
-            if l + 1 < self.0.len() {
-                h = h.relu()?;
-            }
+            linears.push(Linear::new(
+                w.as_tensor().clone(),
+                Some(b.as_tensor().clone()),
+            ));
+            vars.extend([w, b]);
         }
-        Ok(h)
+        Ok(Layers {
+            vars,
+            net: candle_sac::Mlp(linears),
+        })
     }
 
     /// dL/dθ in our flat layout.
     fn gradient(&self, grads: &candle_core::backprop::GradStore) -> Result<Vec<f64>> {
         let mut flat = vec![];
-        for (w, b) in &self.0 {
-            for v in [w, b] {
-                let g = grads.get(v.as_tensor()).expect("parameter in the graph");
-                flat.extend(g.flatten_all()?.to_vec1::<f64>()?);
-            }
+        for v in &self.vars {
+            let g = grads.get(v.as_tensor()).expect("parameter in the graph");
+            flat.extend(g.flatten_all()?.to_vec1::<f64>()?);
         }
         Ok(flat)
     }
@@ -64,34 +61,6 @@ impl Layers {
 
 fn f64_tensor<S: Into<candle_core::Shape>>(values: &[f32], shape: S) -> Result<Tensor> {
     Tensor::from_slice(values, shape, &Device::Cpu)?.to_dtype(DType::F64)
-}
-
-/// (ã, log π(ã|s)) of the squashed Gaussian for noise ε, as tensors.
-fn squashed(head: &Tensor, noise: &Tensor) -> Result<(Tensor, Tensor)> {
-    let mean = head.narrow(1, 0, ACT)?;
-    let log_std = head
-        .narrow(1, ACT, ACT)?
-        .clamp(LOG_STD_MIN as f64, LOG_STD_MAX as f64)?;
-    let u = (mean + log_std.exp()?.mul(noise)?)?;
-    // log N(u; μ, σ) - log(1 - tanh²u), the latter as 2 (log 2 - u - softplus(-2u))
-    let softplus = u.affine(-2.0, 0.0)?.exp()?.affine(1.0, 1.0)?.log()?;
-    let log_one_minus_tanh2 = ((u.affine(-1.0, std::f64::consts::LN_2)? - softplus)? * 2.0)?;
-    let gaussian = (noise
-        .sqr()?
-        .affine(-0.5, -0.5 * (2.0 * std::f64::consts::PI).ln())?
-        - log_std)?;
-    let log_prob = (gaussian - log_one_minus_tanh2)?.sum_keepdim(1)?;
-    Ok((u.tanh()?, log_prob))
-}
-
-/// Row-wise min over critics of Q(s, a).
-fn min_q(critics: &[Layers], obs: &Tensor, actions: &Tensor) -> Result<Tensor> {
-    let input = Tensor::cat(&[obs, actions], 1)?;
-    let mut q = critics[0].forward(&input)?;
-    for c in &critics[1..] {
-        q = q.minimum(&c.forward(&input)?)?;
-    }
-    Ok(q)
 }
 
 /// A random minibatch and the noise the update will draw from `rng` (in its order).
@@ -131,14 +100,11 @@ fn candle_gradients(
     batch: &Batch,
     noise: [&[f32]; 2],
 ) -> Result<(Vec<Vec<f64>>, Vec<f64>, f64)> {
-    let b = BATCH;
-    let t = |v: &[f32], cols: usize| f64_tensor(v, (b, cols));
-    let (obs, actions, next_obs) = (
-        t(&batch.obs, OBS)?,
-        t(&batch.actions, ACT)?,
-        t(&batch.next_obs, OBS)?,
+    let tensors = Tensors::of(batch, DType::F64)?;
+    let (next_noise, noise) = (
+        f64_tensor(noise[0], (BATCH, ACT))?,
+        f64_tensor(noise[1], (BATCH, ACT))?,
     );
-    let (rewards, terminated) = (t(&batch.rewards, 1)?, t(&batch.terminated, 1)?);
     let alpha = before.temperature.alpha() as f64;
     let actor = Layers::new(&before.actor.network().mlp, &before.actor.network().params)?;
     let critic_layers = |sac: &Sac, targets: bool| -> Result<Vec<Layers>> {
@@ -157,38 +123,32 @@ fn candle_gradients(
             .map(|(n, p)| Layers::new(&n.mlp, p))
             .collect()
     };
-
-    // y = r + γ (1 - d) (min_k Q̄_k(s', ã') - α log π(ã'|s')), a constant
-    let (next_actions, next_log_prob) = squashed(&actor.forward(&next_obs)?, &t(noise[0], ACT)?)?;
-    let soft_value = (min_q(&critic_layers(before, true)?, &next_obs, &next_actions)?
-        - next_log_prob.affine(alpha, 0.0)?)?;
-    let gamma = before.gamma as f64;
-    let y = (rewards + (terminated.affine(-gamma, gamma)? * soft_value)?)?.detach();
-    // J_Q = Σ_k ½ mean (Q_k(s, a) - y)²
+    let nets = |layers: Vec<Layers>| layers.into_iter().map(|l| l.net).collect::<Vec<_>>();
     let critics = critic_layers(before, false)?;
-    let input = Tensor::cat(&[&obs, &actions], 1)?;
-    let mut critic_loss = Tensor::zeros((), DType::F64, &Device::Cpu)?;
-    for c in &critics {
-        critic_loss = (critic_loss
-            + (c.forward(&input)? - &y)?
-                .sqr()?
-                .mean_all()?
-                .affine(0.5, 0.0)?)?;
-    }
-    let grads = critic_loss.backward()?;
+    let critic_nets: Vec<candle_sac::Mlp> = critics
+        .iter()
+        .map(|l| candle_sac::Mlp(l.net.0.clone()))
+        .collect();
+    let targets = nets(critic_layers(before, true)?);
+    let loss = critic_loss(
+        &actor.net,
+        &critic_nets,
+        &targets,
+        alpha,
+        before.gamma as f64,
+        &tensors,
+        &next_noise,
+    )?;
+    let grads = loss.backward()?;
     let critic_grads = critics
         .iter()
         .map(|c| c.gradient(&grads))
         .collect::<Result<_>>()?;
 
-    // J_π = mean(α log π(ã|s) - min_k Q_k(s, ã)), with the critics after their step
-    let (sampled, log_prob) = squashed(&actor.forward(&obs)?, &t(noise[1], ACT)?)?;
-    let actor_loss = (log_prob.affine(alpha, 0.0)?
-        - min_q(&critic_layers(after, false)?, &obs, &sampled)?)?
-    .mean_all()?;
-    let actor_grad = actor.gradient(&actor_loss.backward()?)?;
+    let critics_after = nets(critic_layers(after, false)?);
+    let (loss, log_prob) = actor_loss(&actor.net, &critics_after, alpha, &tensors.obs, &noise)?;
+    let actor_grad = actor.gradient(&loss.backward()?)?;
 
-    // J(α) = mean(-log α (log π(ã|s) + H̄)), log π a constant
     let Temperature::Learned {
         log_alpha,
         target_entropy,
@@ -198,12 +158,8 @@ fn candle_gradients(
         panic!("the check runs with a learned temperature");
     };
     let log_alpha = Var::new(log_alpha[0] as f64, &Device::Cpu)?;
-    let gap = log_prob
-        .detach()
-        .affine(1.0, *target_entropy as f64)?
-        .mean_all()?;
-    let temperature_loss = (log_alpha.as_tensor() * gap)?.neg()?;
-    let grads = temperature_loss.backward()?;
+    let loss = temperature_loss(log_alpha.as_tensor(), &log_prob, *target_entropy as f64)?;
+    let grads = loss.backward()?;
     let log_alpha_grad = grads
         .get(log_alpha.as_tensor())
         .expect("log α in the graph")

@@ -28,7 +28,8 @@ pub struct EvalArgs {
     /// Steps after which an episode is cut (the FMU's own time limit may cut it earlier).
     #[arg(long, default_value_t = MAX_STEPS)]
     pub max_steps: usize,
-    /// fmu-env binding TOML (default: the FMU's resources/rl_binding.toml or the default rules).
+    /// fmu-env binding TOML (default: the binding.toml of the run folder the policy file is in,
+    /// else the FMU's resources/rl_binding.toml or the default rules).
     #[arg(long)]
     pub binding: Option<PathBuf>,
     /// Print one JSON object on stdout instead of the table.
@@ -248,7 +249,12 @@ pub fn run(args: &EvalArgs) -> anyhow::Result<()> {
         bail!("--episodes and --max-steps must be at least 1");
     }
     let bytes = read_policy_file(&args.policy)?;
-    let mut env = load_env(&args.fmu, args.binding.as_deref())?;
+    let run_dir = args.policy.parent().unwrap_or(Path::new("."));
+    let binding = args
+        .binding
+        .clone()
+        .or_else(|| crate::fit::recorded_binding(run_dir));
+    let mut env = load_env(&args.fmu, binding.as_deref())?;
     let evaluation = evaluate(&mut env, &bytes, args.seed, args.episodes, args.max_steps)
         .with_context(|| {
             format!(

@@ -114,7 +114,8 @@ pub fn run(args: &ExportArgs) -> anyhow::Result<()> {
     }
     let evaluation = match &args.eval_fmu {
         Some(fmu) => {
-            let mut env = crate::eval::load_env(fmu, None)?;
+            let binding = crate::fit::recorded_binding(&args.run_dir);
+            let mut env = crate::eval::load_env(fmu, binding.as_deref())?;
             let episodes = args.eval_episodes;
             Some(crate::eval::evaluate(
                 &mut env,

@@ -1,20 +1,20 @@
 //! `trainer fit model.fmu`: trains SAC on the FMU and keeps everything in a run folder:
 //! config.toml (effective), episodes.csv, losses.csv, evals.csv, learning_curve.png and
 //! checkpoint.bin (the whole training state, written atomically). `--resume` continues a run
-//! bit-identically; Ctrl-C writes a checkpoint and exits.
+//! bit-identically. Ctrl-C, SIGTERM and SIGHUP write a checkpoint and exit with 128 + the signal's
+//! number (130, 143, 129); the logs are on disk at least every `--log-interval` steps.
 
 use crate::csv_log::{self, CsvLog};
 use crate::environment::{FmuEnvironment, StepError};
 use crate::export::{record_path, EnvironmentRecord};
 use crate::plot::learning_curve;
+use crate::stop_signal::{StopSignal, Stopped};
 use anyhow::{bail, Context};
 use clap::Args;
 use fmu_env::Binding;
-use indicatif::{ProgressBar, ProgressStyle};
+use indicatif::{ProgressBar, ProgressState, ProgressStyle};
 use sac::{Config, StepReport, Trainer};
 use std::path::{Path, PathBuf};
-use std::sync::atomic::{AtomicBool, Ordering};
-use std::sync::Arc;
 use std::time::Instant;
 
 /// Options of `trainer fit`.
@@ -33,6 +33,8 @@ pub struct FitArgs {
     #[arg(long)]
     pub config: Option<PathBuf>,
     /// fmu-env binding TOML (default: the FMU's resources/rl_binding.toml or the default rules).
+    /// A run keeps a copy as binding.toml, which --resume, eval and export use; on --resume a
+    /// different file is refused.
     #[arg(long)]
     pub binding: Option<PathBuf>,
     /// Seed.
@@ -74,7 +76,7 @@ pub struct FitArgs {
 }
 
 /// The effective configuration: defaults, then the TOML file, then the flags.
-fn effective_config(args: &FitArgs) -> anyhow::Result<Config> {
+pub(crate) fn effective_config(args: &FitArgs) -> anyhow::Result<Config> {
     let mut table = match &args.config {
         Some(path) => {
             let text = std::fs::read_to_string(path)
@@ -162,9 +164,14 @@ fn resume_schedule(config: &mut Config, args: &FitArgs) -> anyhow::Result<()> {
             .split_once('=')
             .with_context(|| format!("--set {pair:?}: expected KEY=VALUE"))?;
         let key = key.trim();
+        if key == "matmul" {
+            // the one learning setting a resumed run may change when asked: the product numerics
+            table.insert(key.into(), toml::Value::String(value.trim().into()));
+            continue;
+        }
         if !SCHEDULE_KEYS.contains(&key) {
             bail!(
-                "--resume keeps the run's config: `{key}` cannot change (only {})",
+                "--resume keeps the run's config: `{key}` cannot change (only {}, or matmul explicitly)",
                 SCHEDULE_KEYS.join(", ")
             );
         }
@@ -175,6 +182,19 @@ fn resume_schedule(config: &mut Config, args: &FitArgs) -> anyhow::Result<()> {
         table.insert(key.into(), toml::Value::Integer(value));
     }
     *config = Config::from_toml(&toml::to_string(&table)?)?;
+    config.matmul = config.matmul.resolved();
+    Ok(())
+}
+
+/// Refuses to resume a run whose product mode this machine cannot run, instead of changing its
+/// numerics silently; the message names the mode and the explicit way on.
+fn check_resumed_matmul(config: &Config) -> anyhow::Result<()> {
+    if let Err(e) = config.matmul.kernel() {
+        bail!(
+            "--resume: this run was trained with matmul = \"{}\", which this machine cannot run ({e}); to continue with other numerics, pass --set matmul=f32",
+            config.matmul
+        );
+    }
     Ok(())
 }
 
@@ -304,6 +324,7 @@ impl RunLogs {
                 l.alpha.to_string(),
                 l.entropy.to_string(),
             ])?;
+            self.flush()?;
         }
         Ok(())
     }
@@ -314,17 +335,78 @@ pub fn checkpoint_path(run_dir: &Path) -> PathBuf {
     run_dir.join("checkpoint.bin")
 }
 
+/// The run folder's copy of the binding file the run was started with.
+fn binding_path(run_dir: &Path) -> PathBuf {
+    run_dir.join("binding.toml")
+}
+
+/// The copy of the binding file `run_dir`'s run was started with, if it was started with one.
+pub fn recorded_binding(run_dir: &Path) -> Option<PathBuf> {
+    Some(binding_path(run_dir)).filter(|path| path.is_file())
+}
+
+/// The binding file of this session: --binding, or on --resume the run's copy (a --binding that
+/// differs from it is refused).
+fn session_binding(args: &FitArgs) -> anyhow::Result<Option<PathBuf>> {
+    if !args.resume {
+        return Ok(args.binding.clone());
+    }
+    let run_dir = args
+        .run_dir
+        .as_deref()
+        .context("--resume needs --run-dir")?;
+    let read =
+        |path: &Path| std::fs::read(path).with_context(|| format!("binding {}", path.display()));
+    match (&args.binding, recorded_binding(run_dir)) {
+        (None, recorded) => Ok(recorded),
+        (Some(given), Some(recorded)) if read(given)? == read(&recorded)? => Ok(Some(recorded)),
+        (Some(given), Some(recorded)) => bail!(
+            "--resume keeps the run's binding: {} differs from {}, the copy of the one it was started with",
+            given.display(),
+            recorded.display()
+        ),
+        (Some(given), None) => bail!(
+            "--resume keeps the run's binding: the run was started without --binding, so {} cannot be added",
+            given.display()
+        ),
+    }
+}
+
+/// Keeps a copy of a new run's binding file in its folder, refusing a copy that is there already
+/// without a run (it would be taken for this run's on --resume).
+fn record_binding(run_dir: &Path, binding: Option<&Path>) -> anyhow::Result<()> {
+    let copy = binding_path(run_dir);
+    match binding {
+        Some(file) if copy.exists() && same_file(file, &copy) => Ok(()),
+        Some(_) | None if copy.exists() => bail!(
+            "{} is there without a checkpoint: remove it, or pass it as --binding",
+            copy.display()
+        ),
+        Some(file) => {
+            std::fs::copy(file, &copy)
+                .with_context(|| format!("copy {} to {}", file.display(), copy.display()))?;
+            Ok(())
+        }
+        None => Ok(()),
+    }
+}
+
+fn same_file(a: &Path, b: &Path) -> bool {
+    matches!((std::fs::canonicalize(a), std::fs::canonicalize(b)), (Ok(a), Ok(b)) if a == b)
+}
+
 /// Runs `trainer fit`.
 pub fn run(args: &FitArgs) -> anyhow::Result<()> {
     if !args.fmu.is_file() {
         bail!("FMU {} not found", args.fmu.display());
     }
-    let binding = args
-        .binding
+    let binding_file = session_binding(args)?;
+    let binding = binding_file
         .as_deref()
         .map(Binding::from_toml_file)
         .transpose()?;
-    let mut env = FmuEnvironment::load(&args.fmu, binding.as_ref())?;
+    let mut env = FmuEnvironment::load(&args.fmu, binding.as_ref())
+        .with_context(|| format!("load {}", args.fmu.display()))?;
     let stem = args
         .fmu
         .file_stem()
@@ -335,12 +417,14 @@ pub fn run(args: &FitArgs) -> anyhow::Result<()> {
         let run_dir = args.run_dir.clone().context("--resume needs --run-dir")?;
         let mut trainer = Trainer::load(&checkpoint_path(&run_dir))?;
         resume_schedule(&mut trainer.config, args)?;
+        check_resumed_matmul(&trainer.config)?;
         trainer
             .restore_environment(&mut env)
             .map_err(|e| anyhow::anyhow!("resume: {e}"))?;
         (trainer, run_dir)
     } else {
         let config = effective_config(args)?;
+        config.matmul.kernel()?; // a mode this machine cannot run is refused up front
         let run_dir = args
             .run_dir
             .clone()
@@ -353,6 +437,7 @@ pub fn run(args: &FitArgs) -> anyhow::Result<()> {
         }
         std::fs::create_dir_all(&run_dir)
             .with_context(|| format!("create {}", run_dir.display()))?;
+        record_binding(&run_dir, binding_file.as_deref())?;
         let spec = env.spec();
         (
             Trainer::new(
@@ -378,15 +463,18 @@ pub fn run(args: &FitArgs) -> anyhow::Result<()> {
     let mut logs = RunLogs::open(&run_dir, resume_step)?;
     let mut eval_env: Option<FmuEnvironment> = None;
 
-    let interrupted = Arc::new(AtomicBool::new(false));
-    let flag = interrupted.clone();
-    ctrlc::set_handler(move || flag.store(true, Ordering::SeqCst))
-        .context("install the Ctrl-C handler")?;
+    let stop_signal = StopSignal::install().context("install the SIGINT/SIGTERM/SIGHUP handler")?;
 
     let progress = ProgressBar::new(config.total_steps).with_position(trainer.steps());
     progress.set_style(
-        ProgressStyle::with_template("{bar:30} {pos}/{len} steps  {per_sec}  ETA {eta}  {msg}")
-            .expect("valid template"),
+        ProgressStyle::with_template("{bar:30} {pos}/{len} steps  {rate}  ETA {eta}  {msg}")
+            .expect("valid template")
+            .with_key(
+                "rate",
+                |state: &ProgressState, w: &mut dyn std::fmt::Write| {
+                    let _ = write!(w, "{:.0} steps/s", state.per_sec());
+                },
+            ),
     );
     let save = |trainer: &Trainer, logs: &mut RunLogs| -> anyhow::Result<()> {
         logs.flush()?;
@@ -396,15 +484,17 @@ pub fn run(args: &FitArgs) -> anyhow::Result<()> {
     let start = (Instant::now(), trainer.steps());
     let (mut failures, mut consecutive_failures) = (0u64, 0u32);
     while !trainer.finished() {
-        if interrupted.load(Ordering::SeqCst) {
+        if let Some(stop) = stop_signal.received() {
             save(&trainer, &mut logs)?;
             progress.abandon();
             println!(
-                "interrupted at step {}: checkpoint written; continue with --resume --run-dir {}",
+                "interrupted by {} at step {}: checkpoint written to {}; continue with --resume --run-dir {}",
+                stop.name,
                 trainer.steps(),
+                checkpoint_path(&run_dir).display(),
                 run_dir.display()
             );
-            return Ok(());
+            return Err(Stopped(stop).into());
         }
         let report = match trainer.step(&mut env) {
             Ok(report) => report,
@@ -490,7 +580,8 @@ fn evaluate(
                 eprintln!("step {step}: evaluation mean return {mean:.2} (std {std:.2})")
             });
             let wall_clock_s = logs.wall_clock_s();
-            logs.evals.row(&summary.row(step, wall_clock_s))
+            logs.evals.row(&summary.row(step, wall_clock_s))?;
+            logs.evals.flush()
         }
         Err(StepError::Failed(reason)) => {
             progress

@@ -13,8 +13,12 @@ pub struct InspectArgs {
     pub binding: Option<PathBuf>,
 }
 
-/// Prints `fmu_env::inspect`.
+/// Prints `fmu_env::inspect`'s text; its problem, if any, is the error (printed after it).
 pub fn run(args: &InspectArgs) -> anyhow::Result<()> {
-    print!("{}", fmu_env::inspect(&args.fmu, args.binding.as_deref())?);
-    Ok(())
+    let inspection = fmu_env::inspect(&args.fmu, args.binding.as_deref())?;
+    print!("{}", inspection.text);
+    match inspection.problem {
+        Some(problem) => Err(problem.into()),
+        None => Ok(()),
+    }
 }

@@ -10,6 +10,7 @@ mod inspect;
 mod plot;
 mod render;
 mod sidecar;
+mod stop_signal;
 mod sweep;
 
 use clap::{Parser, Subcommand};
@@ -43,8 +44,40 @@ enum Command {
     Sweep(sweep::SweepArgs),
 }
 
-fn main() -> anyhow::Result<()> {
-    match Cli::parse().command {
+/// Runs the command; an error is printed once as `error: ` and its chain of causes (each cause
+/// only where the message before it does not already say it), with exit status 1. A run stopped
+/// by a signal exits with 128 + the signal's number.
+fn main() -> std::process::ExitCode {
+    let Err(error) = dispatch(Cli::parse().command) else {
+        return std::process::ExitCode::SUCCESS;
+    };
+    if let Some(stop_signal::Stopped(stop)) = error.downcast_ref() {
+        return std::process::ExitCode::from(stop.exit_code());
+    }
+    eprintln!("error: {}", error_chain(&error));
+    std::process::ExitCode::FAILURE
+}
+
+/// The messages of `error` and its causes joined by ": ", leaving out a cause that the message
+/// before it already contains.
+fn error_chain(error: &anyhow::Error) -> String {
+    let mut text = String::new();
+    let mut previous = String::new();
+    for cause in error.chain() {
+        let message = cause.to_string();
+        if !previous.contains(&message) {
+            if !text.is_empty() {
+                text.push_str(": ");
+            }
+            text.push_str(&message);
+        }
+        previous = message;
+    }
+    text
+}
+
+fn dispatch(command: Command) -> anyhow::Result<()> {
+    match command {
         Command::Fit(args) => fit::run(&args),
         Command::Inspect(args) => inspect::run(&args),
         Command::Export(args) => export::run(&args),

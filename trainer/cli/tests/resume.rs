@@ -1,8 +1,10 @@
 //! Resuming after an interruption continues bit-identically: the checkpoint of a run stopped
-//! mid-episode and resumed equals the checkpoint of the uninterrupted run, byte for byte.
+//! mid-episode and resumed equals the checkpoint of the uninterrupted run, byte for byte; so does
+//! that of a run stopped by Ctrl-C, SIGTERM or SIGHUP and resumed.
 
 mod common;
 use common::{checkpoint, fit, pendulum_fmu, scratch};
+use std::path::Path;
 use std::process::{Command, Stdio};
 use std::time::{Duration, Instant};
 
@@ -71,18 +73,16 @@ fn resume_changes_the_schedule_only() {
     assert!(config.contains("checkpoint_interval = 50"), "{config}");
 }
 
-#[test]
-fn ctrl_c_writes_a_checkpoint_that_resumes_bit_identically() {
-    let dir = scratch();
-    let (whole, interrupted) = (dir.path().join("whole"), dir.path().join("interrupted"));
-    fit(&whole, &[RUN, &["--total-steps", "1500"]].concat());
+/// Starts `trainer fit` on the pendulum into `run_dir` for 1500 steps, sends `signal` (a `kill`
+/// name) once learning has started, and returns its stdout after asserting the exit status.
+fn fit_stopped_by(signal: &str, run_dir: &Path, exit_code: i32) -> String {
     let fmu = pendulum_fmu();
     let child = Command::new(env!("CARGO_BIN_EXE_trainer"))
         .args([
             "fit",
             fmu.to_str().unwrap(),
             "--run-dir",
-            interrupted.to_str().unwrap(),
+            run_dir.to_str().unwrap(),
             "--total-steps",
             "1500",
         ])
@@ -90,37 +90,79 @@ fn ctrl_c_writes_a_checkpoint_that_resumes_bit_identically() {
         .stdout(Stdio::piped())
         .spawn()
         .expect("start trainer");
-    // interrupt once learning has started (the config is written at start-up)
+    // interrupt once learning has started: when a losses.csv row is on disk, which also shows that
+    // the logs are flushed while the run goes on (every --log-interval steps, 100 here)
+    let losses = run_dir.join("losses.csv");
+    let logged = || std::fs::read_to_string(&losses).is_ok_and(|text| text.lines().count() > 1);
     let started = Instant::now();
-    while !interrupted.join("config.toml").exists() && started.elapsed() < Duration::from_secs(60) {
-        std::thread::sleep(Duration::from_millis(50));
+    while !logged() && started.elapsed() < Duration::from_secs(120) {
+        std::thread::sleep(Duration::from_millis(20));
     }
-    std::thread::sleep(Duration::from_millis(1500));
+    assert!(logged(), "no losses.csv row on disk 120 s into the run");
     let status = Command::new("kill")
-        .args(["-INT", &child.id().to_string()])
+        .args([&format!("-{signal}"), &child.id().to_string()])
         .status()
-        .expect("kill -INT");
+        .expect("kill");
     assert!(status.success());
     let output = child.wait_with_output().expect("trainer exits");
-    assert!(
-        output.status.success(),
-        "trainer did not exit cleanly on Ctrl-C"
+    assert_eq!(
+        output.status.code(),
+        Some(exit_code),
+        "trainer did not exit with 128 + the number of SIG{signal}"
     );
-    let stdout = String::from_utf8_lossy(&output.stdout);
-    assert!(
-        stdout.contains("interrupted at step"),
-        "no interruption message: {stdout}"
+    String::from_utf8(output.stdout).unwrap()
+}
+
+/// A run stopped by `signal` leaves a checkpoint from which `--resume` ends with the same bytes
+/// as the uninterrupted run, and says so naming the signal and the checkpoint.
+fn stop_and_resume_is_bit_identical(signal: &str, exit_code: i32) {
+    let dir = scratch();
+    let (whole, interrupted) = (dir.path().join("whole"), dir.path().join("interrupted"));
+    fit(&whole, &[RUN, &["--total-steps", "1500"]].concat());
+    let stdout = fit_stopped_by(signal, &interrupted, exit_code);
+    let checkpoint_file = interrupted.join("checkpoint.bin");
+    let expected = format!(
+        "interrupted by SIG{signal} at step {{}}: checkpoint written to {}; continue with --resume --run-dir {}",
+        checkpoint_file.display(),
+        interrupted.display()
     );
-    let args = [
+    let step: u64 = stdout
+        .trim()
+        .strip_prefix(&format!("interrupted by SIG{signal} at step "))
+        .and_then(|rest| rest.split(':').next())
+        .and_then(|n| n.parse().ok())
+        .unwrap_or_else(|| panic!("no interruption message: {stdout:?}"));
+    assert_eq!(stdout.trim(), expected.replace("{}", &step.to_string()));
+    assert!(step > 300 && step < 1500, "stopped at step {step}");
+    let fmu = pendulum_fmu();
+    common::trainer(&[
         "fit",
         fmu.to_str().unwrap(),
         "--run-dir",
         interrupted.to_str().unwrap(),
         "--resume",
-    ];
-    common::trainer(&args);
+    ]);
     assert!(
         checkpoint(&whole) == checkpoint(&interrupted),
         "interrupted and resumed run differs"
     );
+    for log in ["episodes.csv", "losses.csv"] {
+        let read = |d: &Path| std::fs::read_to_string(d.join(log)).unwrap();
+        assert_eq!(read(&whole), read(&interrupted), "{log} differs");
+    }
+}
+
+#[test]
+fn ctrl_c_writes_a_checkpoint_that_resumes_bit_identically() {
+    stop_and_resume_is_bit_identical("INT", 130);
+}
+
+#[test]
+fn sigterm_writes_a_checkpoint_that_resumes_bit_identically() {
+    stop_and_resume_is_bit_identical("TERM", 143);
+}
+
+#[test]
+fn sighup_writes_a_checkpoint_that_resumes_bit_identically() {
+    stop_and_resume_is_bit_identical("HUP", 129);
 }

@@ -11,9 +11,15 @@ fn main() -> ExitCode {
         return ExitCode::FAILURE;
     };
     match fmu_env::inspect(fmu, args.get(1).map(PathBuf::as_path)) {
-        Ok(text) => {
-            print!("{text}");
-            ExitCode::SUCCESS
+        Ok(inspection) => {
+            print!("{}", inspection.text);
+            match inspection.problem {
+                Some(problem) => {
+                    eprintln!("error: {problem}");
+                    ExitCode::FAILURE
+                }
+                None => ExitCode::SUCCESS,
+            }
         }
         Err(error) => {
             eprintln!("error: {error}");

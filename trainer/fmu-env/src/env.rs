@@ -116,14 +116,49 @@ pub struct FmuEnv {
     stats: EnvStats,
 }
 
-impl FmuEnv {
-    /// Loads the FMU at `fmu` and creates one instance. `binding: None` uses the FMU's
-    /// `resources/rl_binding.toml` if it has one, else the default rules.
-    pub fn load(fmu: &Path, binding: Option<&Binding>) -> Result<FmuEnv, EnvError> {
+/// An FMU unpacked into a temporary folder, its model description read.
+pub(crate) struct Extracted {
+    pub fmu: PathBuf,
+    pub dir: tempfile::TempDir,
+    pub xml: String,
+    pub model: ModelInfo,
+}
+
+impl Extracted {
+    /// Extracts `fmu` and reads its `modelDescription.xml`.
+    pub fn open(fmu: &Path) -> Result<Extracted, EnvError> {
         let dir = archive::extract(fmu)?;
         let xml = std::fs::read_to_string(dir.path().join("modelDescription.xml"))
             .map_err(|_| EnvError::MissingModelDescription)?;
         let model = ModelInfo::parse(&xml)?;
+        Ok(Extracted {
+            fmu: fmu.to_owned(),
+            dir,
+            xml,
+            model,
+        })
+    }
+}
+
+impl FmuEnv {
+    /// Loads the FMU at `fmu` and creates one instance. `binding: None` uses the FMU's
+    /// `resources/rl_binding.toml` if it has one, else the default rules.
+    pub fn load(fmu: &Path, binding: Option<&Binding>) -> Result<FmuEnv, EnvError> {
+        FmuEnv::from_extracted(Extracted::open(fmu)?, binding)
+    }
+
+    /// [`FmuEnv::load`] of an FMU already extracted.
+    pub(crate) fn from_extracted(
+        extracted: Extracted,
+        binding: Option<&Binding>,
+    ) -> Result<FmuEnv, EnvError> {
+        let Extracted {
+            fmu,
+            dir,
+            xml,
+            model,
+        } = extracted;
+        let fmu = fmu.as_path();
         let fmu_binding_path = dir.path().join(FMU_BINDING_PATH);
         let (binding, binding_source) = match binding {
             Some(binding) => (binding.clone(), BindingSource::Caller),

@@ -142,13 +142,13 @@ pub enum EnvError {
     /// The caller used the environment wrongly (action length, step before reset, ...).
     #[error("{0}")]
     Usage(String),
-    /// One instance of a [`crate::VecEnv`] failed.
-    #[error("instance {index}: {source}")]
+    /// One instance of a [`crate::VecEnv`] of several failed.
+    #[error("instance {index}: {error}")]
     Worker {
         /// Which instance.
         index: usize,
-        /// Its error.
-        source: Box<EnvError>,
+        /// Its error (in the message; not a `source`, so a chain does not print it twice).
+        error: Box<EnvError>,
     },
     /// A [`crate::VecEnv`] worker thread is gone (it panicked).
     #[error("instance {0}: its worker thread has stopped")]
@@ -163,7 +163,7 @@ impl EnvError {
         match self {
             EnvError::FmiCall { status, .. } => *status != FmiStatus::Fatal,
             EnvError::NonFinite { .. } => true,
-            EnvError::Worker { source, .. } => source.is_recoverable(),
+            EnvError::Worker { error, .. } => error.is_recoverable(),
             _ => false,
         }
     }

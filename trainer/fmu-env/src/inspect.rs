@@ -1,28 +1,52 @@
-//! `trainer inspect model.fmu`: what the FMU is, the binding that will be used, and a few steps
-//! with zero action, as text. Loading or stepping problems are the error.
+//! `trainer inspect model.fmu`: what the FMU is and its variables, then the binding that will be
+//! used and a few steps with zero action, as text. The variables come first, so that they are
+//! there to write a binding from even when the binding (or the FMU) fails.
 
 use std::path::Path;
 
 use crate::binding::{Binding, ResetMode};
-use crate::env::{BindingSource, FmuEnv, FMU_BINDING_PATH};
+use crate::env::{BindingSource, Extracted, FmuEnv, FMU_BINDING_PATH};
+use crate::model::ModelInfo;
 use crate::EnvError;
 
 /// Steps `inspect` runs with the zero action (mid-range of every input).
 pub const INSPECT_STEPS: usize = 5;
 
-/// The text `trainer inspect` prints; an error says why the FMU is unusable.
-pub fn inspect(fmu: &Path, binding: Option<&Path>) -> Result<String, EnvError> {
-    let binding = binding.map(Binding::from_toml_file).transpose()?;
-    let mut env = FmuEnv::load(fmu, binding.as_ref())?;
-    let mut lines = Vec::new();
-    describe_model(&env, fmu, &mut lines);
-    describe_binding(&env, &mut lines);
-    run_zero_action(&mut env, &mut lines)?;
-    Ok(lines.join("\n") + "\n")
+/// What `inspect` found: the text to print, and why the FMU cannot be used as it is, if so.
+#[derive(Debug)]
+pub struct Inspection {
+    /// The model, its variables and (if the binding resolved) the binding and a zero-action run.
+    pub text: String,
+    /// The reason the binding, the instance or the run failed (printed after the text).
+    pub problem: Option<EnvError>,
 }
 
-fn describe_model(env: &FmuEnv, fmu: &Path, lines: &mut Vec<String>) {
-    let model = env.model();
+/// Describes the FMU at `fmu` with the binding file `binding` (else its own or the defaults). An
+/// FMU that cannot be read at all is the error; past that, the problem is part of the result.
+pub fn inspect(fmu: &Path, binding: Option<&Path>) -> Result<Inspection, EnvError> {
+    let extracted = Extracted::open(fmu)?;
+    let mut lines = Vec::new();
+    describe_model(&extracted.model, fmu, &mut lines);
+    let problem = describe_env(extracted, binding, &mut lines).err();
+    Ok(Inspection {
+        text: lines.join("\n") + "\n",
+        problem,
+    })
+}
+
+/// The binding and the zero-action run, appended to `lines` as far as they get.
+fn describe_env(
+    extracted: Extracted,
+    binding: Option<&Path>,
+    lines: &mut Vec<String>,
+) -> Result<(), EnvError> {
+    let binding = binding.map(Binding::from_toml_file).transpose()?;
+    let mut env = FmuEnv::from_extracted(extracted, binding.as_ref())?;
+    describe_binding(&env, lines);
+    run_zero_action(&mut env, lines)
+}
+
+fn describe_model(model: &ModelInfo, fmu: &Path, lines: &mut Vec<String>) {
     let experiment = model.default_experiment;
     let show = |value: Option<f64>| value.map_or("-".to_owned(), |v| v.to_string());
     lines.push(format!("FMU            {}", fmu.display()));
@@ -44,21 +68,45 @@ fn describe_model(env: &FmuEnv, fmu: &Path, lines: &mut Vec<String>) {
     ));
     lines.push(String::new());
     lines.push(format!("variables ({})", model.variables.len()));
-    lines.push(format!(
-        "  {:<28} {:<20} {:<8} {:>10} {:>10} {:>10}",
-        "name", "causality", "type", "min", "max", "start"
-    ));
-    for v in &model.variables {
-        lines.push(format!(
-            "  {:<28} {:<20} {:<8} {:>10} {:>10} {:>10}",
-            v.name,
-            v.causality.to_string(),
-            v.var_type.to_string(),
-            show(v.min),
-            show(v.max),
-            v.start.as_deref().unwrap_or("-")
-        ));
+    let header = ["name", "causality", "type", "min", "max", "start"].map(str::to_owned);
+    let rows: Vec<[String; 6]> = std::iter::once(header)
+        .chain(model.variables.iter().map(|v| {
+            [
+                v.name.clone(),
+                v.causality.to_string(),
+                v.var_type.to_string(),
+                show(v.min),
+                show(v.max),
+                v.start.clone().unwrap_or_else(|| "-".to_owned()),
+            ]
+        }))
+        .collect();
+    lines.extend(table(&rows));
+}
+
+/// `rows` as lines of aligned columns, each as wide as its widest cell: names left-aligned,
+/// numbers (the last three columns) right-aligned.
+fn table(rows: &[[String; 6]]) -> Vec<String> {
+    let mut widths = [0; 6];
+    for row in rows {
+        for (width, cell) in widths.iter_mut().zip(row) {
+            *width = (*width).max(cell.chars().count());
+        }
     }
+    rows.iter()
+        .map(|row| {
+            let cells = row.iter().zip(widths).enumerate().map(|(i, (cell, w))| {
+                if i < 3 {
+                    format!("{cell:<w$}")
+                } else {
+                    format!("{cell:>w$}")
+                }
+            });
+            format!("  {}", cells.collect::<Vec<_>>().join("  "))
+                .trim_end()
+                .to_owned()
+        })
+        .collect()
 }
 
 fn describe_binding(env: &FmuEnv, lines: &mut Vec<String>) {

@@ -19,6 +19,6 @@ pub use archive::{MAX_ENTRIES, MAX_UNCOMPRESSED_BYTES};
 pub use binding::{ActionBinding, Binding, ParameterValue, ResetMode};
 pub use env::{BindingSource, EnvSpec, EnvStats, FmuEnv, Step, FMU_BINDING_PATH};
 pub use error::{EnvError, FmiStatus};
-pub use inspect::{inspect, INSPECT_STEPS};
+pub use inspect::{inspect, Inspection, INSPECT_STEPS};
 pub use roles::{DEFAULT_REWARD, DEFAULT_SEED_PARAMETER, DEFAULT_TERMINATED};
 pub use vec_env::VecEnv;

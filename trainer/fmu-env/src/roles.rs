@@ -335,9 +335,7 @@ fn resolve_actions(model: &ModelInfo, binding: &Binding) -> Result<Vec<ActionVar
             .collect(),
     };
     if requested.is_empty() {
-        return Err(EnvError::Binding(
-            "no actions: the FMU has no real inputs; list `actions` in a binding file".into(),
-        ));
+        return Err(no_actions(model));
     }
     requested
         .iter()
@@ -345,8 +343,9 @@ fn resolve_actions(model: &ModelInfo, binding: &Binding) -> Result<Vec<ActionVar
             let variable = find(model, action.name(), "action")?;
             if variable.causality != Causality::Input || variable.var_type != VarType::Real {
                 return Err(EnvError::Binding(format!(
-                    "action `{}` is a {} {}; actions must be Real inputs",
-                    variable.name, variable.causality, variable.var_type
+                    "action `{}` is {}; actions must be Real (FMI 3.0: Float64) scalar inputs",
+                    variable.name,
+                    kind_of(variable)
                 )));
             }
             let (min, max) = match action {
@@ -374,6 +373,44 @@ fn resolve_actions(model: &ModelInfo, binding: &Binding) -> Result<Vec<ActionVar
             })
         })
         .collect()
+}
+
+/// Why the defaults found no action: no input at all, or none that can be one.
+fn no_actions(model: &ModelInfo) -> EnvError {
+    let inputs: Vec<String> = model
+        .variables
+        .iter()
+        .filter(|v| v.causality == Causality::Input)
+        .map(|v| format!("`{}` ({})", v.name, v.var_type))
+        .collect();
+    EnvError::Binding(if inputs.is_empty() {
+        format!(
+            "no actions: the FMU (model `{}`) has no inputs, and a controller needs at least one \
+             input to drive",
+            model.model_name
+        )
+    } else {
+        format!(
+            "no actions: none of the FMU's inputs is a Real (FMI 3.0: Float64) scalar, which an \
+             action must be; its inputs: {}",
+            inputs.join(", ")
+        )
+    })
+}
+
+/// "an input of type Int32", "an output array of type Float64[]": what a variable is, in words.
+fn kind_of(variable: &Variable) -> String {
+    let causality = variable.causality.to_string();
+    let article = if causality.starts_with(['a', 'e', 'i', 'o', 'u']) {
+        "an"
+    } else {
+        "a"
+    };
+    let array = match &variable.var_type {
+        VarType::Other(name) if name.ends_with(']') => " array",
+        _ => "",
+    };
+    format!("{article} {causality}{array} of type {}", variable.var_type)
 }
 
 fn resolve_seed(model: &ModelInfo, binding: &Binding) -> Result<Option<Variable>, EnvError> {
@@ -406,8 +443,8 @@ fn resolve_parameters(
             let variable = find(model, name, "parameter")?;
             if variable.causality != Causality::Parameter {
                 return Err(EnvError::Binding(format!(
-                    "`{name}` is a {} variable, not a parameter",
-                    variable.causality
+                    "`{name}` is {}, not a parameter",
+                    kind_of(variable)
                 )));
             }
             let mismatch = || {

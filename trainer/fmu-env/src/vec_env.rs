@@ -8,7 +8,7 @@
 //! non-finite output), the worker re-creates the instance at once and answers a [`Step`] with
 //! `truncated = true`, `failure = Some(reason)` and the last good observation; the learner must
 //! not store that transition and resets that instance. Unrecoverable errors are returned as
-//! [`EnvError::Worker`].
+//! [`EnvError::Worker`], naming the instance, when there is more than one (with one, as they are).
 
 use std::path::Path;
 use std::sync::mpsc::{channel, Receiver, Sender};
@@ -28,6 +28,18 @@ enum Reply {
     Observation(Result<Vec<f32>, EnvError>),
     Step(Result<Step, EnvError>),
     Stats(EnvStats),
+}
+
+/// `source` as the error of instance `index` of `n`: tagged with the instance when there are
+/// several (with one, the tag would only name an internal).
+fn tag(n: usize, index: usize, source: EnvError) -> EnvError {
+    if n == 1 {
+        return source;
+    }
+    EnvError::Worker {
+        index,
+        error: Box::new(source),
+    }
 }
 
 struct Worker {
@@ -78,10 +90,7 @@ impl VecEnv {
                 replies,
                 thread,
             });
-            let loaded = loaded.map_err(|source| EnvError::Worker {
-                index,
-                source: Box::new(source),
-            })?;
+            let loaded = loaded.map_err(|source| tag(n, index, source))?;
             spec.get_or_insert(loaded);
         }
         Ok(VecEnv {
@@ -127,10 +136,9 @@ impl VecEnv {
         })?;
         worker.send(Command::Reset(seed));
         match worker.replies.recv() {
-            Ok(Reply::Observation(result)) => result.map_err(|source| EnvError::Worker {
-                index,
-                source: Box::new(source),
-            }),
+            Ok(Reply::Observation(result)) => {
+                result.map_err(|source| tag(self.len(), index, source))
+            }
             _ => Err(EnvError::WorkerGone(index)),
         }
     }
@@ -182,6 +190,7 @@ impl VecEnv {
         &mut self,
         unpack: impl Fn(Reply) -> Option<Result<T, EnvError>>,
     ) -> Result<Vec<T>, EnvError> {
+        let n = self.len();
         let replies: Vec<Result<T, EnvError>> = self
             .workers
             .iter()
@@ -192,10 +201,7 @@ impl VecEnv {
                     .unwrap_or(Err(EnvError::WorkerGone(index)))
                     .map_err(|source| match source {
                         EnvError::WorkerGone(_) => source,
-                        source => EnvError::Worker {
-                            index,
-                            source: Box::new(source),
-                        },
+                        source => tag(n, index, source),
                     })
             })
             .collect();

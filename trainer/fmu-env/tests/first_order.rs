@@ -2,7 +2,7 @@
 
 mod common;
 
-use common::{first_order2, first_order2_with, lag, x0};
+use common::{description2, first_order2, first_order2_with, lag, x0, GUID2};
 use fmu_env::{Binding, EnvError, FmuEnv, ResetMode, VecEnv};
 
 fn tmp() -> tempfile::TempDir {
@@ -228,7 +228,11 @@ fn binding_errors_name_the_problem() {
             "observations = [\"nope\"]",
             "observation `nope` is not a variable",
         ),
-        ("actions = [\"x\"]", "actions must be Real inputs"),
+        (
+            "actions = [\"x\"]",
+            "binding: action `x` is an output of type Real; actions must be Real (FMI 3.0: \
+             Float64) scalar inputs",
+        ),
         ("reward = \"x +* 2\"", "reward expression `x +* 2`"),
         ("reward = \"q * 2\"", "uses `q`, which is not a variable"),
         ("terminated = \"x + 1\"", "terminated expression `x + 1`"),
@@ -242,7 +246,7 @@ fn binding_errors_name_the_problem() {
         ),
         (
             "[parameters]\nx = 1.0",
-            "`x` is a output variable, not a parameter",
+            "binding: `x` is an output of type Real, not a parameter",
         ),
         ("step_size = -1.0", "step size -1 is not a positive number"),
         (
@@ -455,7 +459,7 @@ fn vec_env_reports_load_errors_and_misuse() {
 fn inspect_prints_model_binding_and_a_zero_action_run() {
     let dir = tmp();
     let fmu = first_order2(dir.path(), "plain", &[]);
-    let text = fmu_env::inspect(&fmu, None).unwrap();
+    let text = fmu_env::inspect(&fmu, None).unwrap().text;
     for expected in [
         "FMI version    2.0 (co-simulation)",
         "model          FirstOrder",
@@ -478,6 +482,56 @@ fn inspect_prints_model_binding_and_a_zero_action_run() {
 
     let binding = dir.path().join("b.toml");
     std::fs::write(&binding, "observations = [\"bogus\"]").unwrap();
-    let error = fmu_env::inspect(&fmu, Some(&binding)).unwrap_err();
-    assert!(error.to_string().contains("observation `bogus`"), "{error}");
+    // A binding that fails: the variables first, then the reason.
+    let inspection = fmu_env::inspect(&fmu, Some(&binding)).unwrap();
+    assert!(
+        inspection.text.contains("variables (8)"),
+        "{}",
+        inspection.text
+    );
+    assert!(
+        !inspection.text.contains("binding ("),
+        "{}",
+        inspection.text
+    );
+    let problem = inspection.problem.expect("the binding fails");
+    assert!(
+        problem.to_string().contains("observation `bogus`"),
+        "{problem}"
+    );
+}
+
+#[test]
+fn inspect_keeps_its_columns_with_long_numbers() {
+    let dir = tmp();
+    let description = description2("2.0", GUID2, true).replace(
+        r#"<Real start="1"/>"#,
+        r#"<Real start="3.141592653589793" min="-3.141592653589793" max="31415926.53589793"/>"#,
+    );
+    let fmu = first_order2_with(dir.path(), "long_numbers", &[], &description, &[]);
+    let text = fmu_env::inspect(&fmu, None).unwrap().text;
+    let table: Vec<&str> = text
+        .lines()
+        .skip_while(|l| !l.starts_with("variables ("))
+        .skip(1)
+        .take_while(|l| !l.is_empty())
+        .collect();
+    assert_eq!(table.len(), 9, "{text}");
+    // The last column is right-aligned: every row ends where the header's `start` does.
+    assert!(table.iter().all(|l| l.len() == table[0].len()), "{text}");
+    let tau: Vec<&str> = table[7].split_whitespace().collect();
+    assert_eq!(
+        tau,
+        [
+            "tau",
+            "parameter",
+            "Real",
+            "-3.141592653589793",
+            "31415926.53589793",
+            "3.141592653589793"
+        ]
+    );
+    for row in &table {
+        assert_eq!(row.split_whitespace().count(), 6, "{row}");
+    }
 }

@@ -92,7 +92,7 @@ fn fmi3_array_variables_are_listed_but_not_bound() {
         error.to_string().contains("`history` of type Float64[]"),
         "{error}"
     );
-    let text = fmu_env::inspect(&fmu, None).unwrap();
+    let text = fmu_env::inspect(&fmu, None).unwrap().text;
     assert!(
         text.contains("FMI version    3.0 (co-simulation)"),
         "{text}"

@@ -32,7 +32,9 @@ fn pendulum_default_binding() {
 
 #[test]
 fn pendulum_inspect() {
-    let text = fmu_env::inspect(&workspace_fmu("pendulum.fmu"), None).unwrap();
+    let text = fmu_env::inspect(&workspace_fmu("pendulum.fmu"), None)
+        .unwrap()
+        .text;
     for expected in [
         "FMI version    2.0 (co-simulation)",
         "model          Pendulum",

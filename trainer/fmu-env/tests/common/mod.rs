@@ -11,8 +11,9 @@ pub const TOKEN3: &str = "{fmu-env-first-order-3}";
 
 /// Compiles `tests/c/<source>` into a shared library with the given `-D` defines.
 pub fn compile(source: &str, defines: &[&str], out: &Path) -> Vec<u8> {
+    // `../fmu-env` from this crate and from the trainer's tests, which include this module too.
     let source = Path::new(env!("CARGO_MANIFEST_DIR"))
-        .join("tests/c")
+        .join("../fmu-env/tests/c")
         .join(source);
     let mut command = Command::new("cc");
     command

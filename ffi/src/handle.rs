@@ -1,76 +1,101 @@
-//! The opaque handle: a copy of the file's bytes and the policy borrowing them, plus the registry
-//! of live handles that turns use-after-free and double free into `POLICY_ERR_INVALID_HANDLE`.
+//! The opaque handle: a never-reused id, not an address, and the registry of live policies it
+//! names. A freed id is never given out again, so use after free and double free are
+//! `POLICY_ERR_INVALID_HANDLE` whatever the allocator does with the freed memory (a registry of
+//! addresses cannot tell a freed handle from a new one at the same address).
+//!
+//! Why ids and not generation-tagged slots: an id is one `u64` counter (2^64 loads before one
+//! could repeat; a 32-bit target refuses loads after 2^32 - 1 of them), needs no slot table
+//! and no generation arithmetic, and the C side sees the same opaque `PolicyHandle *`. The
+//! registry is a vector of `(id, policy)` sorted by id (ids only grow, so a load appends), read
+//! under a `RwLock`: a lookup is a binary search over the live policies, typically one or two.
+//! Every allocation in it is fallible (`try_reserve`), so running out of memory is
+//! `POLICY_ERR_OUT_OF_MEMORY`, never an abort.
 
-use std::collections::BTreeSet;
 use std::sync::RwLock;
 
-use policy_runtime::{LoadError, Policy};
+use policy_runtime::Policy;
 
-use crate::status::{POLICY_ERR_INVALID_HANDLE, POLICY_ERR_NULL_HANDLE, POLICY_OK};
+use crate::status::{
+    POLICY_ERR_INVALID_HANDLE, POLICY_ERR_NULL_HANDLE, POLICY_ERR_OUT_OF_MEMORY, POLICY_OK,
+};
 
-/// A loaded policy (opaque to C).
+/// What C holds a pointer to (opaque; the pointer's value is an id, never dereferenced).
 pub struct PolicyHandle {
+    _opaque: [u8; 0],
+}
+
+/// A validated policy and the bytes it borrows, which it owns.
+struct Loaded {
     policy: Policy<'static>,
-    bytes: *mut [u8],
+    bytes: (*mut u8, usize, usize),
 }
 
-// SAFETY: the bytes are owned by the handle, never mutated, and freed only by `release`.
-unsafe impl Send for PolicyHandle {}
+// SAFETY: the bytes are owned by `Loaded`, never mutated, and freed only by its `drop`.
+unsafe impl Send for Loaded {}
 // SAFETY: `Policy` is immutable; `act` takes `&self`.
-unsafe impl Sync for PolicyHandle {}
+unsafe impl Sync for Loaded {}
 
-impl PolicyHandle {
-    /// Takes ownership of `bytes` and validates them.
-    fn new(bytes: Vec<u8>) -> Result<PolicyHandle, LoadError> {
-        let bytes: *mut [u8] = Box::into_raw(bytes.into_boxed_slice());
-        // SAFETY: `bytes` stays allocated until `drop`, which is the last use of `policy`.
-        let borrowed: &'static [u8] = unsafe { &*bytes };
-        match Policy::parse(borrowed) {
-            Ok(policy) => Ok(PolicyHandle { policy, bytes }),
-            Err(error) => {
-                // SAFETY: from `Box::into_raw` above; `borrowed` is not used again.
-                drop(unsafe { Box::from_raw(bytes) });
-                Err(error)
-            }
-        }
-    }
-
-    /// The validated policy.
-    pub fn policy(&self) -> &Policy<'static> {
-        &self.policy
-    }
-}
-
-impl Drop for PolicyHandle {
+impl Drop for Loaded {
     fn drop(&mut self) {
-        // SAFETY: from `Box::into_raw` in `new`; the handle, and so `policy`, is going away.
-        drop(unsafe { Box::from_raw(self.bytes) });
+        let (ptr, len, capacity) = self.bytes;
+        // SAFETY: the parts of the `Vec` that `register` took apart; `policy`, the only
+        // borrower, goes away with `self`.
+        drop(unsafe { Vec::from_raw_parts(ptr, len, capacity) });
     }
 }
 
-/// Addresses of the handles that `register` gave out and `release` has not yet freed.
-static LIVE: RwLock<BTreeSet<usize>> = RwLock::new(BTreeSet::new());
-
-/// Loads `bytes` into a new live handle.
-pub fn register(bytes: Vec<u8>) -> Result<*mut PolicyHandle, LoadError> {
-    let handle = Box::into_raw(Box::new(PolicyHandle::new(bytes)?));
-    LIVE.write()
-        .unwrap_or_else(|e| e.into_inner())
-        .insert(handle as usize);
-    Ok(handle)
+/// The live policies by id, and the next id to give out.
+struct Registry {
+    next_id: u64,
+    live: Vec<(u64, Loaded)>,
 }
 
-/// Runs `f` on the handle if it is live (holding it live until `f` returns), else an error status.
-pub fn with_live(handle: *const PolicyHandle, f: impl FnOnce(&PolicyHandle) -> u32) -> u32 {
+static REGISTRY: RwLock<Registry> = RwLock::new(Registry {
+    next_id: 1,
+    live: Vec::new(),
+});
+
+/// Validates `bytes` (which the handle then owns) and registers it under a new id.
+pub fn register(bytes: Vec<u8>) -> Result<*mut PolicyHandle, u32> {
+    let mut bytes = std::mem::ManuallyDrop::new(bytes);
+    let parts = (bytes.as_mut_ptr(), bytes.len(), bytes.capacity());
+    // SAFETY: the buffer stays allocated, unmoved and unmutated until `Loaded::drop`.
+    let borrowed: &'static [u8] = unsafe { std::slice::from_raw_parts(parts.0, parts.1) };
+    let loaded = match Policy::parse(borrowed) {
+        Ok(policy) => Loaded {
+            policy,
+            bytes: parts,
+        },
+        Err(error) => {
+            // SAFETY: the parts of `bytes`, which nothing borrows any more.
+            drop(unsafe { Vec::from_raw_parts(parts.0, parts.1, parts.2) });
+            return Err(error.code());
+        }
+    };
+    let mut registry = REGISTRY.write().unwrap_or_else(|e| e.into_inner());
+    let id = registry.next_id;
+    let Ok(address) = usize::try_from(id) else {
+        return Err(POLICY_ERR_OUT_OF_MEMORY);
+    };
+    if registry.live.try_reserve(1).is_err() {
+        return Err(POLICY_ERR_OUT_OF_MEMORY);
+    }
+    registry.next_id = id + 1;
+    registry.live.push((id, loaded));
+    Ok(std::ptr::without_provenance_mut(address))
+}
+
+/// Runs `f` on the handle's policy if it is live (holding it live until `f` returns), else an
+/// error status.
+pub fn with_live(handle: *const PolicyHandle, f: impl FnOnce(&Policy) -> u32) -> u32 {
     if handle.is_null() {
         return POLICY_ERR_NULL_HANDLE;
     }
-    let live = LIVE.read().unwrap_or_else(|e| e.into_inner());
-    if !live.contains(&(handle as usize)) {
-        return POLICY_ERR_INVALID_HANDLE;
+    let registry = REGISTRY.read().unwrap_or_else(|e| e.into_inner());
+    match registry.find(handle) {
+        Some(index) => f(&registry.live[index].1.policy),
+        None => POLICY_ERR_INVALID_HANDLE,
     }
-    // SAFETY: live handles are valid `Box<PolicyHandle>`s, and `release` waits for this read lock.
-    f(unsafe { &*handle })
 }
 
 /// Frees a live handle; a second free of the same handle is `POLICY_ERR_INVALID_HANDLE`.
@@ -78,16 +103,25 @@ pub fn release(handle: *mut PolicyHandle) -> u32 {
     if handle.is_null() {
         return POLICY_ERR_NULL_HANDLE;
     }
-    let mut live = LIVE.write().unwrap_or_else(|e| e.into_inner());
-    if !live.remove(&(handle as usize)) {
+    let mut registry = REGISTRY.write().unwrap_or_else(|e| e.into_inner());
+    let Some(index) = registry.find(handle) else {
         return POLICY_ERR_INVALID_HANDLE;
+    };
+    let (_, loaded) = registry.live.remove(index);
+    if registry.live.is_empty() {
+        // Free the vector's buffer too: a program that frees every handle ends with nothing
+        // allocated by this library.
+        registry.live = Vec::new();
     }
-    if live.is_empty() {
-        // Drop the set's last (empty) node too: a program that frees every handle ends with
-        // nothing allocated by this library.
-        *live = BTreeSet::new();
-    }
-    // SAFETY: it was live, so it came from `Box::into_raw` in `register` and is freed only here.
-    drop(unsafe { Box::from_raw(handle) });
+    drop(registry);
+    drop(loaded);
     POLICY_OK
+}
+
+impl Registry {
+    /// The index in `live` of the handle's id, if it is live.
+    fn find(&self, handle: *const PolicyHandle) -> Option<usize> {
+        let id = u64::try_from(handle.addr()).ok()?;
+        self.live.binary_search_by_key(&id, |(id, _)| *id).ok()
+    }
 }

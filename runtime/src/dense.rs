@@ -11,10 +11,13 @@
 //! Every product and every sum is one IEEE-754 binary32 operation, rounded to nearest. Rust never
 //! contracts `a * b + c` into a fused multiply-add, so a build for any CPU (SSE2, AVX2, AVX-512,
 //! NEON, or none) performs these same roundings: the lanes map onto SIMD registers of any width
-//! without changing a single bit. Four output rows are computed together to keep 4 x 8
-//! independent sums in flight (latency hiding only: each row's order is still the one above).
+//! without changing a single bit. Two kernels compute `W x` in this order (see [`Kernel`]): the
+//! scalar one here, four output rows together (4 x 8 independent sums in flight, for latency
+//! hiding only), and the AVX one in `simd`, which holds the 8 lanes of a row in one register.
+//! The bias, the overflow check and the activation follow in [`Dense::forward`], for both.
 
 use crate::format::Activation;
+use crate::kernel::Kernel;
 use crate::reader::{f32_at, LeF32};
 
 /// Partial sums per output row.
@@ -47,31 +50,51 @@ impl<'a> Dense<'a> {
         activation: Activation::Identity,
     };
 
-    /// Writes `act(W x + b)` into `y[..outputs]`, reading `x[..inputs]`.
+    /// Writes `act(W x + b)` into `y[..outputs]`, reading `x[..inputs]`, with `kernel`
+    /// computing `W x`; `Err(o)` names the first output whose pre-activation `(W x + b)_o` is
+    /// not finite (ReLU would hide a NaN as 0). All of `y` is written either way.
     ///
     /// Slices shorter than the layer are computed only as far as they reach (never a panic);
     /// `Policy` always passes buffers of `MAX_WIDTH`, and parsing bounds every width by it.
     #[inline(always)]
-    pub fn forward(&self, x: &[f32], y: &mut [f32]) {
+    pub fn forward(&self, kernel: Kernel, x: &[f32], y: &mut [f32]) -> Result<(), usize> {
         let x = x.get(..self.inputs).unwrap_or(&[]);
-        let row = |o: usize| {
-            let o = o.min(self.outputs.saturating_sub(1));
-            self.weights
-                .get(o * self.inputs..(o + 1) * self.inputs)
-                .unwrap_or(&[])
-        };
         let y = y.get_mut(..self.outputs).unwrap_or(&mut []);
-        for (block, (y, b)) in y
-            .chunks_mut(ROW_BLOCK)
-            .zip(self.bias.chunks(ROW_BLOCK))
-            .enumerate()
-        {
+        kernel.matvec(self, x, y);
+        let mut overflow = None;
+        for (o, (y, b)) in y.iter_mut().zip(self.bias).enumerate() {
+            let z = *y + f32_at(b);
+            if !z.is_finite() && overflow.is_none() {
+                overflow = Some(o);
+            }
+            *y = self.activation.apply(z);
+        }
+        overflow.map_or(Ok(()), Err)
+    }
+
+    /// Row `o` of `W` (the last row for `o >= outputs`; empty if the slice is short).
+    #[inline(always)]
+    pub fn row(&self, o: usize) -> &'a [LeF32] {
+        let o = o.min(self.outputs.saturating_sub(1));
+        self.weights
+            .get(o * self.inputs..(o + 1) * self.inputs)
+            .unwrap_or(&[])
+    }
+
+    /// The scalar kernel: `y_o = Σ_i W[o][i]·x[i]` in the lane order, four rows at a time.
+    #[inline(always)]
+    pub fn matvec_scalar(&self, x: &[f32], y: &mut [f32]) {
+        for (block, y) in y.chunks_mut(ROW_BLOCK).enumerate() {
             // A short last block repeats its last row; the repeats' sums are dropped.
             let first = block * ROW_BLOCK;
-            let rows = [row(first), row(first + 1), row(first + 2), row(first + 3)];
-            let sums = dot4(rows, x);
-            for ((y, s), b) in y.iter_mut().zip(sums).zip(b) {
-                *y = self.activation.apply(s + f32_at(b));
+            let rows = [
+                self.row(first),
+                self.row(first + 1),
+                self.row(first + 2),
+                self.row(first + 3),
+            ];
+            for (y, s) in y.iter_mut().zip(dot4(rows, x)) {
+                *y = s;
             }
         }
     }

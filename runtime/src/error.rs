@@ -46,8 +46,8 @@ pub enum LoadError {
     /// An action range is not finite or has low > high.
     #[error("action {index} has an invalid range (low and high must be finite, low <= high)")]
     BadActionRange { index: usize },
-    /// A name is not valid UTF-8.
-    #[error("name {index} is not valid UTF-8")]
+    /// A name is not valid UTF-8, or contains a NUL byte (C would see a shorter string).
+    #[error("name {index} is not valid UTF-8 or contains a NUL byte")]
     BadName { index: usize },
     /// Bytes follow the checksum.
     #[error("{extra} unexpected bytes after the checksum")]
@@ -87,9 +87,15 @@ pub enum ActError {
     /// An observation value is NaN or infinite.
     #[error("observation {index} is not finite")]
     NonFiniteObservation { index: usize },
-    /// An action came out NaN (only extreme weights overflow the hidden layers to infinities).
-    #[error("action {index} is NaN: the network overflowed")]
+    /// An action came out infinite or NaN: the affine map onto `[low, high]` of an identity
+    /// (unsquashed) head overflowed.
+    #[error("action {index} is not finite: the map onto the action range overflowed")]
     NonFiniteAction { index: usize },
+    /// A value inside the network is infinite or NaN: stage 0 is the normalised observation,
+    /// stage `l` (1..=L) the pre-activation `W_l x + b_l` of layer `l`. Finite inputs and
+    /// parameters get here only by overflow (e.g. observations near `f32::MAX`).
+    #[error("the network overflowed: value {index} of stage {stage} is not finite")]
+    Overflow { stage: usize, index: usize },
 }
 
 impl ActError {
@@ -100,6 +106,7 @@ impl ActError {
             ActError::ActionLength { .. } => 21,
             ActError::NonFiniteObservation { .. } => 22,
             ActError::NonFiniteAction { .. } => 23,
+            ActError::Overflow { .. } => 24,
         }
     }
 }

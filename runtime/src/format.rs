@@ -41,6 +41,20 @@ pub const CHECKSUM: crc::Crc<u32> = crc::Crc::<u32>::new(&crc::CRC_32_ISO_HDLC);
 pub const HEADER_LEN: usize = 12;
 /// Bytes in the trailing checksum.
 pub const CHECKSUM_LEN: usize = 4;
+/// The most bytes before the activations (header and `MAX_LAYERS + 1` widths): enough to know
+/// every section's size, and so the file's length (see `Policy::max_len`).
+pub const MAX_HEADER_LEN: usize = HEADER_LEN + 4 * (MAX_LAYERS + 1);
+/// The longest name (its length is a `u16`).
+pub const MAX_NAME_LEN: usize = u16::MAX as usize;
+/// The largest legal policy file: every width `MAX_WIDTH`, `MAX_LAYERS` layers, normalisation,
+/// and every name `MAX_NAME_LEN` bytes (167,823,444 bytes, 33.6 MB of them parameters).
+pub const MAX_FILE_LEN: usize = MAX_HEADER_LEN
+    + 4 * MAX_LAYERS
+    + 2 * 4 * MAX_WIDTH
+    + 2 * 4 * MAX_WIDTH
+    + MAX_LAYERS * 4 * (MAX_WIDTH * MAX_WIDTH + MAX_WIDTH)
+    + 2 * MAX_WIDTH * (2 + MAX_NAME_LEN)
+    + CHECKSUM_LEN;
 
 /// The nonlinearity applied after a layer's affine map.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]

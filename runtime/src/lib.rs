@@ -17,8 +17,9 @@
 //! # Ok::<(), Box<dyn std::error::Error>>(())
 //! ```
 #![no_std]
-// (`no-panic`'s link-time probe is the only unsafe code, and only in that verification build.)
-#![cfg_attr(not(feature = "no-panic"), forbid(unsafe_code))]
+// Unsafe code lives only in `simd` (the AVX kernel, its CPU detection) and in `no-panic`'s
+// link-time probe (verification builds only).
+#![deny(unsafe_code)]
 
 #[cfg(feature = "alloc")]
 extern crate alloc;
@@ -28,13 +29,18 @@ pub mod dense;
 mod encode;
 mod error;
 pub mod format;
+mod header;
+mod kernel;
 mod names;
 mod policy;
 mod reader;
+#[cfg(target_arch = "x86_64")]
+mod simd;
 
 #[cfg(feature = "alloc")]
 pub use encode::{EncodeError, LayerDef, NamesDef, NormalisationDef, PolicyDef};
 pub use error::{ActError, LoadError};
 pub use format::Activation;
+pub use kernel::Kernel;
 pub use policy::{Normalisation, Policy};
 pub use reader::LeF32;

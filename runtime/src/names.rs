@@ -1,4 +1,5 @@
-//! The optional names section: observations then actions, each a `u16` byte length and UTF-8.
+//! The optional names section: observations then actions, each a `u16` byte length and UTF-8
+//! (without NUL bytes, so that C sees the whole name).
 
 use crate::error::LoadError;
 use crate::reader::Reader;
@@ -13,14 +14,16 @@ pub fn take_section<'a>(reader: &mut Reader<'a>, count: usize) -> Result<&'a [u8
     Ok(reader.since(start))
 }
 
-/// Checks every entry of a section from [`take_section`] is UTF-8.
+/// Checks every entry of a section from [`take_section`] is UTF-8 without NUL bytes.
 pub fn validate(section: &[u8]) -> Result<(), LoadError> {
     let mut reader = Reader::new(section);
     let mut index = 0;
     while reader.remaining() > 0 {
         let len = reader.u16()?;
         let bytes = reader.take(usize::from(len))?;
-        core::str::from_utf8(bytes).map_err(|_| LoadError::BadName { index })?;
+        if bytes.contains(&0) || core::str::from_utf8(bytes).is_err() {
+            return Err(LoadError::BadName { index });
+        }
         index += 1;
     }
     Ok(())

@@ -6,13 +6,15 @@
 //! a   = (high/2 + low/2) + (high/2 - low/2) x_L  the affine map of [-1, 1] onto [low, high],
 //!       clamped to [low, high] (rounding may overshoot by an ulp; an unbounded head saturates)
 //! ```
+//!
+//! Any value on the way that is not finite is an error: `x_0` or a pre-activation
+//! `W_l x_(l-1) + b_l` is `Overflow` (ReLU would turn a NaN into 0), `a` is `NonFiniteAction`.
 
 use crate::dense::Dense;
 use crate::error::{ActError, LoadError};
-use crate::format::{
-    Activation, CHECKSUM, FLAG_NAMES, FLAG_NORMALISATION, FORMAT_VERSION, KNOWN_FLAGS, MAGIC,
-    MAX_LAYERS, MAX_WIDTH,
-};
+use crate::format::{Activation, CHECKSUM, FLAG_NAMES, FLAG_NORMALISATION, MAX_LAYERS, MAX_WIDTH};
+use crate::header::Header;
+use crate::kernel::Kernel;
 use crate::names::{self, Names};
 use crate::reader::{f32_at, LeF32, Reader};
 
@@ -42,24 +44,10 @@ impl<'a> Policy<'a> {
     #[cfg_attr(feature = "no-panic", no_panic::no_panic)]
     pub fn parse(bytes: &'a [u8]) -> Result<Policy<'a>, LoadError> {
         let mut reader = Reader::new(bytes);
-        let found = reader.array::<4>()?;
-        if found != MAGIC {
-            return Err(LoadError::BadMagic { found });
-        }
-        let version = reader.u16()?;
-        if version != FORMAT_VERSION {
-            return Err(LoadError::UnsupportedVersion {
-                found: version,
-                supported: FORMAT_VERSION,
-            });
-        }
-        let flags = reader.u16()?;
-        if flags & !KNOWN_FLAGS != 0 {
-            return Err(LoadError::UnknownFlags { flags });
-        }
-        let (layer_count, widths) = read_widths(&mut reader)?;
-        let observation_size = widths[0];
-        let action_size = widths.get(layer_count).copied().unwrap_or(0);
+        let header = Header::read(&mut reader)?;
+        let (flags, layer_count, widths) = (header.flags, header.layer_count, header.widths);
+        let observation_size = header.observation_size();
+        let action_size = header.action_size();
         let mut activation_codes = [0u32; MAX_LAYERS];
         for code in activation_codes.iter_mut().take(layer_count) {
             *code = reader.u32()?;
@@ -102,6 +90,14 @@ impl<'a> Policy<'a> {
         Ok(policy)
     }
 
+    /// The most bytes a policy file starting with `prefix` can have (its exact length when it
+    /// has no names): a reader can bound its reads by it after the first
+    /// [`MAX_HEADER_LEN`](crate::format::MAX_HEADER_LEN) bytes. Errors as `parse` would give them
+    /// for the header (`Truncated` if `prefix` ends inside it).
+    pub fn max_len(prefix: &[u8]) -> Result<usize, LoadError> {
+        Header::read(&mut Reader::new(prefix)).map(|header| header.max_file_len())
+    }
+
     /// The content checks, once the structure and the checksum are known good: activation codes
     /// (stored into the layers), finite parameters, action ranges, normalisation, UTF-8 names.
     fn validate(&mut self, activation_codes: &[u32; MAX_LAYERS]) -> Result<(), LoadError> {
@@ -138,8 +134,49 @@ impl<'a> Policy<'a> {
 
     /// The mean action for `observation`, written to `action` (lengths and finiteness checked first;
     /// after an error `action` holds unspecified values). Every action lies in its `[low, high]`.
+    /// Runs [`Kernel::best`]; every kernel gives the same bits.
     #[cfg_attr(feature = "no-panic", no_panic::no_panic)]
     pub fn act(&self, observation: &[f32], action: &mut [f32]) -> Result<(), ActError> {
+        self.act_with(Kernel::best(), observation, action)
+    }
+
+    /// [`Policy::act`] with a chosen kernel (for tests and benchmarks: the bits are the same).
+    #[cfg_attr(feature = "no-panic", no_panic::no_panic)]
+    pub fn act_with(
+        &self,
+        kernel: Kernel,
+        observation: &[f32],
+        action: &mut [f32],
+    ) -> Result<(), ActError> {
+        self.check_lengths(observation, action)?;
+        if let Some(index) = observation.iter().position(|v| !v.is_finite()) {
+            return Err(ActError::NonFiniteObservation { index });
+        }
+        let (mut front, mut back) = ([0.0f32; MAX_WIDTH], [0.0f32; MAX_WIDTH]);
+        let (mut x, mut y) = (&mut front, &mut back);
+        self.normalise(observation, x)?;
+        for (stage, layer) in (1..).zip(self.layers()) {
+            layer
+                .forward(kernel, x, y)
+                .map_err(|index| ActError::Overflow { stage, index })?;
+            core::mem::swap(&mut x, &mut y);
+        }
+        let ranges = self.action_ranges();
+        for (index, ((a, x), (low, high))) in
+            action.iter_mut().zip(x.iter()).zip(ranges).enumerate()
+        {
+            let (half_low, half_high) = (0.5 * low, 0.5 * high);
+            let scaled = (half_high + half_low) + (half_high - half_low) * x;
+            if !scaled.is_finite() {
+                return Err(ActError::NonFiniteAction { index });
+            }
+            *a = scaled.max(low).min(high);
+        }
+        Ok(())
+    }
+
+    /// `observation` and `action` have the policy's sizes.
+    fn check_lengths(&self, observation: &[f32], action: &[f32]) -> Result<(), ActError> {
         let expected = self.observation_size();
         if observation.len() != expected {
             return Err(ActError::ObservationLength {
@@ -154,40 +191,24 @@ impl<'a> Policy<'a> {
                 found: action.len(),
             });
         }
-        if let Some(index) = observation.iter().position(|v| !v.is_finite()) {
-            return Err(ActError::NonFiniteObservation { index });
-        }
+        Ok(())
+    }
 
-        let (mut front, mut back) = ([0.0f32; MAX_WIDTH], [0.0f32; MAX_WIDTH]);
-        let (mut x, mut y) = (&mut front, &mut back);
-        match self.normalisation {
-            Some(n) => {
-                for ((x, obs), (mean, std)) in
-                    x.iter_mut().zip(observation).zip(n.mean.iter().zip(n.std))
-                {
-                    *x = (obs - f32_at(mean)) / f32_at(std);
-                }
+    /// `x_0`: the observation, normalised if the file says so (stage 0 of `Overflow`).
+    fn normalise(&self, observation: &[f32], x: &mut [f32]) -> Result<(), ActError> {
+        let Some(n) = self.normalisation else {
+            for (x, obs) in x.iter_mut().zip(observation) {
+                *x = *obs;
             }
-            None => {
-                for (x, obs) in x.iter_mut().zip(observation) {
-                    *x = *obs;
-                }
-            }
-        }
-        for layer in self.layers() {
-            layer.forward(x, y);
-            core::mem::swap(&mut x, &mut y);
-        }
-        let ranges = self.action_ranges();
-        for (index, ((a, x), (low, high))) in
-            action.iter_mut().zip(x.iter()).zip(ranges).enumerate()
+            return Ok(());
+        };
+        let stats = n.mean.iter().zip(n.std);
+        for (index, ((x, obs), (mean, std))) in x.iter_mut().zip(observation).zip(stats).enumerate()
         {
-            let (half_low, half_high) = (0.5 * low, 0.5 * high);
-            let scaled = (half_high + half_low) + (half_high - half_low) * x;
-            if scaled.is_nan() {
-                return Err(ActError::NonFiniteAction { index });
+            *x = (obs - f32_at(mean)) / f32_at(std);
+            if !x.is_finite() {
+                return Err(ActError::Overflow { stage: 0, index });
             }
-            *a = scaled.max(low).min(high);
         }
         Ok(())
     }
@@ -231,31 +252,6 @@ impl<'a> Policy<'a> {
         let skip = self.observation_size();
         self.names.map(|section| Names::new(section).skip(skip))
     }
-}
-
-/// The layer count and the `L + 1` widths, each bounded.
-fn read_widths(reader: &mut Reader) -> Result<(usize, [usize; MAX_LAYERS + 1]), LoadError> {
-    let count = reader.u32()?;
-    let layer_count = usize::try_from(count).unwrap_or(usize::MAX);
-    if layer_count == 0 || layer_count > MAX_LAYERS {
-        return Err(LoadError::BadLayerCount {
-            count,
-            max: MAX_LAYERS,
-        });
-    }
-    let mut widths = [0usize; MAX_LAYERS + 1];
-    for (index, slot) in widths.iter_mut().take(layer_count + 1).enumerate() {
-        let width = reader.u32()?;
-        *slot = usize::try_from(width).unwrap_or(usize::MAX);
-        if *slot == 0 || *slot > MAX_WIDTH {
-            return Err(LoadError::BadLayerWidth {
-                index,
-                width,
-                max: MAX_WIDTH,
-            });
-        }
-    }
-    Ok((layer_count, widths))
 }
 
 /// Reads the trailing CRC-32 and checks it covers exactly the bytes read so far.

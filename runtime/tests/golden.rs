@@ -3,7 +3,7 @@
 
 mod support;
 
-use policy_runtime::{Policy, PolicyDef};
+use policy_runtime::{Kernel, Policy, PolicyDef};
 use support::{data_dir, from_hex_lines, golden_def, observations, to_hex_lines};
 
 fn check_or_bless(name: &str, fresh: &[u8]) {
@@ -47,6 +47,45 @@ fn committed_policy_gives_the_committed_action_bits() {
         from_hex_lines(&std::fs::read_to_string(data_dir().join("golden_actions.txt")).unwrap());
     let bits = |v: &Vec<Vec<f32>>| v.iter().flatten().map(|x| x.to_bits()).collect::<Vec<_>>();
     assert_eq!(bits(&committed), bits(&actions));
+}
+
+#[test]
+fn every_kernel_gives_the_committed_bits_for_the_golden_and_hopper_actors() {
+    let kernels: Vec<Kernel> = Kernel::available().collect();
+    // The AVX kernel is tested wherever the CPU has it (std's detection is the referee).
+    #[cfg(target_arch = "x86_64")]
+    assert_eq!(
+        Kernel::avx().is_some(),
+        std::is_x86_feature_detected!("avx")
+    );
+    let committed =
+        from_hex_lines(&std::fs::read_to_string(data_dir().join("golden_actions.txt")).unwrap());
+    let bytes = std::fs::read(data_dir().join("golden.fpol")).unwrap();
+    let policy = Policy::parse(&bytes).unwrap();
+    let cases = observations(7, 24, 0x0b5e_0001);
+    let hopper_bytes = support::hopper_def().encode().unwrap();
+    let hopper = Policy::parse(&hopper_bytes).unwrap();
+    let hopper_cases = observations(15, 64, 3);
+    let act = |policy: &Policy, kernel: Kernel, obs: &[f32]| {
+        let mut action = vec![0.0f32; policy.action_size()];
+        policy.act_with(kernel, obs, &mut action).unwrap();
+        action.iter().map(|a| a.to_bits()).collect::<Vec<u32>>()
+    };
+    for kernel in kernels {
+        for (obs, expected) in cases.iter().zip(&committed) {
+            let expected: Vec<u32> = expected.iter().map(|a| a.to_bits()).collect();
+            assert_eq!(act(&policy, kernel, obs), expected, "{}", kernel.name());
+        }
+        // 15 inputs (a partial chunk), 256 (none), 3 outputs (a partial row block).
+        for obs in &hopper_cases {
+            assert_eq!(
+                act(&hopper, kernel, obs),
+                act(&hopper, Kernel::SCALAR, obs),
+                "{} vs scalar on the Hopper-sized actor",
+                kernel.name()
+            );
+        }
+    }
 }
 
 #[test]

@@ -4,7 +4,9 @@ mod support;
 
 use std::collections::BTreeSet;
 
-use policy_runtime::format::{CHECKSUM, HEADER_LEN};
+use policy_runtime::format::{
+    CHECKSUM, HEADER_LEN, MAX_FILE_LEN, MAX_HEADER_LEN, MAX_LAYERS, MAX_NAME_LEN, MAX_WIDTH,
+};
 use policy_runtime::{ActError, EncodeError, LoadError, Policy};
 use proptest::prelude::*;
 use support::golden_def;
@@ -227,46 +229,93 @@ fn act_rejects_wrong_lengths_and_non_finite_observations() {
         },
         ActError::NonFiniteObservation { index: 0 },
         ActError::NonFiniteAction { index: 0 },
+        ActError::Overflow { stage: 0, index: 0 },
     ]
     .iter()
     .map(ActError::code)
     .collect();
-    assert_eq!(codes.len(), 4);
+    assert_eq!(codes.len(), 5);
 }
 
-#[test]
-fn overflowing_network_is_an_error_and_unbounded_heads_are_clamped() {
-    let linear = |inputs, outputs, weights: Vec<f32>| policy_runtime::LayerDef {
+fn linear(inputs: usize, outputs: usize, weights: Vec<f32>) -> policy_runtime::LayerDef {
+    policy_runtime::LayerDef {
         inputs,
         outputs,
         bias: vec![0.0; outputs],
         weights,
         activation: policy_runtime::Activation::Identity,
-    };
-    // Layer 1 sends x to [+inf, -inf]; layer 2 adds them: inf + -inf = NaN.
-    let def = policy_runtime::PolicyDef {
-        layers: vec![
+    }
+}
+
+/// A policy of `layers` with actions in `[-range, range]`, without names or normalisation.
+fn network(layers: Vec<policy_runtime::LayerDef>, range: f32) -> Vec<u8> {
+    let actions = layers.last().unwrap().outputs;
+    policy_runtime::PolicyDef {
+        layers,
+        action_low: vec![-range; actions],
+        action_high: vec![range; actions],
+        normalisation: None,
+        names: None,
+    }
+    .encode()
+    .unwrap()
+}
+
+#[test]
+fn overflow_anywhere_inside_the_network_is_an_error() {
+    let mut action = [0.0];
+    // Layer 1 sends x to [+inf, -inf] (stage 1); so layer 2 would add them: inf + -inf = NaN.
+    let bytes = network(
+        vec![
             linear(1, 2, vec![3.0e38, -3.0e38]),
             linear(2, 1, vec![1.0, 1.0]),
         ],
-        action_low: vec![-5.0],
-        action_high: vec![5.0],
-        normalisation: None,
-        names: None,
-    };
-    let bytes = def.encode().unwrap();
+        5.0,
+    );
     let policy = Policy::parse(&bytes).unwrap();
-    let mut action = [0.0];
     assert_eq!(
         policy.act(&[10.0], &mut action),
-        Err(ActError::NonFiniteAction { index: 0 })
+        Err(ActError::Overflow { stage: 1, index: 0 })
     );
     policy.act(&[1.0e-30], &mut action).unwrap();
     assert_eq!(action, [0.0]);
+    // The golden actor (ReLU hidden layers, which map NaN to 0): every observation f32::MAX
+    // overflows its normalisation (stage 0); values that normalise finitely overflow layer 1.
+    let bytes = golden_bytes();
+    let golden = Policy::parse(&bytes).unwrap();
+    let mut actions = [0.0; 3];
+    assert_eq!(
+        golden.act(&[f32::MAX; 7], &mut actions),
+        Err(ActError::Overflow { stage: 0, index: 0 })
+    );
+    let mut unnormalised = golden_def();
+    unnormalised.normalisation = None;
+    let bytes = unnormalised.encode().unwrap();
+    let unnormalised = Policy::parse(&bytes).unwrap();
+    assert!(matches!(
+        unnormalised.act(&[f32::MAX; 7], &mut actions),
+        Err(ActError::Overflow { stage: 1, .. })
+    ));
+    // Growing finite observations: an action in range or `Overflow`, never `NonFiniteAction`
+    // (a tanh head cannot overflow the action map).
+    for scale in (20..=38).map(|e| 10.0f32.powi(e)).chain([f32::MAX]) {
+        let observation: Vec<f32> = (0..7).map(|i| scale * ((i as f32 - 3.0) / 3.0)).collect();
+        match unnormalised.act(&observation, &mut actions) {
+            Ok(()) => assert!(actions
+                .iter()
+                .zip(unnormalised.action_ranges())
+                .all(|(a, (low, high))| low <= *a && *a <= high)),
+            Err(ActError::Overflow { .. }) => {}
+            Err(other) => panic!("scale {scale:e}: {other}"),
+        }
+    }
+}
+
+#[test]
+fn unbounded_heads_are_clamped_unless_the_action_map_overflows() {
+    let mut action = [0.0];
     // An identity head is not bounded by tanh: the clamp keeps it inside the FMU input range.
-    let mut unbounded = def.clone();
-    unbounded.layers = vec![linear(1, 1, vec![1.0])];
-    let bytes = unbounded.encode().unwrap();
+    let bytes = network(vec![linear(1, 1, vec![1.0])], 5.0);
     let policy = Policy::parse(&bytes).unwrap();
     for (observation, expected) in [(100.0, 5.0), (-100.0, -5.0), (0.5, 2.5)] {
         policy.act(&[observation], &mut action).unwrap();
@@ -276,6 +325,71 @@ fn overflowing_network_is_an_error_and_unbounded_heads_are_clamped() {
             "identity head, observation {observation}"
         );
     }
+    // A finite head value times a half-range near f32::MAX overflows the map itself.
+    let bytes = network(vec![linear(1, 1, vec![1.0])], 3.0e38);
+    let policy = Policy::parse(&bytes).unwrap();
+    assert_eq!(
+        policy.act(&[10.0], &mut action),
+        Err(ActError::NonFiniteAction { index: 0 })
+    );
+}
+
+#[test]
+fn a_name_with_a_nul_byte_is_refused() {
+    let mut def = golden_def();
+    def.names.as_mut().unwrap().actions[1] = "thr\0st".into();
+    assert_eq!(
+        def.encode(),
+        Err(EncodeError::Invalid(LoadError::BadName { index: 8 }))
+    );
+}
+
+#[test]
+fn max_len_bounds_the_file_from_its_header() {
+    let bytes = golden_bytes();
+    let names: usize = golden_def()
+        .names
+        .map(|n| {
+            n.observations
+                .iter()
+                .chain(&n.actions)
+                .map(String::len)
+                .sum()
+        })
+        .unwrap();
+    // With names the bound assumes every name is 65535 bytes long.
+    let bound = Policy::max_len(&bytes[..MAX_HEADER_LEN]).unwrap();
+    assert_eq!(bound, bytes.len() - names + 10 * 65535);
+    let mut unnamed = golden_def();
+    unnamed.names = None;
+    let unnamed = unnamed.encode().unwrap();
+    assert_eq!(Policy::max_len(&unnamed).unwrap(), unnamed.len());
+    assert!(matches!(
+        Policy::max_len(&bytes[..HEADER_LEN + 4]),
+        Err(LoadError::Truncated { .. })
+    ));
+    assert!(matches!(
+        Policy::max_len(&[0; MAX_HEADER_LEN]),
+        Err(LoadError::BadMagic { .. })
+    ));
+}
+
+#[test]
+fn the_largest_legal_policy_is_max_file_len_bytes() {
+    let widths = [MAX_WIDTH; MAX_LAYERS + 1];
+    let mut def = support::mlp(1, &widths, vec![-1.0; MAX_WIDTH], vec![1.0; MAX_WIDTH]);
+    def.normalisation = Some(policy_runtime::NormalisationDef {
+        mean: vec![0.0; MAX_WIDTH],
+        std: vec![1.0; MAX_WIDTH],
+    });
+    let name = "n".repeat(MAX_NAME_LEN);
+    def.names = Some(policy_runtime::NamesDef {
+        observations: vec![name.clone(); MAX_WIDTH],
+        actions: vec![name; MAX_WIDTH],
+    });
+    let bytes = def.encode().unwrap();
+    assert_eq!(bytes.len(), MAX_FILE_LEN);
+    assert_eq!(Policy::max_len(&bytes).unwrap(), MAX_FILE_LEN);
 }
 
 proptest! {

@@ -1,7 +1,8 @@
 //! The same bits with `-C target-cpu=native` (AVX-512 and FMA available here) as with the
-//! baseline target: a small program using only this crate is built twice and run on the golden
-//! cases. Both builds enable the `no-panic` feature with fat LTO, so they link only if the
-//! optimiser proves that `Policy::parse` and `Policy::act` contain no panic path at all.
+//! baseline target, for each kernel: a small program using only this crate is built twice and
+//! run on the golden cases with the scalar and (where the CPU has it) the AVX kernel. Both
+//! builds enable the `no-panic` feature with fat LTO, so they link only if the optimiser proves
+//! that `Policy::parse`, `Policy::act` and `Policy::act_with` contain no panic path at all.
 
 use std::path::{Path, PathBuf};
 use std::process::{Command, Stdio};
@@ -50,10 +51,11 @@ fn build_probe(name: &str, rustflags: &str) -> PathBuf {
     target_dir.join("release/bits_probe")
 }
 
-fn run_probe(binary: &Path) -> String {
+fn run_probe(binary: &Path, kernel: &str) -> String {
     let data = support::data_dir();
     let output = Command::new(binary)
         .arg(data.join("golden.fpol"))
+        .arg(kernel)
         .stdin(std::fs::File::open(data.join("golden_observations.txt")).unwrap())
         .stderr(Stdio::inherit())
         .output()
@@ -62,17 +64,31 @@ fn run_probe(binary: &Path) -> String {
     String::from_utf8(output.stdout).unwrap()
 }
 
+/// The kernels this CPU runs: scalar, and AVX where std's detection finds it.
+fn kernels() -> Vec<&'static str> {
+    let mut kernels = vec!["scalar"];
+    #[cfg(target_arch = "x86_64")]
+    if std::is_x86_feature_detected!("avx") {
+        kernels.push("avx");
+    }
+    kernels
+}
+
 #[test]
 fn native_and_baseline_builds_give_the_golden_bits_and_have_no_panic_path() {
     let golden = std::fs::read_to_string(support::data_dir().join("golden_actions.txt")).unwrap();
-    let baseline = run_probe(&build_probe("baseline", ""));
-    let native = run_probe(&build_probe("native", "-C target-cpu=native"));
-    assert_eq!(
-        baseline, golden,
-        "baseline build differs from the golden bits"
-    );
-    assert_eq!(
-        native, golden,
-        "target-cpu=native build differs from the golden bits"
-    );
+    let baseline = build_probe("baseline", "");
+    let native = build_probe("native", "-C target-cpu=native");
+    for kernel in kernels() {
+        assert_eq!(
+            run_probe(&baseline, kernel),
+            golden,
+            "baseline build, {kernel} kernel, differs from the golden bits"
+        );
+        assert_eq!(
+            run_probe(&native, kernel),
+            golden,
+            "target-cpu=native build, {kernel} kernel, differs from the golden bits"
+        );
+    }
 }

@@ -18,7 +18,7 @@ fuzz_target!(|bytes: &[u8]| {
                 assert!(low <= *a && *a <= high, "{a} outside [{low}, {high}]");
             }
         }
-        Err(ActError::NonFiniteAction { .. }) => {} // extreme weights overflowed
+        Err(ActError::Overflow { .. } | ActError::NonFiniteAction { .. }) => {} // extreme weights overflowed
         Err(error) => panic!("lengths match and observations are finite, yet {error}"),
     }
     let encoded = PolicyDef::from_policy(&policy).encode().expect("a parsed policy encodes");

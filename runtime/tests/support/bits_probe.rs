@@ -1,12 +1,18 @@
 //! Prints the action bit patterns of a policy file for observations read from stdin (hex lines),
-//! in the format of `tests/data/golden_actions.txt`. Built by `tests/target_cpu.rs` for two CPUs.
+//! in the format of `tests/data/golden_actions.txt`, with the kernel named by the second argument
+//! (`scalar`, `avx`). Built by `tests/target_cpu.rs` for two CPUs.
 
 use std::io::Read;
 
+use policy_runtime::Kernel;
+
 fn main() {
-    let path = std::env::args()
-        .nth(1)
-        .expect("usage: bits_probe <policy file> < observations");
+    let usage = "usage: bits_probe <policy file> scalar|avx < observations";
+    let path = std::env::args().nth(1).expect(usage);
+    let name = std::env::args().nth(2).expect(usage);
+    let kernel = Kernel::available()
+        .find(|kernel| kernel.name() == name)
+        .unwrap_or_else(|| panic!("kernel {name:?} is not available on this CPU"));
     let bytes = std::fs::read(&path).expect("read the policy file");
     let policy = policy_runtime::Policy::parse(&bytes).expect("a valid policy file");
     let mut input = String::new();
@@ -19,7 +25,9 @@ fn main() {
             .split_whitespace()
             .map(|word| f32::from_bits(u32::from_str_radix(word, 16).expect("hex bit pattern")))
             .collect();
-        policy.act(&observation, &mut action).expect("act");
+        policy
+            .act_with(kernel, &observation, &mut action)
+            .expect("act");
         let words: Vec<String> = action
             .iter()
             .map(|a| format!("{:08x}", a.to_bits()))

@@ -43,10 +43,14 @@ const XFEATURE_XTILEDATA: libc::c_long = 18;
 
 /// Whether this CPU and kernel run AMX-BF16 products: CPUID AMX-TILE and AMX-BF16, the OS
 /// enabling the tile state in XCR0 (bits 17, 18), AVX-512 BF16 for the conversion, and Linux
-/// granting this process the tile data state (asked once per process).
+/// granting this process the tile data state (asked once per process). `SAC_AMX=off` in the
+/// environment hides AMX, to run (and test) what a machine without it does.
 pub fn available() -> bool {
     static GRANTED: OnceLock<bool> = OnceLock::new();
-    *GRANTED.get_or_init(|| cpu_has_amx() && bf16::available() && permission_granted())
+    *GRANTED.get_or_init(|| {
+        let hidden = std::env::var_os("SAC_AMX").is_some_and(|v| v == "off");
+        !hidden && cpu_has_amx() && bf16::available() && permission_granted()
+    })
 }
 
 fn cpu_has_amx() -> bool {

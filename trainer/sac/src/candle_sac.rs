@@ -166,7 +166,7 @@ impl CandleSac {
         for (t, c) in target_vars.iter().zip(&critic_vars) {
             t.set(c.as_tensor())?;
         }
-        let log_alpha = Var::new(&[0f32], &Device::Cpu)?;
+        let log_alpha = Var::new(0f32, &Device::Cpu)?;
         let adam = |vars: Vec<Var>| {
             let params = ParamsAdamW {
                 lr,
@@ -195,7 +195,7 @@ impl CandleSac {
     /// One gradient step on every network (the order of `Sac::update`), then Polyak averaging.
     pub fn update(&mut self, batch: &Batch) -> Result<()> {
         let b = Tensors::of(batch, DType::F32)?;
-        let alpha = self.log_alpha.as_tensor().exp()?.to_vec1::<f32>()?[0] as f64;
+        let alpha = self.log_alpha.as_tensor().exp()?.to_scalar::<f32>()? as f64;
         let noise = || Tensor::randn(0f32, 1.0, (batch.size, self.action_dim), &Device::Cpu);
         let loss = critic_loss(
             &self.actor,

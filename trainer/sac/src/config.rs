@@ -99,6 +99,16 @@ impl Matmul {
     }
 }
 
+impl std::str::FromStr for Matmul {
+    type Err = String;
+    fn from_str(s: &str) -> Result<Matmul, String> {
+        [Matmul::Auto, Matmul::F32, Matmul::Bf16, Matmul::Bf16x3]
+            .into_iter()
+            .find(|m| m.to_string() == s)
+            .ok_or_else(|| format!("matmul must be auto, f32, bf16 or bf16x3, got {s:?}"))
+    }
+}
+
 impl fmt::Display for Matmul {
     fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
         let name = match self {

@@ -204,12 +204,13 @@ unsafe fn block(a: [*const u32; 2], b: [*const u32; 2], k_tiles: usize, c: *mut 
     for kt in 0..k_tiles {
         let at = |p: *const u32| p.add(kt * TILE * TILE);
         asm!(
+            // each load follows the last product that reads its tile, so loads overlap products
             "tileloadd tmm4, [{a0} + {s}]",
-            "tileloadd tmm5, [{a1} + {s}]",
             "tileloadd tmm6, [{b0} + {s}]",
-            "tileloadd tmm7, [{b1} + {s}]",
             "tdpbf16ps tmm0, tmm4, tmm6",
+            "tileloadd tmm7, [{b1} + {s}]",
             "tdpbf16ps tmm1, tmm4, tmm7",
+            "tileloadd tmm5, [{a1} + {s}]",
             "tdpbf16ps tmm2, tmm5, tmm6",
             "tdpbf16ps tmm3, tmm5, tmm7",
             a0 = in(reg) at(a[0]),

@@ -16,7 +16,8 @@ use fmi::fmi3::{CoSimulation as _, Fmi3Error, Fmi3Model as _, GetSet as _};
 use fmi::traits::{FmiImport, FmiInstance};
 use tempfile::TempDir;
 
-use crate::model::{FmiVersion, ModelInfo};
+use crate::model::{FmiVersion, ModelInfo, VarType};
+use crate::roles::Access;
 use crate::{EnvError, FmiStatus};
 
 /// A failed FMI call: which function, which status.
@@ -50,14 +51,20 @@ pub(crate) enum Instance {
 }
 
 impl Import {
-    /// Takes over the extracted FMU in `dir` and checks its binary.
-    pub fn open(dir: TempDir, xml: &str, model: &ModelInfo) -> Result<Import, EnvError> {
+    /// Takes over the extracted FMU in `dir` and checks its binary: that it exports what every
+    /// FMU is called with, and the getters and setters of the types in `typed`.
+    pub fn open(
+        dir: TempDir,
+        xml: &str,
+        model: &ModelInfo,
+        typed: &[(VarType, Access)],
+    ) -> Result<Import, EnvError> {
         let malformed = |e: fmi::Error| EnvError::MalformedModelDescription(e.to_string());
         let import = match model.fmi_version {
             FmiVersion::V2 => Import::V2(Fmi2Import::new(dir, xml).map_err(malformed)?),
             FmiVersion::V3 => Import::V3(Fmi3Import::new(dir, xml).map_err(malformed)?),
         };
-        import.check_binary(&model.model_identifier)?;
+        import.check_binary(&model.model_identifier, typed)?;
         Ok(import)
     }
 
@@ -89,7 +96,11 @@ impl Import {
         })
     }
 
-    fn check_binary(&self, model_identifier: &str) -> Result<(), EnvError> {
+    fn check_binary(
+        &self,
+        model_identifier: &str,
+        typed: &[(VarType, Access)],
+    ) -> Result<(), EnvError> {
         let (root, relative) = match self {
             Import::V2(import) => (
                 import.archive_path(),
@@ -115,6 +126,10 @@ impl Import {
             library: library.clone(),
             reason: e.to_string(),
         };
+        let needed: Vec<&'static str> = typed
+            .iter()
+            .filter_map(|(t, access)| typed_function(self.version(), t, *access))
+            .collect();
         let exported: Vec<(&'static str, bool)> = match self {
             Import::V2(import) => {
                 let b = import.binding(model_identifier).map_err(load_error)?;
@@ -133,6 +148,7 @@ impl Import {
                     ("fmi2Reset", b.fmi2Reset.is_ok()),
                     ("fmi2GetReal", b.fmi2GetReal.is_ok()),
                     ("fmi2SetReal", b.fmi2SetReal.is_ok()),
+                    ("fmi2GetInteger", b.fmi2GetInteger.is_ok()),
                     ("fmi2GetBoolean", b.fmi2GetBoolean.is_ok()),
                     ("fmi2SetBoolean", b.fmi2SetBoolean.is_ok()),
                     ("fmi2SetInteger", b.fmi2SetInteger.is_ok()),
@@ -159,6 +175,16 @@ impl Import {
                     ("fmi3Reset", b.fmi3Reset.is_ok()),
                     ("fmi3GetFloat64", b.fmi3GetFloat64.is_ok()),
                     ("fmi3SetFloat64", b.fmi3SetFloat64.is_ok()),
+                    ("fmi3GetFloat32", b.fmi3GetFloat32.is_ok()),
+                    ("fmi3SetFloat32", b.fmi3SetFloat32.is_ok()),
+                    ("fmi3GetInt8", b.fmi3GetInt8.is_ok()),
+                    ("fmi3GetInt16", b.fmi3GetInt16.is_ok()),
+                    ("fmi3GetInt32", b.fmi3GetInt32.is_ok()),
+                    ("fmi3GetInt64", b.fmi3GetInt64.is_ok()),
+                    ("fmi3GetUInt8", b.fmi3GetUInt8.is_ok()),
+                    ("fmi3GetUInt16", b.fmi3GetUInt16.is_ok()),
+                    ("fmi3GetUInt32", b.fmi3GetUInt32.is_ok()),
+                    ("fmi3GetUInt64", b.fmi3GetUInt64.is_ok()),
                     ("fmi3GetBoolean", b.fmi3GetBoolean.is_ok()),
                     ("fmi3SetBoolean", b.fmi3SetBoolean.is_ok()),
                     ("fmi3SetInt32", b.fmi3SetInt32.is_ok()),
@@ -169,11 +195,55 @@ impl Import {
                 ]
             }
         };
-        match exported.into_iter().find(|(_, ok)| !ok) {
+        // The typed getters and setters only where the binding reads or sets that type.
+        let required = |name: &&str| !is_typed(name) || needed.contains(name);
+        match exported
+            .into_iter()
+            .find(|(name, ok)| !ok && required(name))
+        {
             Some((function, _)) => Err(EnvError::MissingFunction { library, function }),
             None => Ok(()),
         }
     }
+}
+
+impl Import {
+    fn version(&self) -> FmiVersion {
+        match self {
+            Import::V2(_) => FmiVersion::V2,
+            Import::V3(_) => FmiVersion::V3,
+        }
+    }
+}
+
+/// The getter or setter of values of type `var_type` (`None`: the environment never calls one).
+fn typed_function(version: FmiVersion, var_type: &VarType, access: Access) -> Option<&'static str> {
+    Some(match (version, var_type, access) {
+        (FmiVersion::V2, VarType::Real, Access::Get) => "fmi2GetReal",
+        (FmiVersion::V2, VarType::Real, Access::Set) => "fmi2SetReal",
+        (FmiVersion::V2, VarType::Int32, Access::Get) => "fmi2GetInteger",
+        (FmiVersion::V3, VarType::Real, Access::Get) => "fmi3GetFloat64",
+        (FmiVersion::V3, VarType::Real, Access::Set) => "fmi3SetFloat64",
+        (FmiVersion::V3, VarType::Float32, Access::Get) => "fmi3GetFloat32",
+        (FmiVersion::V3, VarType::Float32, Access::Set) => "fmi3SetFloat32",
+        (FmiVersion::V3, VarType::Int8, Access::Get) => "fmi3GetInt8",
+        (FmiVersion::V3, VarType::Int16, Access::Get) => "fmi3GetInt16",
+        (FmiVersion::V3, VarType::Int32, Access::Get) => "fmi3GetInt32",
+        (FmiVersion::V3, VarType::Int64, Access::Get) => "fmi3GetInt64",
+        (FmiVersion::V3, VarType::UInt8, Access::Get) => "fmi3GetUInt8",
+        (FmiVersion::V3, VarType::UInt16, Access::Get) => "fmi3GetUInt16",
+        (FmiVersion::V3, VarType::UInt32, Access::Get) => "fmi3GetUInt32",
+        (FmiVersion::V3, VarType::UInt64, Access::Get) => "fmi3GetUInt64",
+        _ => return None,
+    })
+}
+
+/// Whether `function` is one the environment calls only for the types a binding uses.
+fn is_typed(function: &str) -> bool {
+    function.starts_with("fmi3GetFloat32")
+        || function == "fmi3SetFloat32"
+        || function == "fmi2GetInteger"
+        || (function.starts_with("fmi3GetInt") || function.starts_with("fmi3GetUInt"))
 }
 
 /// Files under `binaries/` of an extracted FMU, for the "no binary for this platform" message.
@@ -260,22 +330,49 @@ impl Instance {
         }
     }
 
-    /// Sets real (Float64) variables.
-    pub fn set_reals(&mut self, vrs: &[u32], values: &[f64]) -> Result<(), CallError> {
-        match self {
-            Instance::V2(i) => check(i.set_real(vrs, values), "fmi2SetReal"),
-            Instance::V3(i) => check(i.set_float64(vrs, values), "fmi3SetFloat64"),
+    /// Sets float variables (`Real`/`Float64`, or `Float32`: each value rounded to the nearest
+    /// f32); `values` holds every element of every variable in `vrs`, in order.
+    pub fn set_floats(
+        &mut self,
+        var_type: &VarType,
+        vrs: &[u32],
+        values: &[f64],
+    ) -> Result<(), CallError> {
+        match (self, var_type) {
+            (Instance::V2(i), VarType::Real) => check(i.set_real(vrs, values), "fmi2SetReal"),
+            (Instance::V3(i), VarType::Real) => check(i.set_float64(vrs, values), "fmi3SetFloat64"),
+            (Instance::V3(i), VarType::Float32) => {
+                let values: Vec<f32> = values.iter().map(|&v| v as f32).collect();
+                check(i.set_float32(vrs, &values), "fmi3SetFloat32")
+            }
+            // The roles bind only float inputs, of the FMU's FMI version.
+            _ => Err(CallError {
+                function: "fmi3SetFloat32",
+                status: FmiStatus::Error,
+            }),
         }
     }
 
-    /// Reads real (Float64) variables.
-    pub fn get_reals(&mut self, vrs: &[u32], values: &mut [f64]) -> Result<(), CallError> {
-        if vrs.is_empty() {
-            return Ok(());
-        }
+    /// Reads number variables of one type into `values` (every element of every variable in
+    /// `vrs`, in order), converted to f64: exactly, except 64-bit integers beyond 2^53 (rounded
+    /// to the nearest f64).
+    pub fn get_numbers(
+        &mut self,
+        var_type: &VarType,
+        vrs: &[u32],
+        values: &mut [f64],
+    ) -> Result<(), CallError> {
         match self {
-            Instance::V2(i) => check(i.get_real(vrs, values), "fmi2GetReal"),
-            Instance::V3(i) => check(i.get_float64(vrs, values), "fmi3GetFloat64"),
+            Instance::V2(i) => match var_type {
+                VarType::Real => check(i.get_real(vrs, values), "fmi2GetReal"),
+                _ => {
+                    let mut raw = vec![0; values.len()];
+                    check(i.get_integer(vrs, &mut raw), "fmi2GetInteger")?;
+                    convert(&raw, values, f64::from);
+                    Ok(())
+                }
+            },
+            Instance::V3(i) => get_numbers3(i, var_type, vrs, values),
         }
     }
 
@@ -364,5 +461,45 @@ impl Instance {
                 Ok(terminate)
             }
         }
+    }
+}
+
+/// [`Instance::get_numbers`] for FMI 3.0: one typed call, then the conversion to f64.
+fn get_numbers3(
+    i: &mut Fmi3Instance,
+    var_type: &VarType,
+    vrs: &[u32],
+    values: &mut [f64],
+) -> Result<(), CallError> {
+    macro_rules! typed {
+        ($get:ident, $t:ty, $function:literal) => {{
+            let mut raw: Vec<$t> = vec![Default::default(); values.len()];
+            check(i.$get(vrs, &mut raw), $function)?;
+            convert(&raw, values, |v| v as f64);
+            Ok(())
+        }};
+    }
+    match var_type {
+        VarType::Real => check(i.get_float64(vrs, values), "fmi3GetFloat64"),
+        VarType::Float32 => typed!(get_float32, f32, "fmi3GetFloat32"),
+        VarType::Int8 => typed!(get_int8, i8, "fmi3GetInt8"),
+        VarType::Int16 => typed!(get_int16, i16, "fmi3GetInt16"),
+        VarType::Int32 => typed!(get_int32, i32, "fmi3GetInt32"),
+        VarType::Int64 => typed!(get_int64, i64, "fmi3GetInt64"),
+        VarType::UInt8 => typed!(get_uint8, u8, "fmi3GetUInt8"),
+        VarType::UInt16 => typed!(get_uint16, u16, "fmi3GetUInt16"),
+        VarType::UInt32 => typed!(get_uint32, u32, "fmi3GetUInt32"),
+        VarType::UInt64 => typed!(get_uint64, u64, "fmi3GetUInt64"),
+        // The roles read only numbers.
+        VarType::Boolean | VarType::Other(_) => Err(CallError {
+            function: "fmi3GetFloat64",
+            status: FmiStatus::Error,
+        }),
+    }
+}
+
+fn convert<T: Copy>(raw: &[T], values: &mut [f64], to_f64: impl Fn(T) -> f64) {
+    for (value, &r) in values.iter_mut().zip(raw) {
+        *value = to_f64(r);
     }
 }

@@ -10,7 +10,7 @@ use crate::archive;
 use crate::binding::{Binding, ResetMode};
 use crate::cosim::{CallError, Import, Instance};
 use crate::model::ModelInfo;
-use crate::roles::{seed_value, Roles};
+use crate::roles::{seed_value, Inputs, Roles};
 use crate::EnvError;
 
 /// Path, inside an FMU, of the binding it carries for itself.
@@ -108,10 +108,12 @@ pub struct FmuEnv {
     instance_name: String,
     state: EpisodeState,
     steps_done: usize,
-    reals: Vec<f64>,
+    numbers: Vec<f64>,
     booleans: Vec<bool>,
-    inputs: Vec<f64>,
-    action_vrs: Vec<u32>,
+    /// What is set before each step: the actions' elements and the other elements of their arrays.
+    inputs: Inputs,
+    /// Scratch space of one typed FMI read.
+    read_buffer: Vec<f64>,
     observation: Vec<f32>,
     stats: EnvStats,
 }
@@ -175,7 +177,7 @@ impl FmuEnv {
             None => (Binding::default(), BindingSource::Defaults),
         };
         let roles = Roles::resolve(&model, &binding)?;
-        let import = Import::open(dir, &xml, &model)?;
+        let import = Import::open(dir, &xml, &model, &roles.typed_functions())?;
         let instance_name = instance_name(fmu, &model);
         let instance = import.instantiate(&instance_name, &model)?;
         let spec = EnvSpec {
@@ -192,10 +194,10 @@ impl FmuEnv {
         Ok(FmuEnv {
             instance: Some(instance),
             import,
-            reals: vec![0.0; roles.readout.real_vrs.len()],
+            numbers: vec![0.0; roles.readout.number_names.len()],
             booleans: vec![false; roles.readout.boolean_vrs.len()],
-            inputs: vec![0.0; roles.actions.len()],
-            action_vrs: roles.actions.iter().map(|a| a.value_reference).collect(),
+            inputs: roles.inputs.clone(),
+            read_buffer: Vec::new(),
             observation: vec![0.0; roles.observations.len()],
             model,
             roles,
@@ -347,22 +349,26 @@ impl FmuEnv {
 
     fn try_step(&mut self, action: &[f32]) -> Result<Step, EnvError> {
         // Scale [-1, 1] to [low, high]: u = low + (a + 1) / 2 * (high - low).
-        for ((input, &a), variable) in self.inputs.iter_mut().zip(action).zip(&self.roles.actions) {
+        let targets = self.inputs.targets.iter();
+        for ((&(group, position), &a), variable) in targets.zip(action).zip(&self.roles.actions) {
             let a = f64::from(a).clamp(-1.0, 1.0);
-            *input = variable.low + (a + 1.0) * 0.5 * (variable.high - variable.low);
+            self.inputs.groups[group].values[position] =
+                variable.low + (a + 1.0) * 0.5 * (variable.high - variable.low);
         }
         let time = self.time();
         let step_size = self.roles.step_size;
         let instance = live(&mut self.instance)?;
-        instance
-            .set_reals(&self.action_vrs, &self.inputs)
-            .map_err(|e| fmi_error(e, time))?;
+        for group in &self.inputs.groups {
+            instance
+                .set_floats(&group.var_type, &group.vrs, &group.values)
+                .map_err(|e| fmi_error(e, time))?;
+        }
         let fmu_terminates = instance
             .do_step(time, step_size)
             .map_err(|e| fmi_error(e, time))?;
         self.steps_done += 1;
         self.read_outputs()?;
-        let reward = self.roles.reward.number(&self.reals, &self.booleans)?;
+        let reward = self.roles.reward.number(&self.numbers, &self.booleans)?;
         if !reward.is_finite() {
             return Err(EnvError::NonFinite {
                 variable: "reward".into(),
@@ -372,7 +378,7 @@ impl FmuEnv {
         }
         let terminated = fmu_terminates
             || match &self.roles.terminated {
-                Some(signal) => signal.boolean(&self.reals, &self.booleans)?,
+                Some(signal) => signal.boolean(&self.numbers, &self.booleans)?,
                 None => false,
             };
         let truncated = self
@@ -394,19 +400,29 @@ impl FmuEnv {
         let time = self.time();
         let instance = live(&mut self.instance)?;
         let readout = &self.roles.readout;
+        for group in &readout.groups {
+            self.read_buffer.resize(group.slots.len(), 0.0);
+            instance
+                .get_numbers(&group.var_type, &group.vrs, &mut self.read_buffer)
+                .map_err(|e| fmi_error(e, time))?;
+            for (&slot, &value) in group.slots.iter().zip(&self.read_buffer) {
+                self.numbers[slot] = value;
+            }
+        }
         instance
-            .get_reals(&readout.real_vrs, &mut self.reals)
-            .and_then(|()| instance.get_booleans(&readout.boolean_vrs, &mut self.booleans))
+            .get_booleans(&readout.boolean_vrs, &mut self.booleans)
             .map_err(|e| fmi_error(e, time))?;
-        if let Some(i) = self.reals.iter().position(|v| !v.is_finite()) {
+        if let Some(i) = self.numbers.iter().position(|v| !v.is_finite()) {
             return Err(EnvError::NonFinite {
-                variable: self.roles.readout.real_names[i].clone(),
-                value: self.reals[i],
+                variable: readout.number_names[i].clone(),
+                value: self.numbers[i],
                 time,
             });
         }
+        // Observations are f32: each number (f64, or an integer or Float32 converted to f64
+        // exactly, except integers beyond 2^53) rounded to the nearest f32.
         for (o, &slot) in self.observation.iter_mut().zip(&self.roles.observations) {
-            *o = self.reals[slot] as f32;
+            *o = self.numbers[slot] as f32;
         }
         Ok(())
     }

@@ -74,7 +74,7 @@ fn describe_model(model: &ModelInfo, fmu: &Path, lines: &mut Vec<String>) {
             [
                 v.name.clone(),
                 v.causality.to_string(),
-                v.var_type.to_string(),
+                v.type_name.clone(),
                 show(v.min),
                 show(v.max),
                 v.start.clone().unwrap_or_else(|| "-".to_owned()),

@@ -36,23 +36,45 @@ pub enum Causality {
     Independent,
 }
 
-/// Type of a variable, as far as the environment can read or set it.
+/// Type of a variable (of each element, for an array), as far as the environment can read or set it.
 #[derive(Debug, Clone, PartialEq, Eq)]
 pub enum VarType {
     /// FMI 2.0 `Real`, FMI 3.0 `Float64`.
     Real,
+    /// FMI 3.0 `Float32`.
+    Float32,
+    /// FMI 3.0 `Int8`.
+    Int8,
+    /// FMI 3.0 `Int16`.
+    Int16,
     /// FMI 2.0 `Integer`, FMI 3.0 `Int32`.
     Int32,
     /// FMI 3.0 `Int64`.
     Int64,
+    /// FMI 3.0 `UInt8`.
+    UInt8,
+    /// FMI 3.0 `UInt16`.
+    UInt16,
     /// FMI 3.0 `UInt32`.
     UInt32,
     /// FMI 3.0 `UInt64`.
     UInt64,
     /// `Boolean`.
     Boolean,
-    /// Any other type (String, Enumeration, Float32, Int8, Binary, Clock, ...): listed, not bound.
+    /// Any other type (String, Enumeration, Binary, Clock, ...): listed, not bound.
     Other(String),
+}
+
+impl VarType {
+    /// Whether values of this type can be observed (read as a number): the floats and integers.
+    pub fn is_number(&self) -> bool {
+        !matches!(self, VarType::Boolean | VarType::Other(_))
+    }
+
+    /// Whether an input of this type can be an action: `Real`/`Float64` and `Float32`.
+    pub fn is_float(&self) -> bool {
+        matches!(self, VarType::Real | VarType::Float32)
+    }
 }
 
 /// One model variable.
@@ -64,8 +86,12 @@ pub struct Variable {
     pub value_reference: u32,
     /// Its causality.
     pub causality: Causality,
-    /// Its type.
+    /// Its type (of each element, for an array).
     pub var_type: VarType,
+    /// The type as the model description writes it, with the array dimensions: `Real`, `Float64[2]`.
+    pub type_name: String,
+    /// `None` for a scalar; for an FMI 3.0 array its dimensions (`None`: a size that could not be read).
+    pub dimensions: Option<Vec<Option<usize>>>,
     /// Declared minimum (own attribute, else from its declared type).
     pub min: Option<f64>,
     /// Declared maximum (own attribute, else from its declared type).
@@ -154,6 +180,7 @@ impl ModelInfo {
                 .collect::<Result<Vec<_>, _>>()?,
             None => Vec::new(),
         };
+        let variables = resolve_dimensions(variables);
         Ok(ModelInfo {
             fmi_version,
             fmi_version_string,
@@ -179,7 +206,7 @@ fn read_variable(
     version: FmiVersion,
     node: Node,
     type_definitions: Option<Node>,
-) -> Result<Variable, EnvError> {
+) -> Result<(Variable, Vec<Dimension>), EnvError> {
     // FMI 2.0 puts type and range on a child element (<Real min=.. max=..>); FMI 3.0 on the node.
     let typed = match version {
         FmiVersion::V2 => node.children().find(Node::is_element).ok_or_else(|| {
@@ -190,18 +217,26 @@ fn read_variable(
         })?,
         FmiVersion::V3 => node,
     };
-    let is_array = child(typed, "Dimension").is_some();
-    let var_type = match (version, typed.tag_name().name()) {
-        // FMI 3.0 arrays are listed, not bound: the roles read and set scalars.
-        (FmiVersion::V3, tag) if is_array => VarType::Other(format!("{tag}[]")),
+    let tag = typed.tag_name().name();
+    let var_type = match (version, tag) {
         (_, "Real") | (FmiVersion::V3, "Float64") => VarType::Real,
+        (FmiVersion::V3, "Float32") => VarType::Float32,
+        (FmiVersion::V3, "Int8") => VarType::Int8,
+        (FmiVersion::V3, "Int16") => VarType::Int16,
         (FmiVersion::V2, "Integer") | (FmiVersion::V3, "Int32") => VarType::Int32,
         (FmiVersion::V3, "Int64") => VarType::Int64,
+        (FmiVersion::V3, "UInt8") => VarType::UInt8,
+        (FmiVersion::V3, "UInt16") => VarType::UInt16,
         (FmiVersion::V3, "UInt32") => VarType::UInt32,
         (FmiVersion::V3, "UInt64") => VarType::UInt64,
         (_, "Boolean") => VarType::Boolean,
         (_, other) => VarType::Other(other.to_owned()),
     };
+    let dimensions: Vec<Dimension> = typed
+        .children()
+        .filter(|c| c.is_element() && c.tag_name().name() == "Dimension")
+        .map(read_dimension)
+        .collect::<Result<_, _>>()?;
     let declared = typed.attribute("declaredType").and_then(|name| {
         let definition = type_definitions?
             .children()
@@ -217,7 +252,9 @@ fn read_variable(
             None => declared.map_or(Ok(None), |d| number_attribute(d, attribute)),
         }
     };
-    Ok(Variable {
+    let variable = Variable {
+        type_name: tag.to_owned(),
+        dimensions: None,
         name: required_attribute(node, "name")?.to_owned(),
         value_reference: required_attribute(node, "valueReference")?
             .parse()
@@ -227,7 +264,75 @@ fn read_variable(
         min: range_attribute("min")?,
         max: range_attribute("max")?,
         start: typed.attribute("start").map(str::to_owned),
-    })
+    };
+    Ok((variable, dimensions))
+}
+
+/// An FMI 3.0 `<Dimension>`: a fixed size, or the structural parameter that holds it.
+enum Dimension {
+    Fixed(usize),
+    Parameter(u32),
+}
+
+fn read_dimension(node: Node) -> Result<Dimension, EnvError> {
+    let malformed = |what: &str| EnvError::MalformedModelDescription(format!("<Dimension> {what}"));
+    match (node.attribute("start"), node.attribute("valueReference")) {
+        (Some(start), _) => start
+            .trim()
+            .parse()
+            .map(Dimension::Fixed)
+            .map_err(|_| malformed(&format!("start=\"{start}\" is not a size"))),
+        (None, Some(vr)) => {
+            vr.trim().parse().map(Dimension::Parameter).map_err(|_| {
+                malformed(&format!("valueReference=\"{vr}\" is not a value reference"))
+            })
+        }
+        (None, None) => Err(malformed("has neither start nor valueReference")),
+    }
+}
+
+/// The sizes of the arrays' dimensions (a structural parameter's size is its start value), shown in
+/// their type names: `Float64[2,3]`, `Float64[?]` for a size that cannot be read.
+fn resolve_dimensions(read: Vec<(Variable, Vec<Dimension>)>) -> Vec<Variable> {
+    let starts: std::collections::HashMap<u32, Option<usize>> = read
+        .iter()
+        .map(|(v, _)| {
+            let start = v.start.as_deref().and_then(|s| s.trim().parse().ok());
+            (v.value_reference, start)
+        })
+        .collect();
+    read.into_iter()
+        .map(|(mut variable, dimensions)| {
+            if dimensions.is_empty() {
+                return variable;
+            }
+            let sizes: Vec<Option<usize>> = dimensions
+                .iter()
+                .map(|d| match d {
+                    Dimension::Fixed(n) => Some(*n),
+                    Dimension::Parameter(vr) => starts.get(vr).copied().flatten(),
+                })
+                .collect();
+            let shown: Vec<String> = sizes
+                .iter()
+                .map(|s| s.map_or("?".to_owned(), |n| n.to_string()))
+                .collect();
+            variable.type_name = format!("{}[{}]", variable.type_name, shown.join(","));
+            variable.dimensions = Some(sizes);
+            variable
+        })
+        .collect()
+}
+
+impl Variable {
+    /// Its number of elements: 1 for a scalar, the product of the dimensions for an array
+    /// (`None` if one of them could not be read).
+    pub fn elements(&self) -> Option<usize> {
+        match &self.dimensions {
+            None => Some(1),
+            Some(sizes) => sizes.iter().try_fold(1usize, |n, s| n.checked_mul((*s)?)),
+        }
+    }
 }
 
 fn read_causality(node: Node) -> Result<Causality, EnvError> {
@@ -293,8 +398,13 @@ impl std::fmt::Display for VarType {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
         match self {
             VarType::Real => f.write_str("Real"),
+            VarType::Float32 => f.write_str("Float32"),
+            VarType::Int8 => f.write_str("Int8"),
+            VarType::Int16 => f.write_str("Int16"),
             VarType::Int32 => f.write_str("Int32"),
             VarType::Int64 => f.write_str("Int64"),
+            VarType::UInt8 => f.write_str("UInt8"),
+            VarType::UInt16 => f.write_str("UInt16"),
             VarType::UInt32 => f.write_str("UInt32"),
             VarType::UInt64 => f.write_str("UInt64"),
             VarType::Boolean => f.write_str("Boolean"),

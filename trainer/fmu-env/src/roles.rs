@@ -1,10 +1,11 @@
 //! Resolving a [`Binding`] against a model description: the variables behind actions,
 //! observations, reward and termination, the parameters to set, and the time grid.
 //!
-//! Defaults when the binding is silent: real inputs are the actions (range = declared min/max),
+//! Defaults when the binding is silent: float inputs are the actions (range = declared min/max),
 //! the output `reward` is the reward, the output `terminated` (Boolean or Real) the termination,
-//! every other real output is observed; `seed` receives the reset seed; step size and episode
-//! length come from `DefaultExperiment`.
+//! every other number output is observed; `seed` receives the reset seed; step size and episode
+//! length come from `DefaultExperiment`. An FMI 3.0 array plays a role element by element: `u[1]`
+//! names one element (of the row-major flattened array), `u` all of them in order.
 
 use evalexpr::{ContextWithMutableVariables, HashMapContext, Node, Value};
 
@@ -20,29 +21,59 @@ pub const DEFAULT_TERMINATED: &str = "terminated";
 /// Name of the parameter that receives the reset seed when the binding names none.
 pub const DEFAULT_SEED_PARAMETER: &str = "seed";
 
-/// An action variable and the range that [-1, 1] is scaled to.
+/// An action (an input, or one element of an array input) and the range that [-1, 1] is scaled to.
 #[derive(Debug, Clone)]
 pub(crate) struct ActionVariable {
     pub name: String,
-    pub value_reference: u32,
     pub low: f64,
     pub high: f64,
 }
 
-/// The variables read after every step, grouped by type for one FMI call each.
+/// The variables set before every step, grouped by type for one FMI call each: every element of
+/// each variable; the actions' elements are overwritten, the others keep their start values.
+#[derive(Debug, Clone, Default)]
+pub(crate) struct Inputs {
+    pub groups: Vec<Group>,
+    /// Where each action goes: (group, position in its `values`).
+    pub targets: Vec<(usize, usize)>,
+}
+
+/// Variables of one type, set or read in one FMI call.
+#[derive(Debug, Clone)]
+pub(crate) struct Group {
+    pub var_type: VarType,
+    pub vrs: Vec<u32>,
+    /// For inputs: the values to set, every element of every variable in order.
+    pub values: Vec<f64>,
+    /// For outputs: the readout slot of each element the call returns, in order.
+    pub slots: Vec<usize>,
+}
+
+/// The variables read after every step: numbers (every float and integer type, converted to f64)
+/// grouped by type for one FMI call each, and Booleans.
 #[derive(Debug, Clone, Default)]
 pub(crate) struct Readout {
-    pub real_names: Vec<String>,
-    pub real_vrs: Vec<u32>,
+    /// The name of each number slot (`x`, or `xs[2]` for an array element).
+    pub number_names: Vec<String>,
+    pub groups: Vec<Group>,
     pub boolean_names: Vec<String>,
     pub boolean_vrs: Vec<u32>,
+    /// First number slot of each variable read, by value reference.
+    first_slots: Vec<(u32, usize)>,
 }
 
 /// Where a value of the readout is.
 #[derive(Debug, Clone, Copy)]
 pub(crate) enum Slot {
-    Real(usize),
+    Number(usize),
     Boolean(usize),
+}
+
+/// One scalar the binding names: a variable, or one element of an array.
+pub(crate) struct Element<'m> {
+    pub name: String,
+    pub variable: &'m Variable,
+    pub index: usize,
 }
 
 /// Reward or termination: one variable, or an expression over variables.
@@ -60,6 +91,7 @@ pub(crate) enum Signal {
 #[derive(Debug, Clone)]
 pub(crate) struct Roles {
     pub actions: Vec<ActionVariable>,
+    pub inputs: Inputs,
     pub observations: Vec<usize>,
     pub readout: Readout,
     pub reward: Signal,
@@ -76,7 +108,7 @@ impl Roles {
     /// Resolves `binding` against `model`; every error names the variable or key at fault.
     pub fn resolve(model: &ModelInfo, binding: &Binding) -> Result<Roles, EnvError> {
         let mut readout = Readout::default();
-        let actions = resolve_actions(model, binding)?;
+        let (actions, inputs) = resolve_actions(model, binding)?;
 
         let reward_text = binding.reward.as_deref().unwrap_or(DEFAULT_REWARD);
         if binding.reward.is_none() && model.variable(DEFAULT_REWARD).is_none() {
@@ -99,7 +131,7 @@ impl Roles {
                 .iter()
                 .filter(|v| {
                     v.causality == Causality::Output
-                        && v.var_type == VarType::Real
+                        && v.var_type.is_number()
                         && v.name != reward_text
                         && Some(v.name.as_str()) != terminated_text
                 })
@@ -108,23 +140,24 @@ impl Roles {
         };
         if observation_names.is_empty() {
             return Err(EnvError::Binding(
-                "no observations: the FMU has no real outputs besides reward/terminated; list \
+                "no observations: the FMU has no number outputs besides reward/terminated; list \
                  `observations` in a binding file"
                     .into(),
             ));
         }
-        let observations = observation_names
-            .iter()
-            .map(|name| {
-                let variable = find(model, name, "observation")?;
-                match readout.slot(variable, "observation")? {
-                    Slot::Real(index) => Ok(index),
-                    Slot::Boolean(_) => Err(EnvError::Binding(format!(
-                        "observation `{name}` is Boolean; observations must be Real"
-                    ))),
+        let mut observations = Vec::new();
+        for name in &observation_names {
+            for element in elements(model, name, "observation")? {
+                if !element.variable.var_type.is_number() {
+                    return Err(EnvError::Binding(format!(
+                        "observation `{name}` is {}; observations must be numbers (floats or \
+                         integers)",
+                        kind_of(element.variable)
+                    )));
                 }
-            })
-            .collect::<Result<Vec<_>, _>>()?;
+                observations.push(readout.number_slot(&element)?);
+            }
+        }
 
         let reward = Signal::resolve(model, &mut readout, reward_text, "reward")?;
         reward.validate_number(&readout)?;
@@ -161,6 +194,7 @@ impl Roles {
 
         Ok(Roles {
             actions,
+            inputs,
             observations,
             readout,
             reward,
@@ -174,42 +208,184 @@ impl Roles {
         })
     }
 
-    /// Names of the observation variables, in order.
+    /// Names of the observation variables (or array elements), in order.
     pub fn observation_names(&self) -> Vec<String> {
         self.observations
             .iter()
-            .map(|&i| self.readout.real_names[i].clone())
+            .map(|&i| self.readout.number_names[i].clone())
             .collect()
+    }
+
+    /// The FMI functions the bound types need beyond those every FMU must export.
+    pub fn typed_functions(&self) -> Vec<(VarType, Access)> {
+        let reads = self
+            .readout
+            .groups
+            .iter()
+            .map(|g| (g.var_type.clone(), Access::Get));
+        let writes = self
+            .inputs
+            .groups
+            .iter()
+            .map(|g| (g.var_type.clone(), Access::Set));
+        reads.chain(writes).collect()
     }
 }
 
+/// Reading or writing a variable.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub(crate) enum Access {
+    Get,
+    Set,
+}
+
 impl Readout {
-    /// The slot of `variable`, adding it to the readout the first time.
-    fn slot(&mut self, variable: &Variable, role: &str) -> Result<Slot, EnvError> {
-        let (names, vrs, make): (_, _, fn(usize) -> Slot) = match variable.var_type {
-            VarType::Real => (&mut self.real_names, &mut self.real_vrs, Slot::Real),
-            VarType::Boolean => (
-                &mut self.boolean_names,
-                &mut self.boolean_vrs,
-                Slot::Boolean,
-            ),
-            ref other => {
-                return Err(EnvError::Binding(format!(
-                    "{role} uses `{}` of type {other}; only Real and Boolean variables can be read",
-                    variable.name
-                )))
+    /// The slot of a scalar or array element, adding its variable to the readout the first time.
+    fn slot(&mut self, element: &Element, role: &str) -> Result<Slot, EnvError> {
+        let variable = element.variable;
+        match variable.var_type {
+            VarType::Boolean if variable.dimensions.is_none() => {
+                let index = match self.boolean_names.iter().position(|n| *n == variable.name) {
+                    Some(index) => index,
+                    None => {
+                        self.boolean_names.push(variable.name.clone());
+                        self.boolean_vrs.push(variable.value_reference);
+                        self.boolean_names.len() - 1
+                    }
+                };
+                Ok(Slot::Boolean(index))
             }
-        };
-        let index = match names.iter().position(|n| *n == variable.name) {
-            Some(index) => index,
-            None => {
-                names.push(variable.name.clone());
-                vrs.push(variable.value_reference);
-                names.len() - 1
-            }
-        };
-        Ok(make(index))
+            ref t if t.is_number() => Ok(Slot::Number(self.number_slot(element)?)),
+            _ => Err(EnvError::Binding(format!(
+                "{role} uses `{}`, {}; only numbers and Boolean scalars can be read",
+                element.name,
+                kind_of(variable)
+            ))),
+        }
     }
+
+    /// The number slot of a scalar or array element, adding its variable (all its elements) to
+    /// the readout the first time.
+    fn number_slot(&mut self, element: &Element) -> Result<usize, EnvError> {
+        let variable = element.variable;
+        let vr = variable.value_reference;
+        if let Some(&(_, first)) = self.first_slots.iter().find(|(v, _)| *v == vr) {
+            return Ok(first + element.index);
+        }
+        let first = self.number_names.len();
+        let count = element_count(variable)?;
+        self.number_names.extend(element_names(variable, count));
+        self.first_slots.push((vr, first));
+        let index = group_of(&mut self.groups, &variable.var_type);
+        let group = &mut self.groups[index];
+        group.vrs.push(vr);
+        group.slots.extend(first..first + count);
+        Ok(first + element.index)
+    }
+}
+
+/// The index of the group of `var_type` in `groups`, added if there is none yet.
+fn group_of(groups: &mut Vec<Group>, var_type: &VarType) -> usize {
+    groups
+        .iter()
+        .position(|g| g.var_type == *var_type)
+        .unwrap_or_else(|| {
+            groups.push(Group {
+                var_type: var_type.clone(),
+                vrs: Vec::new(),
+                values: Vec::new(),
+                slots: Vec::new(),
+            });
+            groups.len() - 1
+        })
+}
+
+/// The number of elements of `variable` (1 for a scalar), or why it cannot be bound.
+fn element_count(variable: &Variable) -> Result<usize, EnvError> {
+    variable.elements().ok_or_else(|| {
+        EnvError::Binding(format!(
+            "array `{}` ({}) has a dimension whose size cannot be read from the model description",
+            variable.name, variable.type_name
+        ))
+    })
+}
+
+/// `x` for a scalar, `u[0]`, `u[1]`, ... for an array of `count` elements.
+fn element_names(variable: &Variable, count: usize) -> Vec<String> {
+    match variable.dimensions {
+        None => vec![variable.name.clone()],
+        Some(_) => (0..count)
+            .map(|i| format!("{}[{i}]", variable.name))
+            .collect(),
+    }
+}
+
+/// The scalars `name` stands for: a scalar variable, every element of an array variable in order,
+/// or `base[i]`, element i of the array `base` (an FMI 2.0 name such as `x[1]` is taken as it is).
+pub(crate) fn elements<'m>(
+    model: &'m ModelInfo,
+    name: &str,
+    role: &str,
+) -> Result<Vec<Element<'m>>, EnvError> {
+    if let Some(variable) = model.variable(name) {
+        let count = element_count(variable)?;
+        return Ok(element_names(variable, count)
+            .into_iter()
+            .enumerate()
+            .map(|(index, name)| Element {
+                name,
+                variable,
+                index,
+            })
+            .collect());
+    }
+    let Some((base, index)) = split_index(name) else {
+        return Err(not_a_variable(model, name, role));
+    };
+    let variable = model
+        .variable(base)
+        .ok_or_else(|| not_a_variable(model, name, role))?;
+    if variable.dimensions.is_none() {
+        return Err(EnvError::Binding(format!(
+            "{role} `{name}`: `{base}` is not an array (it is {})",
+            kind_of(variable)
+        )));
+    }
+    let count = element_count(variable)?;
+    if index >= count {
+        return Err(EnvError::Binding(format!(
+            "{role} `{name}`: `{base}` ({}) has {count} elements, numbered from 0",
+            variable.type_name
+        )));
+    }
+    Ok(vec![Element {
+        name: name.to_owned(),
+        variable,
+        index,
+    }])
+}
+
+/// The one scalar `name` stands for in a role that takes one (reward, terminated).
+fn scalar<'m>(model: &'m ModelInfo, name: &str, role: &str) -> Result<Element<'m>, EnvError> {
+    if let Some(array) = model.variable(name).filter(|v| v.dimensions.is_some()) {
+        return Err(EnvError::Binding(format!(
+            "{role} `{name}` is an array ({}); name one element, e.g. `{name}[0]`",
+            array.type_name
+        )));
+    }
+    Ok(elements(model, name, role)?.remove(0))
+}
+
+/// `("u", 1)` for `u[1]`.
+fn split_index(name: &str) -> Option<(&str, usize)> {
+    let (base, index) = name.strip_suffix(']')?.rsplit_once('[')?;
+    Some((base, index.trim().parse().ok()?))
+}
+
+/// Whether `text` names a variable or an element of one (rather than being an expression).
+fn names_a_variable(model: &ModelInfo, text: &str) -> bool {
+    model.variable(text).is_some()
+        || split_index(text).is_some_and(|(base, _)| model.variable(base).is_some())
 }
 
 impl Signal {
@@ -220,8 +396,9 @@ impl Signal {
         text: &str,
         role: &str,
     ) -> Result<Signal, EnvError> {
-        if let Some(variable) = model.variable(text) {
-            return Ok(Signal::Variable(readout.slot(variable, role)?));
+        if names_a_variable(model, text) {
+            let element = scalar(model, text, role)?;
+            return Ok(Signal::Variable(readout.slot(&element, role)?));
         }
         let tree = evalexpr::build_operator_tree(text)
             .map_err(|e| EnvError::Binding(format!("{role} expression `{text}`: {e}")))?;
@@ -230,12 +407,13 @@ impl Signal {
             if inputs.iter().any(|(name, _)| name == identifier) {
                 continue;
             }
-            let variable = model.variable(identifier).ok_or_else(|| {
-                EnvError::Binding(format!(
+            if model.variable(identifier).is_none() {
+                return Err(EnvError::Binding(format!(
                     "{role} expression `{text}` uses `{identifier}`, which is not a variable of the FMU"
-                ))
-            })?;
-            inputs.push((identifier.to_owned(), readout.slot(variable, role)?));
+                )));
+            }
+            let element = scalar(model, identifier, role)?;
+            inputs.push((identifier.to_owned(), readout.slot(&element, role)?));
         }
         Ok(Signal::Expression {
             text: text.to_owned(),
@@ -245,23 +423,23 @@ impl Signal {
     }
 
     /// The signal's value as a number (Booleans are 0 or 1).
-    pub fn number(&self, reals: &[f64], booleans: &[bool]) -> Result<f64, EnvError> {
+    pub fn number(&self, numbers: &[f64], booleans: &[bool]) -> Result<f64, EnvError> {
         match self {
-            Signal::Variable(Slot::Real(i)) => Ok(reals[*i]),
+            Signal::Variable(Slot::Number(i)) => Ok(numbers[*i]),
             Signal::Variable(Slot::Boolean(i)) => Ok(f64::from(u8::from(booleans[*i]))),
             Signal::Expression { text, tree, inputs } => tree
-                .eval_number_with_context(&context(inputs, reals, booleans)?)
+                .eval_number_with_context(&context(inputs, numbers, booleans)?)
                 .map_err(|e| EnvError::Binding(format!("reward expression `{text}`: {e}"))),
         }
     }
 
     /// The signal's value as a Boolean (a Real variable is true when non-zero).
-    pub fn boolean(&self, reals: &[f64], booleans: &[bool]) -> Result<bool, EnvError> {
+    pub fn boolean(&self, numbers: &[f64], booleans: &[bool]) -> Result<bool, EnvError> {
         match self {
-            Signal::Variable(Slot::Real(i)) => Ok(reals[*i] != 0.0),
+            Signal::Variable(Slot::Number(i)) => Ok(numbers[*i] != 0.0),
             Signal::Variable(Slot::Boolean(i)) => Ok(booleans[*i]),
             Signal::Expression { text, tree, inputs } => tree
-                .eval_boolean_with_context(&context(inputs, reals, booleans)?)
+                .eval_boolean_with_context(&context(inputs, numbers, booleans)?)
                 .map_err(|e| EnvError::Binding(format!("terminated expression `{text}`: {e}"))),
         }
     }
@@ -269,7 +447,9 @@ impl Signal {
     /// Description for `inspect`.
     pub fn describe(&self, readout: &Readout) -> String {
         match self {
-            Signal::Variable(Slot::Real(i)) => format!("variable `{}`", readout.real_names[*i]),
+            Signal::Variable(Slot::Number(i)) => {
+                format!("variable `{}`", readout.number_names[*i])
+            }
             Signal::Variable(Slot::Boolean(i)) => {
                 format!("variable `{}`", readout.boolean_names[*i])
             }
@@ -292,20 +472,20 @@ impl Signal {
 
 fn zeros(readout: &Readout) -> (Vec<f64>, Vec<bool>) {
     (
-        vec![0.0; readout.real_vrs.len()],
+        vec![0.0; readout.number_names.len()],
         vec![false; readout.boolean_vrs.len()],
     )
 }
 
 fn context(
     inputs: &[(String, Slot)],
-    reals: &[f64],
+    numbers: &[f64],
     booleans: &[bool],
 ) -> Result<HashMapContext, EnvError> {
     let mut context = HashMapContext::new();
     for (name, slot) in inputs {
         let value = match *slot {
-            Slot::Real(i) => Value::Float(reals[i]),
+            Slot::Number(i) => Value::Float(numbers[i]),
             Slot::Boolean(i) => Value::Boolean(booleans[i]),
         };
         context
@@ -316,62 +496,120 @@ fn context(
 }
 
 fn find<'m>(model: &'m ModelInfo, name: &str, role: &str) -> Result<&'m Variable, EnvError> {
-    model.variable(name).ok_or_else(|| {
-        EnvError::Binding(format!(
-            "{role} `{name}` is not a variable of the FMU (model `{}`)",
-            model.model_name
-        ))
-    })
+    model
+        .variable(name)
+        .ok_or_else(|| not_a_variable(model, name, role))
 }
 
-fn resolve_actions(model: &ModelInfo, binding: &Binding) -> Result<Vec<ActionVariable>, EnvError> {
+fn not_a_variable(model: &ModelInfo, name: &str, role: &str) -> EnvError {
+    EnvError::Binding(format!(
+        "{role} `{name}` is not a variable of the FMU (model `{}`)",
+        model.model_name
+    ))
+}
+
+/// What actions must be, in the refusals.
+const ACTIONS_MUST_BE: &str =
+    "actions must be float inputs (Real; FMI 3.0: Float64 or Float32, scalars or array elements)";
+
+fn resolve_actions(
+    model: &ModelInfo,
+    binding: &Binding,
+) -> Result<(Vec<ActionVariable>, Inputs), EnvError> {
     let requested: Vec<ActionBinding> = match &binding.actions {
         Some(actions) => actions.clone(),
         None => model
             .variables
             .iter()
-            .filter(|v| v.causality == Causality::Input && v.var_type == VarType::Real)
+            .filter(|v| v.causality == Causality::Input && v.var_type.is_float())
             .map(|v| ActionBinding::Name(v.name.clone()))
             .collect(),
     };
     if requested.is_empty() {
         return Err(no_actions(model));
     }
-    requested
-        .iter()
-        .map(|action| {
-            let variable = find(model, action.name(), "action")?;
-            if variable.causality != Causality::Input || variable.var_type != VarType::Real {
+    let (mut actions, mut inputs) = (Vec::new(), Inputs::default());
+    let mut offsets: Vec<(u32, usize, usize)> = Vec::new(); // (vr, group, first position)
+    for action in &requested {
+        for element in elements(model, action.name(), "action")? {
+            let variable = element.variable;
+            if variable.causality != Causality::Input || !variable.var_type.is_float() {
                 return Err(EnvError::Binding(format!(
-                    "action `{}` is {}; actions must be Real (FMI 3.0: Float64) scalar inputs",
-                    variable.name,
+                    "action `{}` is {}; {ACTIONS_MUST_BE}",
+                    element.name,
                     kind_of(variable)
                 )));
             }
-            let (min, max) = match action {
-                ActionBinding::Name(_) => (None, None),
-                ActionBinding::Range { min, max, .. } => (*min, *max),
+            let (low, high) = action_range(action, &element)?;
+            let vr = variable.value_reference;
+            let (group, first) = match offsets.iter().find(|(v, _, _)| *v == vr) {
+                Some(&(_, group, first)) => (group, first),
+                None => {
+                    let group_index = group_of(&mut inputs.groups, &variable.var_type);
+                    let group = &mut inputs.groups[group_index];
+                    let first = group.values.len();
+                    group.vrs.push(vr);
+                    group
+                        .values
+                        .extend(start_values(variable, element_count(variable)?));
+                    offsets.push((vr, group_index, first));
+                    (group_index, first)
+                }
             };
-            let (Some(low), Some(high)) = (min.or(variable.min), max.or(variable.max)) else {
+            let target = (group, first + element.index);
+            if inputs.targets.contains(&target) {
                 return Err(EnvError::Binding(format!(
-                    "input `{0}` has no declared min/max; give its range in a binding file: \
-                     actions = [{{ name = \"{0}\", min = .., max = .. }}]",
-                    variable.name
-                )));
-            };
-            if !(low.is_finite() && high.is_finite() && low < high) {
-                return Err(EnvError::Binding(format!(
-                    "action `{}` has the empty or infinite range [{low}, {high}]",
-                    variable.name
+                    "action `{}` is listed twice",
+                    element.name
                 )));
             }
-            Ok(ActionVariable {
-                name: variable.name.clone(),
-                value_reference: variable.value_reference,
+            inputs.targets.push(target);
+            actions.push(ActionVariable {
+                name: element.name,
                 low,
                 high,
-            })
-        })
+            });
+        }
+    }
+    Ok((actions, inputs))
+}
+
+/// The range [-1, 1] maps to for one action: the binding's, else the input's declared min/max.
+fn action_range(action: &ActionBinding, element: &Element) -> Result<(f64, f64), EnvError> {
+    let variable = element.variable;
+    let (min, max) = match action {
+        ActionBinding::Name(_) => (None, None),
+        ActionBinding::Range { min, max, .. } => (*min, *max),
+    };
+    let (Some(low), Some(high)) = (min.or(variable.min), max.or(variable.max)) else {
+        return Err(EnvError::Binding(format!(
+            "input `{0}` has no declared min/max; give its range in a binding file: \
+             actions = [{{ name = \"{0}\", min = .., max = .. }}]",
+            element.name
+        )));
+    };
+    if !(low.is_finite() && high.is_finite() && low < high) {
+        return Err(EnvError::Binding(format!(
+            "action `{}` has the empty or infinite range [{low}, {high}]",
+            element.name
+        )));
+    }
+    Ok((low, high))
+}
+
+/// The start values of an input's `count` elements as the model description gives them
+/// (space-separated for an array), 0 where it gives none: what an element that is not an action
+/// is held at.
+fn start_values(variable: &Variable, count: usize) -> Vec<f64> {
+    let given: Vec<f64> = variable
+        .start
+        .as_deref()
+        .unwrap_or("")
+        .split_whitespace()
+        .map(|v| v.parse().unwrap_or(0.0))
+        .collect();
+    (0..count)
+        .map(|i| given.get(i).copied().unwrap_or(0.0))
         .collect()
 }
 
@@ -381,7 +619,7 @@ fn no_actions(model: &ModelInfo) -> EnvError {
         .variables
         .iter()
         .filter(|v| v.causality == Causality::Input)
-        .map(|v| format!("`{}` ({})", v.name, v.var_type))
+        .map(|v| format!("`{}` ({})", v.name, v.type_name))
         .collect();
     EnvError::Binding(if inputs.is_empty() {
         format!(
@@ -391,8 +629,8 @@ fn no_actions(model: &ModelInfo) -> EnvError {
         )
     } else {
         format!(
-            "no actions: none of the FMU's inputs is a Real (FMI 3.0: Float64) scalar, which an \
-             action must be; its inputs: {}",
+            "no actions: none of the FMU's inputs is a float, which an action must be (Real; \
+             FMI 3.0: Float64 or Float32); its inputs: {}",
             inputs.join(", ")
         )
     })
@@ -406,11 +644,15 @@ fn kind_of(variable: &Variable) -> String {
     } else {
         "a"
     };
-    let array = match &variable.var_type {
-        VarType::Other(name) if name.ends_with(']') => " array",
-        _ => "",
+    let array = if variable.dimensions.is_some() {
+        " array"
+    } else {
+        ""
     };
-    format!("{article} {causality}{array} of type {}", variable.var_type)
+    format!(
+        "{article} {causality}{array} of type {}",
+        variable.type_name
+    )
 }
 
 fn resolve_seed(model: &ModelInfo, binding: &Binding) -> Result<Option<Variable>, EnvError> {

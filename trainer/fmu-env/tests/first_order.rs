@@ -230,8 +230,8 @@ fn binding_errors_name_the_problem() {
         ),
         (
             "actions = [\"x\"]",
-            "binding: action `x` is an output of type Real; actions must be Real (FMI 3.0: \
-             Float64) scalar inputs",
+            "binding: action `x` is an output of type Real; actions must be float inputs (Real; \
+             FMI 3.0: Float64 or Float32, scalars or array elements)",
         ),
         ("reward = \"x +* 2\"", "reward expression `x +* 2`"),
         ("reward = \"q * 2\"", "uses `q`, which is not a variable"),

@@ -82,20 +82,20 @@ fn fmi3_fmu_without_reward_and_without_binding_asks_for_one() {
 }
 
 #[test]
-fn fmi3_array_variables_are_listed_but_not_bound() {
+fn fmi3_array_elements_out_of_range_are_refused_by_name() {
     let dir = tempfile::tempdir().unwrap();
     let fmu = first_order3(dir.path(), Some(CARRIED_BINDING));
     let binding =
-        fmu_env::Binding::from_toml_str("observations = [\"history\"]\nreward = \"x\"").unwrap();
+        fmu_env::Binding::from_toml_str("observations = [\"history[3]\"]\nreward = \"x\"").unwrap();
     let error = FmuEnv::load(&fmu, Some(&binding)).err().unwrap();
-    assert!(
-        error.to_string().contains("`history` of type Float64[]"),
-        "{error}"
+    assert_eq!(
+        error.to_string(),
+        "binding: observation `history[3]`: `history` (Float64[3]) has 3 elements, numbered from 0"
     );
     let text = fmu_env::inspect(&fmu, None).unwrap().text;
     assert!(
         text.contains("FMI version    3.0 (co-simulation)"),
         "{text}"
     );
-    assert!(text.contains("Float64[]"), "{text}");
+    assert!(text.contains("Float64[3]"), "{text}");
 }

@@ -133,6 +133,57 @@ pub fn first_order3(dir: &Path, binding: Option<&str>) -> PathBuf {
     path
 }
 
+pub const TOKEN_TYPES3: &str = "{fmu-env-types-3}";
+
+/// The FMI 3.0 FMU of tests/c/types_fmi3.c (a variable of each type fmu-env binds, and arrays),
+/// with `resources/rl_binding.toml` = `binding` when given.
+pub fn types3(dir: &Path, binding: Option<&str>) -> PathBuf {
+    let description = format!(
+        r#"<?xml version="1.0" encoding="UTF-8"?>
+<fmiModelDescription fmiVersion="3.0" modelName="Types3" instantiationToken="{TOKEN_TYPES3}" generationTool="fmu-env tests">
+  <CoSimulation modelIdentifier="types3" canHandleVariableCommunicationStepSize="true"/>
+  <DefaultExperiment startTime="0" stopTime="2" stepSize="0.1"/>
+  <ModelVariables>
+    <Float64 name="u" valueReference="0" causality="input" variability="continuous" start="0.5 -0.5" min="-1" max="1"><Dimension valueReference="15"/></Float64>
+    <Float32 name="f" valueReference="1" causality="input" variability="continuous" start="0" min="-2" max="2"/>
+    <Float64 name="x" valueReference="2" causality="output" variability="continuous"/>
+    <Float32 name="x32" valueReference="3" causality="output" variability="continuous"/>
+    <Int8 name="i8" valueReference="4" causality="output" variability="discrete"/>
+    <Int16 name="i16" valueReference="5" causality="output" variability="discrete"/>
+    <Int32 name="i32" valueReference="6" causality="output" variability="discrete"/>
+    <Int64 name="i64" valueReference="7" causality="output" variability="discrete"/>
+    <UInt8 name="u8" valueReference="8" causality="output" variability="discrete"/>
+    <UInt16 name="u16" valueReference="9" causality="output" variability="discrete"/>
+    <UInt32 name="u32" valueReference="10" causality="output" variability="discrete"/>
+    <UInt64 name="u64" valueReference="11" causality="output" variability="discrete"/>
+    <Float64 name="xs" valueReference="12" causality="output" variability="continuous"><Dimension start="3"/></Float64>
+    <Float64 name="reward" valueReference="13" causality="output" variability="continuous"/>
+    <UInt64 name="seed" valueReference="14" causality="parameter" variability="fixed" start="0"/>
+    <UInt64 name="n" valueReference="15" causality="structuralParameter" variability="fixed" start="2"/>
+    <Float64 name="f_seen" valueReference="16" causality="local" variability="continuous"/>
+    <Float64 name="u_seen" valueReference="17" causality="local" variability="continuous"><Dimension start="2"/></Float64>
+  </ModelVariables>
+  <ModelStructure>
+    <Output valueReference="2"/><Output valueReference="3"/><Output valueReference="4"/><Output valueReference="5"/>
+    <Output valueReference="6"/><Output valueReference="7"/><Output valueReference="8"/><Output valueReference="9"/>
+    <Output valueReference="10"/><Output valueReference="11"/><Output valueReference="12"/><Output valueReference="13"/>
+  </ModelStructure>
+</fmiModelDescription>
+"#
+    );
+    let library = compile("types_fmi3.c", &[], &dir.join("types3.so"));
+    let mut entries: Vec<(&str, &[u8])> = vec![
+        ("modelDescription.xml", description.as_bytes()),
+        ("binaries/x86_64-linux/types3.so", &library),
+    ];
+    if let Some(binding) = binding {
+        entries.push(("resources/rl_binding.toml", binding.as_bytes()));
+    }
+    let path = dir.join("types3.fmu");
+    zip(&path, &entries);
+    path
+}
+
 /// x after one exact step of the first-order lag: u + (x - u) exp(-h / tau).
 pub fn lag(x: f64, u: f64, h: f64, tau: f64) -> f64 {
     u + (x - u) * (-h / tau).exp()

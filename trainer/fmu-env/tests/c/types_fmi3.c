@@ -14,27 +14,16 @@
  *   15 n      UInt64 structural parameter, 2
  *   16 f_seen Float64 output: the f last set;  17 u_seen Float64[2] output: the u last set
  *
- * Only the FMI 3.0 typedefs this file needs are declared here (ABI of fmi3PlatformTypes.h). */
+ * The FMI 3.0 typedefs come from fmi3_test_fmu.h. */
 #include <math.h>
 #include <stdbool.h>
 #include <stdint.h>
 #include <stdlib.h>
 #include <string.h>
 
+#include "fmi3_test_fmu.h"
+
 #define TOKEN "{fmu-env-types-3}"
-
-typedef void *fmi3Instance;
-typedef void *fmi3InstanceEnvironment;
-typedef uint32_t fmi3ValueReference;
-typedef double fmi3Float64;
-typedef bool fmi3Boolean;
-typedef const char *fmi3String;
-typedef enum { fmi3OK, fmi3Warning, fmi3Discard, fmi3Error, fmi3Fatal } fmi3Status;
-typedef void (*fmi3LogMessageCallback)(fmi3InstanceEnvironment, fmi3Status, fmi3String, fmi3String);
-typedef void (*fmi3IntermediateUpdateCallback)(fmi3InstanceEnvironment, fmi3Float64, fmi3Boolean, fmi3Boolean,
-                                               fmi3Boolean, fmi3Boolean, fmi3Boolean *, fmi3Float64 *);
-
-#define EXPORT __attribute__((visibility("default")))
 
 typedef struct {
     double u[2], x;
@@ -160,27 +149,11 @@ EXPORT fmi3Status fmi3SetUInt64(fmi3Instance c, const fmi3ValueReference vr[], s
     return fmi3OK;
 }
 /* No Boolean variables, no Int32/Int64/UInt32 parameters: these accept only empty requests. */
-EXPORT fmi3Status fmi3GetBoolean(fmi3Instance c, const fmi3ValueReference vr[], size_t n, fmi3Boolean v[], size_t nv) {
-    (void)c; (void)vr; (void)v; (void)nv;
-    return n == 0 ? fmi3OK : fmi3Error;
-}
-EXPORT fmi3Status fmi3SetBoolean(fmi3Instance c, const fmi3ValueReference vr[], size_t n, const fmi3Boolean v[],
-                                 size_t nv) {
-    (void)c; (void)vr; (void)v; (void)nv;
-    return n == 0 ? fmi3OK : fmi3Error;
-}
-EXPORT fmi3Status fmi3SetInt32(fmi3Instance c, const fmi3ValueReference vr[], size_t n, const int32_t v[], size_t nv) {
-    (void)c; (void)vr; (void)v; (void)nv;
-    return n == 0 ? fmi3OK : fmi3Error;
-}
-EXPORT fmi3Status fmi3SetInt64(fmi3Instance c, const fmi3ValueReference vr[], size_t n, const int64_t v[], size_t nv) {
-    (void)c; (void)vr; (void)v; (void)nv;
-    return n == 0 ? fmi3OK : fmi3Error;
-}
-EXPORT fmi3Status fmi3SetUInt32(fmi3Instance c, const fmi3ValueReference vr[], size_t n, const uint32_t v[], size_t nv) {
-    (void)c; (void)vr; (void)v; (void)nv;
-    return n == 0 ? fmi3OK : fmi3Error;
-}
+EMPTY_REQUESTS_ONLY(fmi3GetBoolean, fmi3Boolean v[])
+EMPTY_REQUESTS_ONLY(fmi3SetBoolean, const fmi3Boolean v[])
+EMPTY_REQUESTS_ONLY(fmi3SetInt32, const int32_t v[])
+EMPTY_REQUESTS_ONLY(fmi3SetInt64, const int64_t v[])
+EMPTY_REQUESTS_ONLY(fmi3SetUInt32, const uint32_t v[])
 
 EXPORT fmi3Status fmi3DoStep(fmi3Instance c, fmi3Float64 t, fmi3Float64 h, fmi3Boolean no_set_state_prior,
                              fmi3Boolean *event_handling_needed, fmi3Boolean *terminate, fmi3Boolean *early_return,

@@ -120,15 +120,34 @@ pub fn first_order3(dir: &Path, binding: Option<&str>) -> PathBuf {
 </fmiModelDescription>
 "#
     );
-    let library = compile("first_order_fmi3.c", &[], &dir.join("first_order3.so"));
+    fmi3_fmu(
+        dir,
+        "first_order3",
+        "first_order_fmi3.c",
+        &description,
+        binding,
+    )
+}
+
+/// `dir/<identifier>.fmu`: tests/c/`source` compiled, `description`, and `binding` as its
+/// `resources/rl_binding.toml` when given.
+fn fmi3_fmu(
+    dir: &Path,
+    identifier: &str,
+    source: &str,
+    description: &str,
+    binding: Option<&str>,
+) -> PathBuf {
+    let library = compile(source, &[], &dir.join(format!("{identifier}.so")));
+    let binary = format!("binaries/x86_64-linux/{identifier}.so");
     let mut entries: Vec<(&str, &[u8])> = vec![
         ("modelDescription.xml", description.as_bytes()),
-        ("binaries/x86_64-linux/first_order3.so", &library),
+        (&binary, &library),
     ];
     if let Some(binding) = binding {
         entries.push(("resources/rl_binding.toml", binding.as_bytes()));
     }
-    let path = dir.join("first_order3.fmu");
+    let path = dir.join(format!("{identifier}.fmu"));
     zip(&path, &entries);
     path
 }
@@ -171,17 +190,7 @@ pub fn types3(dir: &Path, binding: Option<&str>) -> PathBuf {
 </fmiModelDescription>
 "#
     );
-    let library = compile("types_fmi3.c", &[], &dir.join("types3.so"));
-    let mut entries: Vec<(&str, &[u8])> = vec![
-        ("modelDescription.xml", description.as_bytes()),
-        ("binaries/x86_64-linux/types3.so", &library),
-    ];
-    if let Some(binding) = binding {
-        entries.push(("resources/rl_binding.toml", binding.as_bytes()));
-    }
-    let path = dir.join("types3.fmu");
-    zip(&path, &entries);
-    path
+    fmi3_fmu(dir, "types3", "types_fmi3.c", &description, binding)
 }
 
 /// x after one exact step of the first-order lag: u + (x - u) exp(-h / tau).

@@ -1,29 +1,46 @@
-//! `trainer sweep`: a grid over `trainer fit` config keys x seeds, each run a child process
-//! `trainer fit` with its own run folder (`OUT/<point>/seed<k>`, its output in `fit.log` there), at
-//! most `--parallel` at a time; then table.md and curves.png in OUT. A failed run is reported and
-//! left out of the statistics; the other runs go on. Running the same sweep again resumes every run
-//! from its checkpoint (a finished run is only re-read).
+//! `trainer sweep`: a grid over `trainer fit` config keys x seeds, written as a plan
+//! (`OUT/plan.jsonl`: one `trainer fit` command per run, with its run folder `OUT/<point>/seed<k>`
+//! and effective config), then run by an engine and collected:
+//!
+//! - `trainer sweep GRID --out OUT`: plan, run it on this machine (`--parallel` at a time), collect;
+//! - `trainer sweep GRID --out OUT --plan`: only write the plan;
+//! - `trainer sweep --slurm OUT [...]`: submit the plan's unfinished runs as a Slurm job array;
+//! - `trainer sweep --collect OUT`: table.md, curves.png and a summary from the runs that finished.
+//!
+//! A failed run is reported and left out of the statistics. Running a plan again continues every
+//! run from its checkpoint (a finished run is only re-read).
 
+mod collect;
 mod curves;
 mod grid;
+mod local;
+mod plan;
+mod slurm;
 mod summary;
 
 use anyhow::{bail, Context};
 use clap::Args;
-use grid::{Axis, Point};
+use grid::Axis;
 use std::path::{Path, PathBuf};
-use std::process::{Command, Stdio};
-use std::sync::atomic::{AtomicUsize, Ordering};
-use std::sync::Mutex;
-use std::time::Instant;
-use summary::{PointRuns, RunCurve};
+
+/// The options that plan a sweep, and do not apply to --slurm and --collect.
+const PLANNING: [&str; 8] = [
+    "fmu",
+    "grid",
+    "one_at_a_time",
+    "seeds",
+    "steps",
+    "out",
+    "set",
+    "binding",
+];
 
 /// Options of `trainer sweep`.
 #[derive(Args)]
 pub struct SweepArgs {
     /// The FMU to train on.
-    #[arg(long)]
-    pub fmu: PathBuf,
+    #[arg(long, required_unless_present_any = ["slurm", "collect"])]
+    pub fmu: Option<PathBuf>,
     /// An axis of the grid, `key=v1,v2,...`: a config key of `trainer fit` (e.g. gamma, tau,
     /// buffer_size, alpha, critics, stochastic_acting) and TOML values; repeat for more axes.
     #[arg(long = "grid", value_name = "KEY=V1,V2")]
@@ -36,36 +53,77 @@ pub struct SweepArgs {
     #[arg(long, default_value_t = 2)]
     pub seeds: u64,
     /// Environment steps of every run.
-    #[arg(long)]
-    pub steps: u64,
-    /// Runs at the same time.
+    #[arg(long, required_unless_present_any = ["slurm", "collect"])]
+    pub steps: Option<u64>,
+    /// Runs at the same time (this machine's engine).
     #[arg(long, default_value_t = 2)]
     pub parallel: usize,
-    /// The sweep folder.
-    #[arg(long)]
-    pub out: PathBuf,
+    /// The sweep folder: the plan, the run folders, table.md and curves.png.
+    #[arg(long, required_unless_present_any = ["slurm", "collect"])]
+    pub out: Option<PathBuf>,
     /// A config setting for every run, as `trainer fit --set` takes it (e.g. eval_interval=10000).
     #[arg(long = "set", value_name = "KEY=VALUE")]
     pub set: Vec<String>,
     /// fmu-env binding TOML passed to every run.
     #[arg(long)]
     pub binding: Option<PathBuf>,
-}
-
-/// One child `trainer fit`.
-struct Job {
-    point: usize,
-    seed: u64,
-    dir: PathBuf,
+    /// Only write the plan (OUT/plan.jsonl) and print it; run nothing.
+    #[arg(long, conflicts_with_all = ["slurm", "collect"])]
+    pub plan: bool,
+    /// Submit the plan in DIR (its unfinished runs) as a Slurm job array.
+    #[arg(long, value_name = "DIR", conflicts_with_all = PLANNING, conflicts_with = "collect")]
+    pub slurm: Option<PathBuf>,
+    #[command(flatten)]
+    pub slurm_options: slurm::SlurmOptions,
+    /// Build table.md, curves.png and a summary in DIR from the plan's runs that finished.
+    #[arg(long, value_name = "DIR", conflicts_with_all = PLANNING)]
+    pub collect: Option<PathBuf>,
 }
 
 /// Runs `trainer sweep`.
 pub fn run(args: &SweepArgs) -> anyhow::Result<()> {
-    if !args.fmu.is_file() {
-        bail!("FMU {} not found", args.fmu.display());
+    if let Some(dir) = &args.slurm {
+        return slurm::submit(dir, &args.slurm_options);
     }
-    if args.seeds == 0 || args.parallel == 0 || args.steps == 0 {
-        bail!("--seeds, --parallel and --steps must be at least 1");
+    if let Some(dir) = &args.collect {
+        return collect::collect(dir);
+    }
+    let out = args.out.as_deref().context("--out is needed")?;
+    let plan = write_plan(args, out)?;
+    if args.plan {
+        for entry in &plan {
+            println!("{}  {}", entry.name, entry.command.join(" "));
+        }
+        eprintln!(
+            "wrote {} ({} runs); run it with `trainer sweep --slurm {}` or by repeating this command without --plan",
+            plan::path(out).display(),
+            plan.len(),
+            out.display()
+        );
+        return Ok(());
+    }
+    if args.parallel == 0 {
+        bail!("--parallel must be at least 1");
+    }
+    eprintln!(
+        "sweep: {} runs of {} steps, {} at a time",
+        plan.len(),
+        plan[0].total_steps,
+        args.parallel
+    );
+    local::run(&plan, args.parallel);
+    collect::collect(out)
+}
+
+/// Checks the planning options, builds the plan and writes it into `out`.
+fn write_plan(args: &SweepArgs, out: &Path) -> anyhow::Result<Vec<plan::PlanEntry>> {
+    let fmu = args.fmu.as_deref().context("--fmu is needed")?;
+    let steps = args.steps.context("--steps is needed")?;
+    if !fmu.is_file() {
+        bail!("FMU {} not found", fmu.display());
+    }
+    if args.seeds == 0 || steps == 0 {
+        bail!("--seeds and --steps must be at least 1");
     }
     for (i, axis) in args.grid.iter().enumerate() {
         if args.grid[..i].iter().any(|a| a.key == axis.key) {
@@ -80,146 +138,25 @@ pub fn run(args: &SweepArgs) -> anyhow::Result<()> {
     } else {
         grid::points(&args.grid)
     };
-    let jobs: Vec<Job> = points
-        .iter()
-        .enumerate()
-        .flat_map(|(i, p)| (0..args.seeds).map(move |seed| (i, p, seed)))
-        .map(|(point, p, seed)| Job {
-            point,
-            seed,
-            dir: args.out.join(p.folder()).join(format!("seed{seed}")),
-        })
-        .collect();
-    std::fs::create_dir_all(&args.out).with_context(|| format!("create {}", args.out.display()))?;
-    let exe = std::env::current_exe().context("find the trainer executable")?;
-    eprintln!(
-        "sweep: {} points x {} seeds = {} runs of {} steps, {} at a time",
-        points.len(),
-        args.seeds,
-        jobs.len(),
-        args.steps,
-        args.parallel
-    );
-
-    let outcomes: Vec<Mutex<Option<Result<(), String>>>> =
-        jobs.iter().map(|_| Mutex::new(None)).collect();
-    let (next, done) = (AtomicUsize::new(0), AtomicUsize::new(0));
-    std::thread::scope(|scope| {
-        for _ in 0..args.parallel.min(jobs.len()) {
-            scope.spawn(|| {
-                let mut index = next.fetch_add(1, Ordering::SeqCst);
-                while let Some(job) = jobs.get(index) {
-                    let start = Instant::now();
-                    let outcome = run_child(&exe, args, &points[job.point], job);
-                    let finished = done.fetch_add(1, Ordering::SeqCst) + 1;
-                    let status = match &outcome {
-                        Ok(()) => format!("done in {:.1} s", start.elapsed().as_secs_f64()),
-                        Err(why) => format!("FAILED: {why}"),
-                    };
-                    eprintln!(
-                        "[{finished}/{}] {} seed {}: {status}",
-                        jobs.len(),
-                        points[job.point].label(),
-                        job.seed
-                    );
-                    *outcomes[index].lock().expect("no poisoned outcome") = Some(outcome);
-                    index = next.fetch_add(1, Ordering::SeqCst);
-                }
-            });
-        }
-    });
-
-    let mut runs: Vec<PointRuns> = points
-        .iter()
-        .map(|p| PointRuns {
-            label: p.label(),
-            curves: vec![],
-            failures: vec![],
-        })
-        .collect();
-    for (job, outcome) in jobs.iter().zip(outcomes) {
-        let outcome = outcome
-            .into_inner()
-            .expect("no poisoned outcome")
-            .unwrap_or_else(|| Err("not run".into()));
-        let curve = outcome.and_then(|()| RunCurve::read(&job.dir).map_err(|e| format!("{e:#}")));
-        match curve {
-            Ok(curve) => runs[job.point].curves.push((job.seed, curve)),
-            Err(why) => runs[job.point].failures.push((job.seed, why)),
+    std::fs::create_dir_all(out).with_context(|| format!("create {}", out.display()))?;
+    let spec = plan::SweepSpec {
+        program: std::env::current_exe().context("find the trainer executable")?,
+        fmu,
+        points: &points,
+        seeds: args.seeds,
+        steps,
+        set: &args.set,
+        binding: args.binding.as_deref(),
+    };
+    let plan = plan::build(&spec, out)?;
+    for entry in &plan {
+        if let Some(why) = &entry.config_error {
+            eprintln!(
+                "warning: run {} will fail, trainer fit refuses its config: {why}",
+                entry.name
+            );
         }
     }
-    let fmu_name = args
-        .fmu
-        .file_name()
-        .map(|n| n.to_string_lossy().into_owned())
-        .unwrap_or_default();
-    let title = format!(
-        "Sweep on {fmu_name}: {} steps, {} seeds per setting",
-        args.steps, args.seeds
-    );
-    let table = summary::table(&title, &runs);
-    std::fs::write(args.out.join("table.md"), &table).context("write table.md")?;
-    curves::draw(&args.out.join("curves.png"), &title, &runs)?;
-    print!("{table}");
-    println!(
-        "\nwrote {} and {}",
-        args.out.join("table.md").display(),
-        args.out.join("curves.png").display()
-    );
-    if runs.iter().all(|p| p.curves.is_empty()) {
-        bail!(
-            "every run failed (see the fit.log files under {})",
-            args.out.display()
-        );
-    }
-    Ok(())
-}
-
-/// Runs one `trainer fit` (resuming it if its folder holds a checkpoint); the reason if it failed.
-fn run_child(exe: &Path, args: &SweepArgs, point: &Point, job: &Job) -> Result<(), String> {
-    std::fs::create_dir_all(&job.dir).map_err(|e| format!("create {}: {e}", job.dir.display()))?;
-    let log_path = job.dir.join("fit.log");
-    let log = std::fs::File::create(&log_path)
-        .map_err(|e| format!("create {}: {e}", log_path.display()))?;
-    let log_err = log
-        .try_clone()
-        .map_err(|e| format!("{}: {e}", log_path.display()))?;
-    let mut command = Command::new(exe);
-    command
-        .arg("fit")
-        .arg(&args.fmu)
-        .arg("--run-dir")
-        .arg(&job.dir)
-        .arg("--total-steps")
-        .arg(args.steps.to_string());
-    if crate::fit::checkpoint_path(&job.dir).exists() {
-        command.arg("--resume");
-    } else {
-        command.arg("--seed").arg(job.seed.to_string());
-        let settings = args
-            .set
-            .iter()
-            .cloned()
-            .chain(point.settings.iter().map(|(k, v)| format!("{k}={v}")));
-        for setting in settings {
-            command.arg("--set").arg(setting);
-        }
-    }
-    if let Some(binding) = &args.binding {
-        command.arg("--binding").arg(binding);
-    }
-    let status = command
-        .stdin(Stdio::null())
-        .stdout(log)
-        .stderr(log_err)
-        .status()
-        .map_err(|e| format!("start {}: {e}", exe.display()))?;
-    if status.success() {
-        Ok(())
-    } else {
-        Err(format!(
-            "trainer fit exited with {status}; see {}",
-            log_path.display()
-        ))
-    }
+    plan::write(out, &plan)?;
+    Ok(plan)
 }

@@ -313,7 +313,10 @@ fn sweep_runs_the_grid_in_parallel_and_reports_failed_runs() {
         );
     }
     let log = std::fs::read_to_string(out.join("gamma-0.9_tau-7/seed0/fit.log")).unwrap();
-    assert!(log.contains("tau"), "the failed run's log says why: {log}");
+    assert!(
+        log.contains("tau and gamma must lie in [0, 1]"),
+        "the failed run's log says why: {log}"
+    );
     let episodes =
         std::fs::read_to_string(out.join("gamma-0.99_tau-0.01/seed0/episodes.csv")).unwrap();
     assert_eq!(

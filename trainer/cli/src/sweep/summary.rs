@@ -97,6 +97,8 @@ pub struct PointRuns {
     pub curves: Vec<(u64, RunCurve)>,
     /// Runs that failed: seed and reason.
     pub failures: Vec<(u64, String)>,
+    /// Runs that have not finished yet (not started, running, interrupted): seed and state.
+    pub missing: Vec<(u64, String)>,
 }
 
 /// The Markdown table of a sweep.
@@ -104,7 +106,7 @@ pub fn table(title: &str, points: &[PointRuns]) -> String {
     let mut out = format!("# {title}\n\n| setting | runs | final return (mean ± std) | AUC (mean ± std) |\n|---|---|---|---|\n");
     let mut any_training_fallback = false;
     for point in points {
-        let runs = point.curves.len() + point.failures.len();
+        let runs = point.curves.len() + point.failures.len() + point.missing.len();
         let finals: Vec<(f64, bool)> = point.curves.iter().map(|(_, c)| c.final_return()).collect();
         let aucs: Vec<f64> = point
             .curves
@@ -136,16 +138,23 @@ pub fn table(title: &str, points: &[PointRuns]) -> String {
     }
     out += ". AUC: the area under the training-return curve over environment steps, divided by the step span \
             (the average return while learning). Mean and std (ddof = 0) over the runs that finished.\n";
-    let failures: Vec<String> = points
-        .iter()
-        .flat_map(|p| {
-            p.failures
-                .iter()
-                .map(move |(seed, why)| format!("- {} seed {seed}: {why}", p.label))
-        })
-        .collect();
-    if !failures.is_empty() {
-        out += &format!("\nFailed runs:\n\n{}\n", failures.join("\n"));
+    type Runs = fn(&PointRuns) -> &Vec<(u64, String)>;
+    let listed: [(&str, Runs); 2] = [
+        ("Failed runs", |p| &p.failures),
+        ("Missing runs", |p| &p.missing),
+    ];
+    for (heading, runs) in listed {
+        let lines: Vec<String> = points
+            .iter()
+            .flat_map(|p| {
+                runs(p)
+                    .iter()
+                    .map(move |(seed, why)| format!("- {} seed {seed}: {why}", p.label))
+            })
+            .collect();
+        if !lines.is_empty() {
+            out += &format!("\n{heading}:\n\n{}\n", lines.join("\n"));
+        }
     }
     out
 }
@@ -193,21 +202,27 @@ mod tests {
                 label: "gamma=0.9".into(),
                 curves: vec![(0, curve(&[1.0, 2.0], &[1.0, 3.0], Some(4.0)))],
                 failures: vec![],
+                missing: vec![(1, "not started".into())],
             },
             PointRuns {
                 label: "gamma=0.99".into(),
                 curves: vec![],
                 failures: vec![(0, "exit status 1".into())],
+                missing: vec![],
             },
         ];
         let text = table("Sweep", &points);
         assert!(
-            text.contains("| gamma=0.9 | 1/1 | 4.0 ± 0.0 | 2.0 ± 0.0 |"),
+            text.contains("| gamma=0.9 | 1/2 | 4.0 ± 0.0 | 2.0 ± 0.0 |"),
             "{text}"
         );
         assert!(text.contains("| gamma=0.99 | 0/1 | — | — |"), "{text}");
         assert!(
             text.contains("- gamma=0.99 seed 0: exit status 1"),
+            "{text}"
+        );
+        assert!(
+            text.contains("Missing runs:\n\n- gamma=0.9 seed 1: not started"),
             "{text}"
         );
     }

@@ -1,0 +1,237 @@
+//! The plan of a sweep: one JSON line per run in `OUT/plan.jsonl`, with everything an engine (the
+//! local pool, a Slurm array) needs to start the run or continue it: its name, its run folder,
+//! the `trainer fit` command of a fresh start and of a resumed one, and the effective config that
+//! command gives (computed by `trainer fit`'s own option parser and config code). Engines run the
+//! plan; nothing else decides what a run is.
+
+use super::grid::Point;
+use anyhow::{bail, Context};
+use clap::Parser;
+use serde::{Deserialize, Serialize};
+use std::path::{Path, PathBuf};
+
+/// The plan's file in a sweep folder.
+pub const PLAN_FILE: &str = "plan.jsonl";
+/// The engine's log of every `trainer fit` started in a run folder (appended to).
+pub const LOG_FILE: &str = "fit.log";
+/// The exit status of the last `trainer fit` an engine ran in a run folder.
+pub const EXIT_FILE: &str = "fit.exit";
+/// Where an engine moves the logs of an attempt that was killed before its first checkpoint.
+pub const ABORTED_DIR: &str = "aborted";
+/// The logs `trainer fit` appends to (moved aside before a fresh start over an aborted attempt).
+pub const RUN_LOGS: [&str; 3] = ["episodes.csv", "losses.csv", "evals.csv"];
+
+/// One run of the plan.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct PlanEntry {
+    /// Position in the plan: the Slurm array index.
+    pub index: usize,
+    /// `<point folder>/seed<k>`.
+    pub name: String,
+    /// The grid point's label (`gamma=0.9 tau=0.01`, or `defaults`).
+    pub point: String,
+    /// The run's seed.
+    pub seed: u64,
+    /// The FMU it trains on.
+    pub fmu: PathBuf,
+    /// Environment steps the run trains for.
+    pub total_steps: u64,
+    /// The run folder.
+    pub run_dir: PathBuf,
+    /// `trainer fit ...` for a fresh start, the program first.
+    pub command: Vec<String>,
+    /// `trainer fit ... --resume ...`: continues the run from its checkpoint.
+    pub resume_command: Vec<String>,
+    /// The effective config `command` trains with (`config.toml` of the run, as JSON).
+    pub config: Option<serde_json::Value>,
+    /// Why `trainer fit` refuses `command`'s config, if it does (the run will fail).
+    pub config_error: Option<String>,
+}
+
+/// What a sweep is made of, from `trainer sweep`'s options.
+pub struct SweepSpec<'a> {
+    /// The `trainer` executable the runs use.
+    pub program: PathBuf,
+    /// The FMU, as given.
+    pub fmu: &'a Path,
+    /// The grid points, in plan order.
+    pub points: &'a [Point],
+    /// Seeds per point: 0 .. seeds.
+    pub seeds: u64,
+    /// Steps of every run.
+    pub steps: u64,
+    /// `--set`s for every run.
+    pub set: &'a [String],
+    /// A binding for every run.
+    pub binding: Option<&'a Path>,
+}
+
+/// `trainer fit`'s options, parsed the way `trainer fit` parses them.
+#[derive(Parser)]
+#[command(no_binary_name = true)]
+struct FitCommand {
+    #[command(flatten)]
+    fit: crate::fit::FitArgs,
+}
+
+/// A path as a command argument (plans are text: paths must be UTF-8).
+fn text(path: &Path) -> anyhow::Result<String> {
+    path.to_str()
+        .map(str::to_string)
+        .with_context(|| format!("{} is not UTF-8", path.display()))
+}
+
+/// An absolute form of `path` (which must exist).
+fn absolute(path: &Path) -> anyhow::Result<PathBuf> {
+    std::fs::canonicalize(path).with_context(|| format!("find {}", path.display()))
+}
+
+/// The plan of `spec` with its run folders under `out` (an existing folder).
+pub fn build(spec: &SweepSpec, out: &Path) -> anyhow::Result<Vec<PlanEntry>> {
+    let (out, fmu) = (absolute(out)?, absolute(spec.fmu)?);
+    let binding = spec.binding.map(absolute).transpose()?;
+    let program = text(&spec.program)?;
+    let mut plan = Vec::new();
+    for point in spec.points {
+        for seed in 0..spec.seeds {
+            let name = format!("{}/seed{seed}", point.folder());
+            let run_dir = out.join(&name);
+            let common = [
+                "fit".to_string(),
+                text(&fmu)?,
+                "--run-dir".into(),
+                text(&run_dir)?,
+                "--total-steps".into(),
+                spec.steps.to_string(),
+            ];
+            let binding_args = match &binding {
+                Some(b) => vec!["--binding".to_string(), text(b)?],
+                None => vec![],
+            };
+            let settings = spec
+                .set
+                .iter()
+                .cloned()
+                .chain(point.settings.iter().map(|(k, v)| format!("{k}={v}")));
+            let mut fresh: Vec<String> = common.to_vec();
+            fresh.extend(["--seed".to_string(), seed.to_string()]);
+            fresh.extend(settings.flat_map(|s| ["--set".to_string(), s]));
+            fresh.extend(binding_args.iter().cloned());
+            let mut resume: Vec<String> = common.to_vec();
+            resume.push("--resume".into());
+            resume.extend(binding_args);
+            let (config, config_error) = match effective_config(&fresh[1..]) {
+                Ok(config) => (Some(config), None),
+                Err(e) => (None, Some(format!("{e:#}"))),
+            };
+            plan.push(PlanEntry {
+                index: plan.len(),
+                name,
+                point: point.label(),
+                seed,
+                fmu: fmu.clone(),
+                total_steps: spec.steps,
+                run_dir,
+                command: std::iter::once(program.clone()).chain(fresh).collect(),
+                resume_command: std::iter::once(program.clone()).chain(resume).collect(),
+                config,
+                config_error,
+            });
+        }
+    }
+    Ok(plan)
+}
+
+/// The config `trainer fit ARGS` would train with, as JSON.
+fn effective_config(args: &[String]) -> anyhow::Result<serde_json::Value> {
+    let command = FitCommand::try_parse_from(args).map_err(|e| anyhow::anyhow!("{e}"))?;
+    let config = crate::fit::effective_config(&command.fit)?;
+    let table: toml::Table = config.to_toml().parse()?;
+    Ok(serde_json::to_value(table)?)
+}
+
+/// `DIR/plan.jsonl`.
+pub fn path(dir: &Path) -> PathBuf {
+    dir.join(PLAN_FILE)
+}
+
+/// Reads the plan of the sweep folder `dir`.
+pub fn read(dir: &Path) -> anyhow::Result<Vec<PlanEntry>> {
+    let file = path(dir);
+    let text = std::fs::read_to_string(&file).with_context(|| {
+        format!(
+            "read {} (write a plan with `trainer sweep ... --out {} --plan`)",
+            file.display(),
+            dir.display()
+        )
+    })?;
+    let plan: Vec<PlanEntry> = text
+        .lines()
+        .enumerate()
+        .map(|(i, line)| {
+            serde_json::from_str(line).with_context(|| format!("{} line {}", file.display(), i + 1))
+        })
+        .collect::<anyhow::Result<_>>()?;
+    if plan.is_empty() {
+        bail!("{} holds no runs", file.display());
+    }
+    if let Some((i, _)) = plan.iter().enumerate().find(|(i, e)| e.index != *i) {
+        bail!(
+            "{} line {}: index {} out of order",
+            file.display(),
+            i + 1,
+            plan[i].index
+        );
+    }
+    Ok(plan)
+}
+
+/// Writes the plan into `dir` atomically (a temporary file renamed over it). A plan already there
+/// must describe the same runs (only the program's path may differ): a sweep folder holds one
+/// sweep, and its runs are never mixed with another's.
+pub fn write(dir: &Path, plan: &[PlanEntry]) -> anyhow::Result<()> {
+    let file = path(dir);
+    if file.exists() {
+        let old = read(dir)?;
+        let runs = |p: &[PlanEntry]| -> Vec<PlanEntry> { p.iter().map(without_program).collect() };
+        if runs(&old) != runs(plan) {
+            let differs = old
+                .iter()
+                .zip(plan)
+                .find(|(a, b)| without_program(a) != without_program(b))
+                .map(|(a, _)| format!("run {} differs", a.name))
+                .unwrap_or_else(|| format!("{} runs there, {} now", old.len(), plan.len()));
+            bail!(
+                "{} holds another sweep's plan ({differs}): use another --out, or delete that plan to replace it",
+                file.display()
+            );
+        }
+    }
+    let mut text = String::new();
+    for entry in plan {
+        text += &serde_json::to_string(entry)?;
+        text.push('\n');
+    }
+    let temporary = dir.join(format!(".{PLAN_FILE}.tmp"));
+    std::fs::write(&temporary, text).with_context(|| format!("write {}", temporary.display()))?;
+    std::fs::rename(&temporary, &file).with_context(|| format!("write {}", file.display()))
+}
+
+/// The entry with its program's path blanked (for comparing plans across builds).
+fn without_program(entry: &PlanEntry) -> PlanEntry {
+    let mut entry = entry.clone();
+    entry.command[0].clear();
+    entry.resume_command[0].clear();
+    entry
+}
+
+impl PlanEntry {
+    /// The command an engine runs now: resume if the run folder holds a checkpoint, else fresh.
+    pub fn next_command(&self) -> &[String] {
+        if crate::fit::checkpoint_path(&self.run_dir).exists() {
+            &self.resume_command
+        } else {
+            &self.command
+        }
+    }
+}

@@ -100,8 +100,16 @@ pub fn matmul(
     let (parts_a, parts_b) = precision.parts();
     let (m_blocks, n_blocks) = (m.div_ceil(BLOCK), n.div_ceil(BLOCK));
     PACKED.with_borrow_mut(|(pa, pb)| {
-        bf16::pack(a, Side::A, parts_a, 2 * m_blocks, pa);
-        bf16::pack(b, Side::B, parts_b, 2 * n_blocks, pb);
+        // packing does not depend on the thread's MXCSR: the conversion flushes subnormals itself
+        let mut pack_a = || bf16::pack(a, Side::A, parts_a, 2 * m_blocks, pa);
+        let mut pack_b = || bf16::pack(b, Side::B, parts_b, 2 * n_blocks, pb);
+        match threads {
+            1 => {
+                pack_a();
+                pack_b();
+            }
+            _ => _ = rayon::join(pack_a, pack_b),
+        }
         let (pa, pb) = (&*pa, &*pb);
         let out = OutPtr(out.as_mut_ptr());
         let threads = threads.min(n_blocks).max(1);

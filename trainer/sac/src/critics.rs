@@ -2,6 +2,7 @@
 //! with optional Polyak-averaged target copies Q̄_k.
 
 use crate::adam::polyak;
+use crate::matmul::for_each_at_once;
 use crate::mlp::Activations;
 use crate::network::Network;
 use rand::Rng;
@@ -22,9 +23,16 @@ pub struct Critics {
 #[derive(Clone, Debug, Default)]
 struct Work {
     input: Vec<f32>,
-    acts: Vec<Activations>,
+    lanes: Vec<Lane>,
+}
+
+/// One critic's buffers, so that the critics can run at once (`matmul::for_each_at_once`).
+#[derive(Clone, Debug, Default)]
+struct Lane {
+    acts: Activations,
     output_grad: Vec<f32>,
     input_grad: Vec<f32>,
+    loss: f32,
 }
 
 impl Critics {
@@ -82,31 +90,28 @@ impl Critics {
             input.extend_from_slice(&obs[row * o..(row + 1) * o]);
             input.extend_from_slice(&actions[row * a..(row + 1) * a]);
         }
-        self.work
-            .acts
-            .resize_with(self.nets.len(), Activations::default);
+        self.work.lanes.resize_with(self.nets.len(), Lane::default);
     }
 
     /// Runs every critic (online, or target copies with `target`) on the packed input.
     fn forward_all(&mut self, batch: usize, target: bool) {
-        let Work { input, acts, .. } = &mut self.work;
-        for (k, net) in self.nets.iter().enumerate() {
-            match target {
-                true => net
-                    .mlp
-                    .forward(&self.targets[k], input, batch, &mut acts[k]),
-                false => net.forward(input, batch, &mut acts[k]),
-            }
-        }
+        let Work { input, lanes } = &mut self.work;
+        let (nets, targets, input) = (&self.nets, &self.targets, &*input);
+        for_each_at_once(lanes, |k, lane| match target {
+            true => nets[k]
+                .mlp
+                .forward(&targets[k], input, batch, &mut lane.acts),
+            false => nets[k].forward(input, batch, &mut lane.acts),
+        });
     }
 
     /// Row-wise minimum over the critics of the last forward pass.
     fn min_into(&self, out: &mut Vec<f32>) {
         out.clear();
-        out.extend_from_slice(self.work.acts[0].output());
-        for acts in &self.work.acts[1..] {
+        out.extend_from_slice(self.work.lanes[0].acts.output());
+        for lane in &self.work.lanes[1..] {
             out.iter_mut()
-                .zip(acts.output())
+                .zip(lane.acts.output())
                 .for_each(|(m, &q)| *m = m.min(q));
         }
     }
@@ -141,28 +146,38 @@ impl Critics {
     ) {
         self.online_min(obs, actions, batch, q_min);
         let (o, a) = (self.obs_dim, self.action_dim);
+        let Work { input, lanes } = &mut self.work;
+        for k in 0..lanes.len() {
+            let (before, rest) = lanes.split_at_mut(k);
+            let lane = &mut rest[0];
+            // each row's gradient goes to the first critic attaining the minimum
+            lane.output_grad.clear();
+            lane.output_grad.extend((0..batch).map(|row| {
+                let first_min = before.iter().all(|l| l.acts.output()[row] != q_min[row]);
+                f32::from(lane.acts.output()[row] == q_min[row] && first_min)
+            }));
+        }
+        let (nets, input) = (&self.nets, &*input);
+        for_each_at_once(lanes, |k, lane| {
+            if lane.output_grad.iter().any(|&g| g != 0.0) {
+                lane.input_grad.resize(batch * (o + a), 0.0);
+                let Lane {
+                    acts,
+                    output_grad,
+                    input_grad,
+                    ..
+                } = lane;
+                nets[k].input_grad(input, acts, output_grad, input_grad);
+            }
+        });
         action_grad.clear();
         action_grad.resize(batch * a, 0.0);
-        let Work {
-            input,
-            acts,
-            output_grad,
-            input_grad,
-        } = &mut self.work;
-        input_grad.resize(batch * (o + a), 0.0);
-        for (k, net) in self.nets.iter().enumerate() {
-            output_grad.clear();
-            // each row's gradient goes to the first critic attaining the minimum
-            output_grad.extend((0..batch).map(|row| {
-                let first_min = (0..k).all(|j| acts[j].output()[row] != q_min[row]);
-                f32::from(acts[k].output()[row] == q_min[row] && first_min)
-            }));
-            if output_grad.iter().all(|&g| g == 0.0) {
-                continue;
-            }
-            net.input_grad(input, &mut acts[k], output_grad, input_grad);
+        for lane in lanes
+            .iter()
+            .filter(|l| l.output_grad.iter().any(|&g| g != 0.0))
+        {
             for row in 0..batch {
-                let from = &input_grad[row * (o + a) + o..(row + 1) * (o + a)];
+                let from = &lane.input_grad[row * (o + a) + o..(row + 1) * (o + a)];
                 action_grad[row * a..(row + 1) * a]
                     .iter_mut()
                     .zip(from)
@@ -175,32 +190,33 @@ impl Critics {
     pub fn regress(&mut self, obs: &[f32], actions: &[f32], y: &[f32], batch: usize) -> f32 {
         self.pack(obs, actions, batch);
         self.forward_all(batch, false);
-        let Work {
-            input,
-            acts,
-            output_grad,
-            ..
-        } = &mut self.work;
-        let mut loss = 0.0;
-        for (net, acts) in self.nets.iter_mut().zip(acts.iter_mut()) {
-            output_grad.clear();
+        let Work { input, lanes } = &mut self.work;
+        let input = &*input;
+        let mut pairs: Vec<_> = self.nets.iter_mut().zip(lanes.iter_mut()).collect();
+        for_each_at_once(&mut pairs, |_, (net, lane)| {
+            let Lane {
+                acts,
+                output_grad,
+                loss,
+                ..
+            } = lane;
             // ∂J/∂Q_k(s_b, a_b) = (Q_k - y_b) / B
+            output_grad.clear();
             output_grad.extend(
                 acts.output()
                     .iter()
                     .zip(y)
                     .map(|(q, y)| (q - y) / batch as f32),
             );
-            loss += acts
+            let squares = acts
                 .output()
                 .iter()
                 .zip(y)
-                .map(|(q, y)| 0.5 * (q - y) * (q - y))
-                .sum::<f32>()
-                / batch as f32;
+                .map(|(q, y)| 0.5 * (q - y) * (q - y));
+            *loss = squares.sum::<f32>() / batch as f32;
             net.backward_and_step(input, acts, output_grad);
-        }
-        loss
+        });
+        lanes.iter().fold(0.0, |sum, lane| sum + lane.loss)
     }
 
     /// Q̄_k ← τ Q_k + (1 - τ) Q̄_k for each critic.

@@ -28,9 +28,33 @@ pub fn set_threads(threads: usize) {
     THREADS.store(threads.max(1), Ordering::Relaxed);
 }
 
-/// How many threads the products use.
+/// How many threads the products use (1 inside [`for_each_at_once`]).
 pub fn threads() -> usize {
-    THREADS.load(Ordering::Relaxed)
+    match ALONE.get() {
+        true => 1,
+        false => THREADS.load(Ordering::Relaxed),
+    }
+}
+
+/// Runs `f(k, item)` for every item: two items at once on two threads when the products may
+/// use two or more (each with this thread's kernel and one thread for its own products), else
+/// one after the other. The results are the same either way: each item's work does not change.
+pub fn for_each_at_once<T: Send>(items: &mut [T], f: impl Fn(usize, &mut T) + Sync) {
+    if items.len() != 2 || threads() < 2 {
+        return items
+            .iter_mut()
+            .enumerate()
+            .for_each(|(k, item)| f(k, item));
+    }
+    let kernel = kernel();
+    let alone = |k: usize, item: &mut T| {
+        let _products = use_kernel(kernel);
+        let previous = ALONE.replace(true);
+        f(k, item);
+        ALONE.set(previous);
+    };
+    let (first, second) = items.split_at_mut(1);
+    rayon::join(|| alone(0, &mut first[0]), || alone(1, &mut second[0]));
 }
 
 /// A read-only view of a row-major `rows x cols` matrix, possibly transposed or a column window.
@@ -96,6 +120,8 @@ pub fn f32_kernel() -> Kernel {
 thread_local! {
     /// The kernel chosen for this thread's products by [`use_kernel`] (none: [`f32_kernel`]).
     static CHOSEN: Cell<Option<Kernel>> = const { Cell::new(None) };
+    /// Whether this thread runs one of [`for_each_at_once`]'s items (its products: 1 thread).
+    static ALONE: Cell<bool> = const { Cell::new(false) };
 }
 
 /// The kernel `matmul` uses on this thread now.

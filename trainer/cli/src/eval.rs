@@ -106,8 +106,16 @@ pub fn load_env(fmu: &Path, binding: Option<&Path>) -> anyhow::Result<FmuEnv> {
     if !fmu.is_file() {
         bail!("FMU {} not found", fmu.display());
     }
-    let binding = binding.map(Binding::from_toml_file).transpose()?;
-    FmuEnv::load(fmu, binding.as_ref()).with_context(|| format!("load {}", fmu.display()))
+    let bound = binding.map(Binding::from_toml_file).transpose()?;
+    FmuEnv::load(fmu, bound.as_ref()).with_context(|| loading(fmu, binding))
+}
+
+/// "load FMU" or "load FMU with binding FILE": the context of an error loading `fmu`.
+pub fn loading(fmu: &Path, binding: Option<&Path>) -> String {
+    match binding {
+        Some(file) => format!("load {} with binding {}", fmu.display(), file.display()),
+        None => format!("load {}", fmu.display()),
+    }
 }
 
 /// A policy checked against an environment's spec, turning observations into env actions.

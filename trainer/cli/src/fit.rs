@@ -406,7 +406,7 @@ pub fn run(args: &FitArgs) -> anyhow::Result<()> {
         .map(Binding::from_toml_file)
         .transpose()?;
     let mut env = FmuEnvironment::load(&args.fmu, binding.as_ref())
-        .with_context(|| format!("load {}", args.fmu.display()))?;
+        .with_context(|| crate::eval::loading(&args.fmu, binding_file.as_deref()))?;
     let stem = args
         .fmu
         .file_stem()

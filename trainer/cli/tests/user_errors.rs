@@ -224,3 +224,29 @@ fn a_run_started_without_a_binding_takes_none_on_resume() {
         )
     );
 }
+
+#[test]
+fn a_binding_that_does_not_fit_is_named_with_the_variable() {
+    let dir = scratch();
+    let fmu = pendulum_fmu();
+    let binding = dir.path().join("bogus.toml");
+    std::fs::write(&binding, "observations = [\"cos_theta\", \"bogus\"]\n").unwrap();
+    let run = dir.path().join("run");
+    let stderr = failure(&[
+        "fit",
+        fmu.to_str().unwrap(),
+        "--run-dir",
+        run.to_str().unwrap(),
+        "--binding",
+        binding.to_str().unwrap(),
+    ]);
+    assert_eq!(
+        stderr,
+        format!(
+            "error: load {} with binding {}: binding: observation `bogus` is not a variable of the \
+             FMU (model `Pendulum`)\n",
+            fmu.display(),
+            binding.display()
+        )
+    );
+}

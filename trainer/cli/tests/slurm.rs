@@ -311,8 +311,55 @@ fn evaluations(run_dir: &Path) -> String {
     lines.join("\n")
 }
 
+/// Runs `entry`'s fresh command with another run folder, `dir`: the uninterrupted run.
+fn run_uninterrupted(entry: &serde_json::Value, dir: &Path) {
+    let mut fresh = command(entry, "command");
+    let at = fresh.iter().position(|w| w == "--run-dir").unwrap() + 1;
+    fresh[at] = dir.to_str().unwrap().to_string();
+    let ran = Command::new(&fresh[0]).args(&fresh[1..]).output().unwrap();
+    assert!(ran.status.success(), "{ran:?}");
+}
+
+/// The two run folders hold the same bits: checkpoint, episodes, losses and evaluations.
+fn assert_same_run(whole: &Path, interrupted: &Path) {
+    let read = |d: &Path, f: &str| std::fs::read(d.join(f)).unwrap();
+    for file in ["checkpoint.bin", "episodes.csv", "losses.csv"] {
+        assert!(
+            read(whole, file) == read(interrupted, file),
+            "{file} differs from the uninterrupted run's ({})",
+            interrupted.display()
+        );
+    }
+    assert_eq!(evaluations(whole), evaluations(interrupted));
+}
+
+/// Checks that the task of `run_dir` was stopped mid-run with a checkpoint and then resumed.
+fn assert_stopped_and_resumed(run_dir: &Path, also: Option<&str>) {
+    let log = std::fs::read_to_string(run_dir.join("fit.log")).unwrap();
+    assert!(
+        log.contains("interrupted by SIGTERM at step"),
+        "stopped mid-run: {log}"
+    );
+    if let Some(also) = also {
+        assert!(log.contains(also), "{also}: {log}");
+    }
+    let starts: Vec<&str> = log
+        .lines()
+        .filter(|l| l.starts_with("# trainer sweep (slurm task"))
+        .collect();
+    assert_eq!(starts.len(), 2, "{log}");
+    assert!(
+        starts[0].contains("restart 0") && !starts[0].contains("--resume"),
+        "{log}"
+    );
+    assert!(
+        starts[1].contains("restart 1") && starts[1].contains("--resume"),
+        "{log}"
+    );
+}
+
 #[test]
-fn slurm_array_runs_the_plan_and_a_requeued_task_ends_with_the_same_bits() {
+fn slurm_array_runs_the_plan_and_interrupted_tasks_end_with_the_same_bits() {
     let (dir, clock) = (scratch(), Instant::now());
     let slurm = match LocalSlurm::start(&dir.path().join("slurm")) {
         Ok(slurm) => slurm,
@@ -321,23 +368,15 @@ fn slurm_array_runs_the_plan_and_a_requeued_task_ends_with_the_same_bits() {
             return;
         }
     };
+    let elapsed = || clock.elapsed().as_secs_f64();
     let (fmu, out) = (pendulum_fmu(), dir.path().join("sweep"));
     let (fmu_s, out_s) = (fmu.to_str().unwrap(), out.to_str().unwrap());
     trainer(&[plan_args(out_s, fmu_s, "3000"), vec!["--plan"]].concat());
     let plan = read_plan(&out);
     let submitted = slurm
         .command(env!("CARGO_BIN_EXE_trainer"))
-        .args([
-            "sweep",
-            "--slurm",
-            out_s,
-            "--partition",
-            "debug",
-            "--cpus-per-task",
-            "1",
-            "--time",
-            "10",
-        ])
+        .args(["sweep", "--slurm", out_s, "--partition", "debug"])
+        .args(["--cpus-per-task", "1", "--time", "10"])
         .output()
         .unwrap();
     assert!(submitted.status.success(), "{submitted:?}");
@@ -352,65 +391,61 @@ fn slurm_array_runs_the_plan_and_a_requeued_task_ends_with_the_same_bits() {
         "{stdout}"
     );
 
-    // requeue task 0 once it learns (two 200-step episodes are past the 300 warm-up steps)
-    let defaults = PathBuf::from(plan[0]["run_dir"].as_str().unwrap());
-    wait_for(&slurm, Duration::from_secs(300), "task 0 to learn", || {
-        line_count(&defaults.join("episodes.csv")) >= 3
-    });
-    let task = format!("{job}_0");
-    eprintln!(
-        "{:.1} s: task 0 learns; requeue it",
-        clock.elapsed().as_secs_f64()
+    // Once tasks 0 and 1 learn (two 200-step episodes are past the 300 warm-up steps): requeue
+    // task 0 as preemption does, and give task 1 the USR1 that Slurm sends before the time limit
+    // (`--signal=B:USR1@300`: to the batch shell only), which must checkpoint and requeue itself.
+    let run_dirs: Vec<PathBuf> = plan[..2]
+        .iter()
+        .map(|e| PathBuf::from(e["run_dir"].as_str().unwrap()))
+        .collect();
+    wait_for(
+        &slurm,
+        Duration::from_secs(300),
+        "tasks 0 and 1 to learn",
+        || {
+            run_dirs
+                .iter()
+                .all(|d| line_count(&d.join("episodes.csv")) >= 3)
+        },
     );
-    slurm.run("scontrol", &["requeue", &task]);
+    eprintln!("{:.1} s: tasks 0 and 1 learn; interrupt them", elapsed());
+    let tasks = [format!("{job}_0"), format!("{job}_1")];
+    slurm.run("scontrol", &["requeue", &tasks[0]]);
+    slurm.run("scancel", &["--signal=USR1", "--batch", &tasks[1]]);
     // Slurm holds a requeued job back for a while (its BeginTime); let it start again now
     wait_for(
         &slurm,
         Duration::from_secs(120),
-        "task 0 to start again",
+        "both to start again",
         || {
-            let state = slurm.run("squeue", &["-h", "-j", &task, "-o", "%t"]);
-            if state.trim() == "PD" {
-                let _ = slurm
-                    .command("scontrol")
-                    .args(["update", &format!("JobId={task}"), "StartTime=now"])
-                    .output();
-            }
-            let log = std::fs::read_to_string(defaults.join("fit.log")).unwrap_or_default();
-            log.contains("(slurm task") && log.contains(", restart 1)")
+            tasks.iter().zip(&run_dirs).all(|(task, run_dir)| {
+                let state = slurm.run("squeue", &["-h", "-j", task, "-o", "%t"]);
+                if state.trim() == "PD" {
+                    let _ = slurm
+                        .command("scontrol")
+                        .args(["update", &format!("JobId={task}"), "StartTime=now"])
+                        .output();
+                }
+                let log = std::fs::read_to_string(run_dir.join("fit.log")).unwrap_or_default();
+                log.contains(", restart 1)")
+            })
         },
     );
-    eprintln!("{:.1} s: task 0 runs again", clock.elapsed().as_secs_f64());
+    eprintln!("{:.1} s: both run again", elapsed());
     wait_for(
         &slurm,
         Duration::from_secs(600),
         "the array to finish",
         || {
-            slurm
-                .run("squeue", &["-h", "-j", &job, "-o", "%i"])
-                .trim()
-                .is_empty()
+            let queued = slurm.run("squeue", &["-h", "-j", &job, "-o", "%i"]);
+            queued.trim().is_empty()
         },
     );
-    eprintln!("{:.1} s: the array finished", clock.elapsed().as_secs_f64());
-
-    let log = std::fs::read_to_string(defaults.join("fit.log")).unwrap();
-    assert!(
-        log.contains("interrupted by SIGTERM at step"),
-        "task 0 was stopped mid-run: {log}"
-    );
-    let starts: Vec<&str> = log
-        .lines()
-        .filter(|l| l.starts_with("# trainer sweep (slurm task"))
-        .collect();
-    assert_eq!(starts.len(), 2, "{log}");
-    assert!(
-        starts[0].contains("restart 0") && !starts[0].contains("--resume"),
-        "{log}"
-    );
-    assert!(
-        starts[1].contains("restart 1") && starts[1].contains("--resume"),
-        "{log}"
+    eprintln!("{:.1} s: the array finished", elapsed());
+    assert_stopped_and_resumed(&run_dirs[0], None);
+    assert_stopped_and_resumed(
+        &run_dirs[1],
+        Some("time limit near, checkpoint written; requeueing"),
     );
 
     let collected = collect(&out);
@@ -427,28 +462,16 @@ fn slurm_array_runs_the_plan_and_a_requeued_task_ends_with_the_same_bits() {
     for point in ["defaults", "gamma=0.9"] {
         let row = stdout
             .lines()
-            .find(|l| l.starts_with(&format!("| {point} |")))
-            .unwrap();
+            .find(|l| l.starts_with(&format!("| {point} |")));
+        let row = row.unwrap_or_else(|| panic!("{point}: {stdout}"));
         assert!(row.contains("| 1/1 |") && !row.contains('—'), "{row}");
     }
 
-    // the same command, uninterrupted, in another folder
-    let whole = dir.path().join("whole");
-    let mut fresh = command(&plan[0], "command");
-    let at = fresh.iter().position(|w| w == "--run-dir").unwrap() + 1;
-    fresh[at] = whole.to_str().unwrap().to_string();
-    let ran = Command::new(&fresh[0]).args(&fresh[1..]).output().unwrap();
-    assert!(ran.status.success(), "{ran:?}");
-    let read = |d: &Path, f: &str| std::fs::read(d.join(f)).unwrap();
-    assert!(
-        read(&whole, "checkpoint.bin") == read(&defaults, "checkpoint.bin"),
-        "checkpoints differ"
-    );
-    for file in ["episodes.csv", "losses.csv"] {
-        assert!(
-            read(&whole, file) == read(&defaults, file),
-            "{file} differs"
-        );
+    // the same commands, uninterrupted, in other folders
+    for (entry, run_dir) in plan.iter().zip(&run_dirs) {
+        let whole = dir.path().join(format!("whole{}", entry["index"]));
+        run_uninterrupted(entry, &whole);
+        assert_same_run(&whole, run_dir);
     }
-    assert_eq!(evaluations(&whole), evaluations(&defaults));
+    eprintln!("{:.1} s: same bits as the uninterrupted runs", elapsed());
 }

@@ -26,6 +26,26 @@ def test_fmpy_simulates_the_hopper_past_termination(hopper_fmu):
     assert np.isfinite(result["torso.z"]).all()
 
 
+CONTROL_STEP = {"pendulum": 0.05, "hopper": 0.0165}
+OUTPUTS = {"pendulum": ["cos_theta", "angular_velocity", "reward"], "hopper": ["torso.z", "obs.forward_velocity", "reward"]}
+
+
+@pytest.mark.parametrize("name", ["pendulum", "hopper"])
+def test_fmpy_steps_off_the_control_grid_and_samples_the_control_steps(name, request):
+    """Any positive communication step (stop 1.0 s, outputs every 0.01 s, neither on the control grid):
+    the outputs at time t are those of the last control instant k * dt <= t, bit for bit the values of
+    a run in whole control steps."""
+    path, dt = str(request.getfixturevalue(f"{name}_fmu")), CONTROL_STEP[name]
+    off_grid = simulate_fmu(path, fmi_type="CoSimulation", stop_time=1.0, output_interval=0.01, output=OUTPUTS[name])
+    assert len(off_grid) == 101 and off_grid["time"][-1] == pytest.approx(1.0)
+    steps = int(1.0 / dt)
+    whole = simulate_fmu(path, fmi_type="CoSimulation", stop_time=steps * dt, output_interval=dt, output=OUTPUTS[name])
+    assert len(whole) == steps + 1
+    last_instant = np.floor(off_grid["time"] / dt + 1e-9).astype(int)
+    for output in OUTPUTS[name]:
+        np.testing.assert_array_equal(off_grid[output], whole[output][last_instant], err_msg=output)
+
+
 def test_model_description_declares_what_the_issue_asks(hopper_fmu):
     md = read_model_description(str(hopper_fmu))
     assert md.coSimulation.canBeInstantiatedOnlyOncePerProcess is False

@@ -216,7 +216,7 @@ pub unsafe fn setup_experiment<M: Model>(c: Fmi2Component, start_time: f64) -> F
                 "startTime {start_time} is not finite"
             )));
         }
-        instance.start_time = start_time;
+        instance.start_at(start_time);
         Ok(Fmi2Status::Ok)
     })
 }
@@ -554,7 +554,7 @@ pub unsafe fn get_real_status<M: Model>(
         match (kind, value.as_mut()) {
             (_, None) => Err(Failure::Refused("value is NULL".into())),
             (FMI2_LAST_SUCCESSFUL_TIME, Some(v)) => {
-                *v = instance.time();
+                *v = instance.time;
                 Ok(Fmi2Status::Ok)
             }
             _ => Err(Failure::Discarded(format!(

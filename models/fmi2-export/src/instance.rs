@@ -153,10 +153,13 @@ pub struct Instance<M: Model> {
     pub values: Values,
     /// The model's own state.
     pub model: M,
-    /// Control steps taken since initialisation; time is `start_time + steps * control_step`.
+    /// Control steps taken since initialisation: the model is at `start_time + steps * control_step`.
     pub steps: u64,
     /// fmi2SetupExperiment's start time.
     pub start_time: f64,
+    /// The communication point the host has reached (the end of its last fmi2DoStep); at or after
+    /// the model's last control instant, before the next one.
+    pub time: f64,
     /// Whether parameters changed since the model was last initialised (in initialisation mode).
     pub needs_initialize: bool,
 }
@@ -168,6 +171,7 @@ pub struct Snapshot<M: Model> {
     model: M::Snapshot,
     steps: u64,
     start_time: f64,
+    time: f64,
     needs_initialize: bool,
 }
 
@@ -181,13 +185,20 @@ impl<M: Model> Instance<M> {
             model,
             steps: 0,
             start_time: 0.0,
+            time: 0.0,
             needs_initialize: true,
         }
     }
 
-    /// Simulation time, computed from whole control steps (never accumulated).
-    pub fn time(&self) -> f64 {
-        self.start_time + self.steps as f64 * M::description().control_step
+    /// fmi2SetupExperiment: the experiment starts, and the first control instant is, at `start_time`.
+    pub fn start_at(&mut self, start_time: f64) {
+        self.start_time = start_time;
+        self.time = start_time;
+    }
+
+    /// The time of control instant `k`, computed from whole control steps (never accumulated).
+    fn instant(&self, k: u64) -> f64 {
+        self.start_time + k as f64 * M::description().control_step
     }
 
     /// Refuses `call` unless the current state allows it.
@@ -221,6 +232,7 @@ impl<M: Model> Instance<M> {
         self.state = State::Instantiated;
         self.steps = 0;
         self.start_time = 0.0;
+        self.time = 0.0;
         self.needs_initialize = true;
     }
 
@@ -240,33 +252,42 @@ impl<M: Model> Instance<M> {
         }
     }
 
-    /// fmi2DoStep: advances a whole number of control steps with the inputs held.
+    /// fmi2DoStep: the model is sampled, one control step per control instant
+    /// `t_k = start_time + k * control_step`. A communication step from `current` to
+    /// `current + step_size` (any positive size) takes the control steps of the instants in
+    /// `(current, current + step_size]`, each with the inputs held at their values of this call;
+    /// instants within 1e-9 relative of the end count as reached, so that a host stepping whole
+    /// control steps gets exactly one model step per control step. Between instants the outputs
+    /// hold the last control step's values (its reward included).
     pub fn do_step(&mut self, current: f64, step_size: f64) -> CallResult {
         let dt = M::description().control_step;
-        let now = self.time();
-        if !current.is_finite() || (current - now).abs() > 1e-9 * now.abs().max(1.0) {
+        if !current.is_finite() || !near(current, self.time) {
             return Err(Failure::Refused(format!(
-                "currentCommunicationPoint {current} does not match the FMU's time {now}"
+                "currentCommunicationPoint {current} does not match the FMU's time {}",
+                self.time
             )));
         }
-        let steps = (step_size / dt).round();
-        if !step_size.is_finite()
-            || steps < 1.0
-            || (steps * dt - step_size).abs() > 1e-9 * step_size.max(1.0)
-        {
+        if !step_size.is_finite() || step_size <= 0.0 {
             return Err(Failure::Refused(format!(
-                "communicationStepSize {step_size} is not a whole number of control steps of {dt} s"
+                "communicationStepSize {step_size} is not a positive number of seconds"
             )));
         }
-        for _ in 0..steps as u64 {
+        let end = current + step_size;
+        let reached = (end - self.start_time) / dt;
+        let mut last = reached.floor() as u64;
+        if near(self.instant(last + 1), end) {
+            last += 1;
+        }
+        while self.steps < last {
             if let Err(message) = self.model.step(&mut self.values) {
                 return Err(Failure::Failed(format!(
                     "step at t = {} failed: {message}",
-                    self.time()
+                    self.instant(self.steps)
                 )));
             }
             self.steps += 1;
         }
+        self.time = end;
         Ok(Fmi2Status::Ok)
     }
 
@@ -279,6 +300,7 @@ impl<M: Model> Instance<M> {
             model,
             steps: self.steps,
             start_time: self.start_time,
+            time: self.time,
             needs_initialize: self.needs_initialize,
         })
     }
@@ -292,7 +314,13 @@ impl<M: Model> Instance<M> {
         self.values = snapshot.values.clone();
         self.steps = snapshot.steps;
         self.start_time = snapshot.start_time;
+        self.time = snapshot.time;
         self.needs_initialize = snapshot.needs_initialize;
         Ok(Fmi2Status::Ok)
     }
+}
+
+/// Whether two times are the same up to rounding: 1e-9 relative (absolute below 1 s).
+fn near(a: f64, b: f64) -> bool {
+    (a - b).abs() <= 1e-9 * a.abs().max(b.abs()).max(1.0)
 }

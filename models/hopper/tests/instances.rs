@@ -143,7 +143,7 @@ fn instantiation_without_resources_names_the_problem() {
 }
 
 #[test]
-fn nan_commands_are_discarded_and_partial_steps_refused() {
+fn nan_commands_are_discarded_and_off_grid_steps_taken() {
     let h = started(51);
     assert_eq!(h.set_real(vr::COMMANDS, f64::NAN), Fmi2Status::Discard);
     assert!(
@@ -151,13 +151,16 @@ fn nan_commands_are_discarded_and_partial_steps_refused() {
         "{}",
         last_message()
     );
-    assert_eq!(h.do_step(0.0, DT * 1.5), Fmi2Status::Error);
+    assert_eq!(h.do_step(0.0, -DT), Fmi2Status::Error);
     assert!(
-        last_message().contains("not a whole number of control steps of 0.0165 s"),
+        last_message().contains("-0.0165 is not a positive number of seconds"),
         "{}",
         last_message()
     );
-    assert_eq!(h.do_step(0.0, DT * 3.0), Fmi2Status::Ok);
+    // 1.5 control steps take one, the next 1.5 reach the third control instant.
+    assert_eq!(h.do_step(0.0, DT * 1.5), Fmi2Status::Ok);
+    assert_eq!(h.do_step(DT * 1.5, DT * 1.5), Fmi2Status::Ok);
+    assert_eq!(h.do_step(DT * 3.0, DT * 3.0), Fmi2Status::Ok);
     assert!(!h.get_boolean(vr::TERMINATED));
 }
 

@@ -158,29 +158,66 @@ fn calls_in_the_wrong_state_are_errors_not_crashes() {
 }
 
 #[test]
-fn step_sizes_must_be_whole_control_steps_and_times_must_match() {
+fn step_sizes_must_be_positive_and_times_must_match() {
     let c = ready(2);
     unsafe {
-        assert_eq!(fmi2DoStep(c, 0.0, 0.07, 1), Fmi2Status::Error);
-        assert!(
-            last_message().contains("not a whole number of control steps"),
-            "{}",
-            last_message()
-        );
-        assert_eq!(fmi2DoStep(c, 0.0, f64::NAN, 1), Fmi2Status::Error);
-        assert_eq!(fmi2DoStep(c, 0.0, 0.0, 1), Fmi2Status::Error);
+        for bad in [f64::NAN, 0.0, -0.05, f64::INFINITY] {
+            assert_eq!(fmi2DoStep(c, 0.0, bad, 1), Fmi2Status::Error);
+            assert!(
+                last_message().contains("is not a positive number of seconds"),
+                "{bad}: {}",
+                last_message()
+            );
+        }
         assert_eq!(fmi2DoStep(c, 0.3, 0.05, 1), Fmi2Status::Error);
         assert!(
             last_message().contains("does not match"),
             "{}",
             last_message()
         );
-        // Three control steps in one communication step, then the clock reads 0.15 s.
+        // Three control steps in one communication step, then the clock reads the host's 0.15 s.
         assert_eq!(fmi2DoStep(c, 0.0, 0.15, 1), Fmi2Status::Ok);
-        let mut t = 0.0;
-        assert_eq!(fmi2GetRealStatus(c, 2, &mut t), Fmi2Status::Ok);
-        assert_eq!(t, 3.0 * 0.05);
+        assert_eq!(time(c), 0.0 + 0.15);
         fmi2FreeInstance(c);
+    }
+}
+
+/// The time the instance has reached (fmi2LastSuccessfulTime).
+fn time(c: Fmi2Component) -> f64 {
+    let mut t = f64::NAN;
+    assert_eq!(unsafe { fmi2GetRealStatus(c, 2, &mut t) }, Fmi2Status::Ok);
+    t
+}
+
+#[test]
+fn off_grid_steps_take_the_control_steps_whose_instants_they_reach() {
+    let (a, b) = (ready(5), ready(5));
+    let bits = |c| observation(c).map(f64::to_bits);
+    unsafe {
+        let torque = -1.25;
+        fmi2SetReal(a, &vr::TORQUE, 1, &torque);
+        fmi2SetReal(b, &vr::TORQUE, 1, &torque);
+        let start = bits(a);
+        // 0.01 s steps: the first four reach no control instant (outputs held), the fifth
+        // reaches t = 0.05 and takes the one control step.
+        for k in 0..4 {
+            assert_eq!(fmi2DoStep(a, k as f64 * 0.01, 0.01, 1), Fmi2Status::Ok);
+            assert_eq!(bits(a), start);
+        }
+        assert!((time(a) - 0.04).abs() < 1e-15, "{}", time(a));
+        // Then 0.07 s reaches 0.10 only (one step), 0.08 more reaches 0.15 and 0.20: each time
+        // the same bits as b, stepped in whole control steps to the same instant.
+        for (off_grid, whole) in [
+            (0.01, (0.0, 0.05)),
+            (0.07, (0.05, 0.05)),
+            (0.08, (0.1, 0.1)),
+        ] {
+            assert_eq!(fmi2DoStep(a, time(a), off_grid, 1), Fmi2Status::Ok);
+            assert_eq!(fmi2DoStep(b, whole.0, whole.1, 1), Fmi2Status::Ok);
+            assert_eq!(bits(a), bits(b));
+        }
+        fmi2FreeInstance(a);
+        fmi2FreeInstance(b);
     }
 }
 

@@ -1,14 +1,16 @@
 //! Project tasks.
 //!
 //! `cargo xtask fmu`  builds the model crates and writes `target/fmu/<model>.fmu`.
-//! `cargo xtask test` packages the FMUs, then runs the Rust and Python test suites.
+//! `cargo xtask test` packages the FMUs, checks that the README's builds reuse their Bullet build,
+//! then runs the Rust and Python test suites.
 
 use anyhow::{bail, Context, Result};
 use std::ffi::{c_char, CStr};
 use std::fs;
 use std::io::Write;
+use std::io::{BufRead, BufReader};
 use std::path::{Path, PathBuf};
-use std::process::Command;
+use std::process::{Command, Stdio};
 
 /// An FMU this workspace ships: its model identifier and its folder.
 struct Fmu {
@@ -143,9 +145,68 @@ fn fmu(root: &Path, only: &[String]) -> Result<()> {
     Ok(())
 }
 
+/// The README commands that build, each of which must reuse the Bullet build of `cargo xtask fmu`
+/// (`cargo run --example` and `cargo test` as the builds they start: `build --example`, `test --no-run`).
+const README_BUILDS: [&[&str]; 4] = [
+    &[
+        "build",
+        "--release",
+        "-p",
+        "hopper-fmu",
+        "--example",
+        "steps_per_second",
+    ],
+    &["build", "--release", "-p", "trainer"],
+    &["test", "--release", "-p", "sac", "--no-run"],
+    &["test", "--release", "-p", "trainer", "--no-run"],
+];
+
+/// Runs cargo and fails as soon as it starts compiling Bullet (`rsbullet_sys`), instead of spending
+/// 15-40 minutes on a second build: the FMUs are already built, so Bullet must be fresh here.
+fn cargo_reusing_bullet(root: &Path, args: &[&str]) -> Result<()> {
+    let cargo = std::env::var("CARGO").unwrap_or_else(|_| "cargo".into());
+    let mut child = Command::new(cargo)
+        .args(args)
+        .current_dir(root)
+        .stderr(Stdio::piped())
+        .spawn()
+        .context("running cargo")?;
+    let stderr = child.stderr.take().context("cargo's stderr")?;
+    for line in BufReader::new(stderr).lines() {
+        let line = line?;
+        eprintln!("{line}");
+        if line.trim_start().starts_with("Compiling rsbullet_sys") {
+            child.kill().ok();
+            child.wait().ok();
+            bail!(
+                "`cargo {}` compiles rsbullet_sys again: Bullet's build graph has other features under \
+                 this package selection (see the build-dependency on cc in models/hopper/Cargo.toml)",
+                args.join(" ")
+            );
+        }
+    }
+    if !child.wait()?.success() {
+        bail!("cargo {} failed", args.join(" "));
+    }
+    Ok(())
+}
+
+/// Checks that every README command that builds reuses the one Bullet build.
+fn check_bullet_reuse(root: &Path) -> Result<()> {
+    for args in README_BUILDS {
+        cargo_reusing_bullet(root, args)?;
+    }
+    println!(
+        "bullet reuse: {} README builds compiled no rsbullet_sys",
+        README_BUILDS.len()
+    );
+    Ok(())
+}
+
 fn test(root: &Path) -> Result<()> {
     fmu(root, &[])?;
-    cargo(root, &["test", "--release", "--workspace"])?;
+    check_bullet_reuse(root)?;
+    cargo_reusing_bullet(root, &["test", "--release", "--workspace"])?;
     let status = Command::new("python3")
         .args(["-m", "pytest", "-q", "tests/python"])
         .current_dir(root)
@@ -163,6 +224,7 @@ fn main() -> Result<()> {
     match args.first().map(String::as_str) {
         Some("fmu") => fmu(&root, &args[1..]),
         Some("test") => test(&root),
-        _ => bail!("usage: cargo xtask <fmu [NAME...] | test>\n  fmu   write target/fmu/{{pendulum,hopper}}.fmu\n  test  package the FMUs and run every test"),
+        Some("bullet-reuse") => check_bullet_reuse(&root),
+        _ => bail!("usage: cargo xtask <fmu [NAME...] | test | bullet-reuse>\n  fmu           write target/fmu/{{pendulum,hopper}}.fmu\n  test          package the FMUs, check bullet-reuse, run every test\n  bullet-reuse  check that each README build reuses the Bullet build of `fmu`"),
     }
 }

@@ -37,38 +37,13 @@ static void defaults(Model *m) {
     m->u[1] = -0.5;
 }
 
-EXPORT const char *fmi3GetVersion(void) { return "3.0"; }
+LIFECYCLE_FUNCTIONS(Model, defaults)
 
-EXPORT fmi3Instance fmi3InstantiateCoSimulation(fmi3String name, fmi3String token, fmi3String resources,
-                                                fmi3Boolean visible, fmi3Boolean logging_on,
-                                                fmi3Boolean event_mode_used, fmi3Boolean early_return_allowed,
-                                                const fmi3ValueReference required[], size_t n_required,
-                                                fmi3InstanceEnvironment env, fmi3LogMessageCallback log,
-                                                fmi3IntermediateUpdateCallback intermediate) {
-    (void)name; (void)resources; (void)visible; (void)logging_on; (void)event_mode_used;
-    (void)early_return_allowed; (void)required; (void)n_required; (void)intermediate;
-    if (token == NULL || strcmp(token, TOKEN) != 0) {
-        if (log) log(env, fmi3Error, "error", "instantiation token mismatch");
-        return NULL;
-    }
-    Model *m = calloc(1, sizeof(Model));
-    if (m) defaults(m);
-    return m;
-}
-
-EXPORT void fmi3FreeInstance(fmi3Instance c) { free(c); }
-EXPORT fmi3Status fmi3EnterInitializationMode(fmi3Instance c, fmi3Boolean tol_defined, fmi3Float64 tol,
-                                              fmi3Float64 start, fmi3Boolean stop_defined, fmi3Float64 stop) {
-    (void)c; (void)tol_defined; (void)tol; (void)start; (void)stop_defined; (void)stop;
-    return fmi3OK;
-}
 EXPORT fmi3Status fmi3ExitInitializationMode(fmi3Instance c) {
     Model *m = c;
     m->x = (double)(m->seed % 1000u) / 1000.0 - 0.5;
     return fmi3OK;
 }
-EXPORT fmi3Status fmi3Terminate(fmi3Instance c) { (void)c; return fmi3OK; }
-EXPORT fmi3Status fmi3Reset(fmi3Instance c) { defaults(c); return fmi3OK; }
 
 /* Writes variable vr's elements at v[*k], advancing *k; false for an unknown vr or too small a buffer. */
 static bool float64s(const Model *m, fmi3ValueReference vr, fmi3Float64 v[], size_t nv, size_t *k) {
@@ -139,21 +114,9 @@ INTEGER_GETTER(fmi3GetUInt16, uint16_t, 9, (300 * m->steps) % 65536)
 INTEGER_GETTER(fmi3GetUInt32, uint32_t, 10, 70000 * m->steps)
 INTEGER_GETTER(fmi3GetUInt64, uint64_t, 11, (UINT64_C(1) << 53) + 1 + m->steps)
 
-EXPORT fmi3Status fmi3SetUInt64(fmi3Instance c, const fmi3ValueReference vr[], size_t n, const uint64_t v[], size_t nv) {
-    Model *m = c;
-    if (n != nv) return fmi3Error;
-    for (size_t i = 0; i < n; i++) {
-        if (vr[i] != 14) return fmi3Error;
-        m->seed = v[i];
-    }
-    return fmi3OK;
-}
-/* No Boolean variables, no Int32/Int64/UInt32 parameters: these accept only empty requests. */
-EMPTY_REQUESTS_ONLY(fmi3GetBoolean, fmi3Boolean v[])
-EMPTY_REQUESTS_ONLY(fmi3SetBoolean, const fmi3Boolean v[])
-EMPTY_REQUESTS_ONLY(fmi3SetInt32, const int32_t v[])
-EMPTY_REQUESTS_ONLY(fmi3SetInt64, const int64_t v[])
-EMPTY_REQUESTS_ONLY(fmi3SetUInt32, const uint32_t v[])
+SEED_PARAMETER(Model, 14)
+/* No Boolean variables, no Int32, Int64 or UInt32 parameters. */
+NO_BOOLEANS_NOR_OTHER_INTEGER_PARAMETERS
 
 EXPORT fmi3Status fmi3DoStep(fmi3Instance c, fmi3Float64 t, fmi3Float64 h, fmi3Boolean no_set_state_prior,
                              fmi3Boolean *event_handling_needed, fmi3Boolean *terminate, fmi3Boolean *early_return,

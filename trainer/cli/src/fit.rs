@@ -355,11 +355,9 @@ fn session_binding(args: &FitArgs) -> anyhow::Result<Option<PathBuf>> {
         .run_dir
         .as_deref()
         .context("--resume needs --run-dir")?;
-    let read =
-        |path: &Path| std::fs::read(path).with_context(|| format!("binding {}", path.display()));
     match (&args.binding, recorded_binding(run_dir)) {
         (None, recorded) => Ok(recorded),
-        (Some(given), Some(recorded)) if read(given)? == read(&recorded)? => Ok(Some(recorded)),
+        (Some(given), Some(recorded)) if same_contents(given, &recorded)? => Ok(Some(recorded)),
         (Some(given), Some(recorded)) => bail!(
             "--resume keeps the run's binding: {} differs from {}, the copy of the one it was started with",
             given.display(),
@@ -377,7 +375,8 @@ fn session_binding(args: &FitArgs) -> anyhow::Result<Option<PathBuf>> {
 fn record_binding(run_dir: &Path, binding: Option<&Path>) -> anyhow::Result<()> {
     let copy = binding_path(run_dir);
     match binding {
-        Some(file) if copy.exists() && same_file(file, &copy) => Ok(()),
+        // the same file again: a run stopped before its first checkpoint, started anew
+        Some(file) if copy.exists() && same_contents(file, &copy)? => Ok(()),
         Some(_) | None if copy.exists() => bail!(
             "{} is there without a checkpoint: remove it, or pass it as --binding",
             copy.display()
@@ -391,8 +390,11 @@ fn record_binding(run_dir: &Path, binding: Option<&Path>) -> anyhow::Result<()> 
     }
 }
 
-fn same_file(a: &Path, b: &Path) -> bool {
-    matches!((std::fs::canonicalize(a), std::fs::canonicalize(b)), (Ok(a), Ok(b)) if a == b)
+/// Whether two binding files hold the same bytes.
+fn same_contents(a: &Path, b: &Path) -> anyhow::Result<bool> {
+    let read =
+        |path: &Path| std::fs::read(path).with_context(|| format!("binding {}", path.display()));
+    Ok(read(a)? == read(b)?)
 }
 
 /// Runs `trainer fit`.

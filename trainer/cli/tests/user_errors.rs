@@ -250,3 +250,43 @@ fn a_binding_that_does_not_fit_is_named_with_the_variable() {
         )
     );
 }
+
+#[test]
+fn a_binding_copy_without_a_checkpoint_is_taken_only_for_the_same_file() {
+    let dir = scratch();
+    let fmu = pendulum_fmu();
+    let fmu = fmu.to_str().unwrap();
+    // what a run killed before its first checkpoint leaves
+    let run = dir.path().join("run");
+    std::fs::create_dir_all(&run).unwrap();
+    std::fs::write(run.join("binding.toml"), TWO_OBSERVATIONS).unwrap();
+    let run_str = run.to_str().unwrap();
+    let short = [
+        "--total-steps",
+        "110",
+        "--warmup-steps",
+        "100",
+        "--eval-interval",
+        "0",
+    ];
+    let stderr = failure(&[&["fit", fmu, "--run-dir", run_str][..], &short[..]].concat());
+    assert_eq!(
+        stderr,
+        format!(
+            "error: {} is there without a checkpoint: remove it, or pass it as --binding\n",
+            run.join("binding.toml").display()
+        )
+    );
+    let binding = dir.path().join("two.toml");
+    std::fs::write(&binding, TWO_OBSERVATIONS).unwrap();
+    let again = [
+        "fit",
+        fmu,
+        "--run-dir",
+        run_str,
+        "--binding",
+        binding.to_str().unwrap(),
+    ];
+    trainer(&[&again[..], &short[..]].concat());
+    assert!(run.join("checkpoint.bin").is_file());
+}

@@ -55,12 +55,14 @@ static REGISTRY: RwLock<Registry> = RwLock::new(Registry {
     live: Vec::new(),
 });
 
-/// Validates `bytes` (which the handle then owns) and registers it under a new id.
-pub fn register(bytes: Vec<u8>) -> Result<*mut PolicyHandle, u32> {
+/// Validates `bytes[start..]` (the handle then owns `bytes`) and registers it under a new id.
+pub fn register(bytes: Vec<u8>, start: usize) -> Result<*mut PolicyHandle, u32> {
     let mut bytes = std::mem::ManuallyDrop::new(bytes);
     let parts = (bytes.as_mut_ptr(), bytes.len(), bytes.capacity());
+    let start = start.min(parts.1);
     // SAFETY: the buffer stays allocated, unmoved and unmutated until `Loaded::drop`.
-    let borrowed: &'static [u8] = unsafe { std::slice::from_raw_parts(parts.0, parts.1) };
+    let borrowed: &'static [u8] =
+        unsafe { std::slice::from_raw_parts(parts.0.add(start), parts.1 - start) };
     let loaded = match Policy::parse(borrowed) {
         Ok(policy) => Loaded {
             policy,

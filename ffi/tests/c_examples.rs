@@ -7,25 +7,16 @@ use std::process::{Command, Stdio};
 
 use policy_ffi::POLICY_ABI_VERSION;
 
+#[path = "support/lib_dir.rs"]
+mod lib_dir;
+use lib_dir::cargo_lib_dir;
+
 fn manifest_dir() -> &'static Path {
     Path::new(env!("CARGO_MANIFEST_DIR"))
 }
 
 fn golden(name: &str) -> PathBuf {
     manifest_dir().join("../runtime/tests/data").join(name)
-}
-
-/// Where cargo put `libpolicy_ffi.{a,so}`: beside this test in `target/release/deps/` (`cargo
-/// test` leaves them there), or in `target/release/` after a `cargo build`.
-fn cargo_lib_dir() -> PathBuf {
-    let exe = std::env::current_exe().unwrap();
-    let deps = exe.parent().unwrap();
-    let found = [deps, deps.parent().unwrap()]
-        .into_iter()
-        .find(|dir| dir.join("libpolicy_ffi.a").exists());
-    found
-        .unwrap_or_else(|| panic!("libpolicy_ffi.a not found next to {}", exe.display()))
-        .to_path_buf()
 }
 
 /// Installs the libraries, the header and `policy-ffi.pc` as a user would, into a scratch prefix.

@@ -14,7 +14,7 @@
 //! without changing a single bit. Two kernels compute `W x` in this order (see [`Kernel`]): the
 //! scalar one here, four output rows together (4 x 8 independent sums in flight, for latency
 //! hiding only), and the AVX one in `simd`, which holds the 8 lanes of a row in one register.
-//! The bias, the overflow check and the activation follow in [`Dense::forward`], for both.
+//! Both end each block of rows with [`Dense::finish`]: bias, overflow check, activation.
 
 use crate::format::Activation;
 use crate::kernel::Kernel;
@@ -51,7 +51,7 @@ impl<'a> Dense<'a> {
     };
 
     /// Writes `act(W x + b)` into `y[..outputs]`, reading `x[..inputs]`, with `kernel`
-    /// computing `W x`; `Err(o)` names the first output whose pre-activation `(W x + b)_o` is
+    /// computing the sums; `Err(o)` names the first output whose pre-activation `(W x + b)_o` is
     /// not finite (ReLU would hide a NaN as 0). All of `y` is written either way.
     ///
     /// Slices shorter than the layer are computed only as far as they reach (never a panic);
@@ -60,16 +60,9 @@ impl<'a> Dense<'a> {
     pub fn forward(&self, kernel: Kernel, x: &[f32], y: &mut [f32]) -> Result<(), usize> {
         let x = x.get(..self.inputs).unwrap_or(&[]);
         let y = y.get_mut(..self.outputs).unwrap_or(&mut []);
-        kernel.matvec(self, x, y);
-        let mut overflow = None;
-        for (o, (y, b)) in y.iter_mut().zip(self.bias).enumerate() {
-            let z = *y + f32_at(b);
-            if !z.is_finite() && overflow.is_none() {
-                overflow = Some(o);
-            }
-            *y = self.activation.apply(z);
-        }
-        overflow.map_or(Ok(()), Err)
+        let mut overflow = Overflow::NONE;
+        kernel.forward(self, x, y, &mut overflow);
+        overflow.result()
     }
 
     /// Row `o` of `W` (the last row for `o >= outputs`; empty if the slice is short).
@@ -81,10 +74,25 @@ impl<'a> Dense<'a> {
             .unwrap_or(&[])
     }
 
-    /// The scalar kernel: `y_o = Σ_i W[o][i]·x[i]` in the lane order, four rows at a time.
+    /// `y[k] = act(sums[k] + bias[k])` for a block of outputs: how every kernel finishes its
+    /// rows. `false` if a pre-activation is not finite (then `Overflow::find` names it; a flag
+    /// per block, not an index per row, keeps the scalar kernel vectorised).
     #[inline(always)]
-    pub fn matvec_scalar(&self, x: &[f32], y: &mut [f32]) {
-        for (block, y) in y.chunks_mut(ROW_BLOCK).enumerate() {
+    pub fn finish<const N: usize>(&self, sums: [f32; N], bias: &[LeF32], y: &mut [f32]) -> bool {
+        let mut finite = true;
+        for ((y, s), b) in y.iter_mut().zip(sums).zip(bias) {
+            let z = s + f32_at(b);
+            finite &= z.is_finite();
+            *y = self.activation.apply(z);
+        }
+        finite
+    }
+
+    /// The scalar kernel: `y = act(W x + b)` in the lane order, four rows at a time.
+    #[inline(always)]
+    pub fn forward_scalar(&self, x: &[f32], y: &mut [f32], overflow: &mut Overflow) {
+        let blocks = y.chunks_mut(ROW_BLOCK).zip(self.bias.chunks(ROW_BLOCK));
+        for (block, (y, b)) in blocks.enumerate() {
             // A short last block repeats its last row; the repeats' sums are dropped.
             let first = block * ROW_BLOCK;
             let rows = [
@@ -93,9 +101,39 @@ impl<'a> Dense<'a> {
                 self.row(first + 2),
                 self.row(first + 3),
             ];
-            for (y, s) in y.iter_mut().zip(dot4(rows, x)) {
-                *y = s;
+            if !self.finish(dot4(rows, x), b, y) {
+                overflow.find(self, first, x);
             }
+        }
+    }
+}
+
+/// The first output of a layer whose pre-activation was not finite (`usize::MAX`: none).
+pub struct Overflow(usize);
+
+impl Overflow {
+    /// No overflow yet.
+    pub const NONE: Overflow = Overflow(usize::MAX);
+
+    /// Notes the first output from `first` on whose pre-activation is not finite, recomputed
+    /// with the scalar kernel (every kernel gives its bits).
+    #[cold]
+    #[inline(never)]
+    pub fn find(&mut self, layer: &Dense, first: usize, x: &[f32]) {
+        for o in first..layer.outputs {
+            let z = dot4([layer.row(o); ROW_BLOCK], x)[0] + layer.bias.get(o).map_or(0.0, f32_at);
+            if !z.is_finite() {
+                self.0 = self.0.min(o);
+                return;
+            }
+        }
+    }
+
+    /// `Err(first output that overflowed)`, or `Ok`.
+    pub fn result(self) -> Result<(), usize> {
+        match self.0 {
+            usize::MAX => Ok(()),
+            o => Err(o),
         }
     }
 }

@@ -1,4 +1,4 @@
-//! Which implementation computes the layers' `W x`. Every kernel follows the summation order of
+//! Which implementation computes the layers' `act(W x + b)`. Every kernel follows the summation order of
 //! [`crate::dense`] with one multiply and one add per term (never an FMA), so all of them give
 //! the same bits; [`Kernel::best`] picks the fastest this CPU runs.
 //!
@@ -9,7 +9,7 @@
 //! makes, which is what makes calling the `#[target_feature(enable = "avx")]` code sound. Other targets run the
 //! scalar kernel (which the compiler vectorises for their baseline SIMD, e.g. NEON).
 
-use crate::dense::Dense;
+use crate::dense::{Dense, Overflow};
 
 /// A `W x` implementation that this CPU can run.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -54,13 +54,13 @@ impl Kernel {
         }
     }
 
-    /// `y = W x` for `layer`, in the lane order.
+    /// `y = act(W x + b)` for `layer`, in the lane order (see [`Dense::forward`]).
     #[inline(always)]
-    pub(crate) fn matvec(self, layer: &Dense, x: &[f32], y: &mut [f32]) {
+    pub(crate) fn forward(self, layer: &Dense, x: &[f32], y: &mut [f32], overflow: &mut Overflow) {
         match self.0 {
-            Kind::Scalar => layer.matvec_scalar(x, y),
+            Kind::Scalar => layer.forward_scalar(x, y, overflow),
             #[cfg(target_arch = "x86_64")]
-            Kind::Avx(avx) => avx.matvec(layer, x, y),
+            Kind::Avx(avx) => avx.forward(layer, x, y, overflow),
         }
     }
 }

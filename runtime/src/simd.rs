@@ -13,7 +13,7 @@ use core::arch::x86_64::{
 };
 use core::sync::atomic::{AtomicU8, Ordering};
 
-use crate::dense::{Dense, LANES};
+use crate::dense::{Dense, Overflow, LANES};
 
 /// Output rows computed together.
 const ROWS: usize = 8;
@@ -31,11 +31,11 @@ impl Avx {
         avx_usable().then_some(Avx(()))
     }
 
-    /// `y_o = Σ_i W[o][i]·x[i]` for every row `o` (see [`matvec_avx`]).
+    /// `y = act(W x + b)` (see [`forward_avx`]).
     #[inline(always)]
-    pub fn matvec(self, layer: &Dense, x: &[f32], y: &mut [f32]) {
+    pub fn forward(self, layer: &Dense, x: &[f32], y: &mut [f32], overflow: &mut Overflow) {
         // SAFETY: an `Avx` exists only once `avx_usable()` held.
-        unsafe { matvec_avx(layer, x, y) }
+        unsafe { forward_avx(layer, x, y, overflow) }
     }
 }
 
@@ -71,15 +71,16 @@ unsafe fn xcr0() -> u64 {
     core::arch::x86_64::_xgetbv(0)
 }
 
-/// `y_o = Σ_i W[o][i]·x[i]` for every row `o`, in the lane order, eight rows at a time.
+/// `y_o = act(Σ_i W[o][i]·x[i] + b_o)` for every row `o`, in the lane order, eight rows at a
+/// time, each finished by [`Dense::finish`].
 ///
 /// # Safety
 /// The CPU must run AVX (`avx_usable()`). Slices shorter than the layer make it return
 /// without writing.
 #[target_feature(enable = "avx")]
-unsafe fn matvec_avx(layer: &Dense, x: &[f32], y: &mut [f32]) {
+unsafe fn forward_avx(layer: &Dense, x: &[f32], y: &mut [f32], overflow: &mut Overflow) {
     let (n, m) = (layer.inputs, layer.outputs);
-    if m == 0 || x.len() < n || y.len() < m || layer.weights.len() < n * m {
+    if m == 0 || x.len() < n || y.len() < m || layer.weights.len() < n * m || layer.bias.len() < m {
         return;
     }
     let (full, tail) = (n / LANES, n % LANES);
@@ -109,9 +110,11 @@ unsafe fn matvec_avx(layer: &Dense, x: &[f32], y: &mut [f32]) {
                 *acc = _mm256_add_ps(*acc, _mm256_mul_ps(w, x_tail));
             }
         }
-        let sums = reduce(&acc);
-        for (y, s) in y.iter_mut().skip(first).zip(sums) {
-            *y = s;
+        let block = first..(first + ROWS).min(m);
+        if let (Some(y), Some(b)) = (y.get_mut(block.clone()), layer.bias.get(block)) {
+            if !layer.finish(reduce(&acc), b, y) {
+                overflow.find(layer, first, x);
+            }
         }
     }
 }

@@ -1,0 +1,173 @@
+//! act() latency of the shipped Hopper policy (15-256-256-3), one observation, in one run: the
+//! runtime's scalar and AVX kernels, the C ABI called from Rust, candle's CPU forward, and
+//! `benches/c/act_bench.c` calling the static library from C. Per-call time of 2000 batches of
+//! 20 calls, minimum and median; the Rust rows take their batches in turn, so that a burst of
+//! load on the machine hits every row alike. `cargo bench -p policy-ffi --bench act_table`.
+
+#[path = "../../runtime/tests/support/candle_actor.rs"]
+mod candle_actor;
+#[path = "../tests/support/lib_dir.rs"]
+mod lib_dir;
+
+use std::hint::black_box;
+use std::path::Path;
+use std::process::Command;
+use std::time::Instant;
+
+use candle_actor::CandleActor;
+use policy_ffi::{policy_act, policy_free, policy_load_bytes, PolicyHandle, POLICY_OK};
+use policy_runtime::{Kernel, Policy, PolicyDef};
+
+const BATCHES: usize = 2000;
+const CALLS: usize = 20;
+
+/// One row of the table: its name and the per-call seconds of each batch.
+struct Row {
+    name: String,
+    times: Vec<f64>,
+}
+
+impl Row {
+    fn min(&self) -> f64 {
+        self.times[0]
+    }
+
+    fn median(&self) -> f64 {
+        self.times[self.times.len() / 2]
+    }
+}
+
+/// Times `calls` in turn, batch by batch; each closure is one call.
+fn interleaved(mut calls: Vec<(String, Box<dyn FnMut() + '_>)>) -> Vec<Row> {
+    let mut times = vec![Vec::with_capacity(BATCHES); calls.len()];
+    for _ in 0..BATCHES {
+        for ((_, call), times) in calls.iter_mut().zip(&mut times) {
+            let start = Instant::now();
+            for _ in 0..CALLS {
+                call();
+            }
+            times.push(start.elapsed().as_secs_f64() / CALLS as f64);
+        }
+    }
+    calls
+        .into_iter()
+        .zip(times)
+        .map(|((name, _), mut times)| {
+            times.sort_by(f64::total_cmp);
+            Row { name, times }
+        })
+        .collect()
+}
+
+/// `bytes` copied so that the largest layer's weights start on a 64-byte line, as
+/// `policy_load_*` place them; the copy and where the policy starts in it.
+fn line_aligned(bytes: &[u8]) -> (Vec<u8>, usize) {
+    let policy = Policy::parse(bytes).unwrap();
+    let largest = policy.layers().max_by_key(|l| l.weights.len()).unwrap();
+    let at = largest.weights.as_ptr().addr() - bytes.as_ptr().addr();
+    let mut copy: Vec<u8> = Vec::with_capacity(bytes.len() + 63);
+    let start = (64 - (copy.as_ptr().addr() + at) % 64) % 64;
+    copy.resize(start, 0);
+    copy.extend_from_slice(bytes);
+    (copy, start)
+}
+
+/// Builds and runs `benches/c/act_bench.c` against the static library; its rows.
+fn c_rows(policy_file: &Path) -> Vec<Row> {
+    let manifest = Path::new(env!("CARGO_MANIFEST_DIR"));
+    let binary = Path::new(env!("CARGO_TARGET_TMPDIR")).join("act_bench");
+    let status = Command::new("gcc")
+        .args(["-std=c11", "-O2", "-Wall", "-Wextra", "-Werror"])
+        .arg(format!("-I{}", manifest.join("include").display()))
+        .arg(manifest.join("benches/c/act_bench.c"))
+        .arg("-o")
+        .arg(&binary)
+        .arg(lib_dir::cargo_lib_dir().join("libpolicy_ffi.a"))
+        .args(["-lpthread", "-ldl", "-lm"])
+        .status()
+        .expect("gcc is installed");
+    assert!(status.success(), "compiling act_bench.c failed");
+    let output = Command::new(&binary).arg(policy_file).output().unwrap();
+    assert!(output.status.success(), "act_bench failed");
+    String::from_utf8(output.stdout)
+        .unwrap()
+        .lines()
+        .map(|line| {
+            let fields: Vec<&str> = line.split('|').collect();
+            let micros = |i: usize| fields[i].parse::<f64>().unwrap() * 1e-6;
+            // Two points stand for the distribution: what `min` and `median` read.
+            Row {
+                name: fields[0].to_string(),
+                times: vec![micros(1), micros(2), micros(2)],
+            }
+        })
+        .collect()
+}
+
+fn main() {
+    let path =
+        Path::new(env!("CARGO_MANIFEST_DIR")).join("../models/hopper/policies/hopper-sac.fpol");
+    let file = std::fs::read(&path).unwrap();
+    let (aligned, start) = line_aligned(&file);
+    let policy = Policy::parse(&aligned[start..]).unwrap();
+    let unaligned = Policy::parse(&file).unwrap();
+    let candle = CandleActor::new(&PolicyDef::from_policy(&policy));
+    let avx = Kernel::avx().expect("this bench compares the AVX kernel");
+    let observation: Vec<f32> = (0..15).map(|i| 0.1 * i as f32 - 0.7).collect();
+    let mut handle: *mut PolicyHandle = std::ptr::null_mut();
+    // SAFETY: a buffer of its length and a writable handle pointer.
+    let loaded = unsafe { policy_load_bytes(file.as_ptr(), file.len(), &mut handle) };
+    assert_eq!(loaded, POLICY_OK);
+
+    let act = |policy: &'static str, kernel: Kernel, p: &Policy<'_>| {
+        let mut action = [0.0f32; 3];
+        p.act_with(kernel, black_box(&observation), &mut action)
+            .unwrap_or_else(|e| panic!("{policy}: {e}"));
+        black_box(action);
+    };
+    let ffi = || {
+        let mut action = [0.0f32; 3];
+        // SAFETY: a live handle and buffers of the lengths passed.
+        let status =
+            unsafe { policy_act(handle, observation.as_ptr(), 15, action.as_mut_ptr(), 3) };
+        assert_eq!(status, POLICY_OK);
+        black_box(action);
+    };
+    let mut rows = interleaved(vec![
+        (
+            "runtime, scalar kernel".into(),
+            Box::new(|| act("scalar", Kernel::SCALAR, &policy)),
+        ),
+        (
+            "runtime, AVX kernel".into(),
+            Box::new(|| act("avx", avx, &policy)),
+        ),
+        (
+            "runtime, AVX kernel, weights not line-aligned".into(),
+            Box::new(|| act("avx, unaligned", avx, &unaligned)),
+        ),
+        ("Rust -> C ABI policy_act (AVX)".into(), Box::new(ffi)),
+        (
+            "candle-core CPU".into(),
+            Box::new(|| {
+                black_box(candle.act(black_box(&observation)));
+            }),
+        ),
+    ]);
+    rows.extend(c_rows(&path));
+    // SAFETY: the handle from policy_load_bytes, freed once.
+    assert_eq!(unsafe { policy_free(handle) }, POLICY_OK);
+
+    let anchor = rows[0].median();
+    println!("act(), Hopper policy 15-256-256-3, one observation | min µs | median µs | scalar / row (median)");
+    println!("|---|---|---|---|");
+    for row in &rows {
+        println!(
+            "| {} | {:.2} | {:.2} | {:.2} |",
+            row.name,
+            row.min() * 1e6,
+            row.median() * 1e6,
+            anchor / row.median()
+        );
+    }
+}

@@ -96,9 +96,11 @@ pub fn pack(m: Mat<'_>, side: Side, parts: &[Part], outer_blocks: usize, packed:
     let k_blocks = lines.k.div_ceil(TILE_K);
     packed.k_tiles = parts.len() * k_blocks;
     // every tile is written in full: no clearing
-    packed
-        .tiles
-        .resize(outer_blocks * packed.k_tiles * TILE * TILE, 0);
+    // and the buffer only grows (a shorter product leaves the tail unused, untouched)
+    let len = outer_blocks * packed.k_tiles * TILE * TILE;
+    if packed.tiles.len() < len {
+        packed.tiles.resize(len, 0);
+    }
     let mut tile = 0;
     for ob in 0..outer_blocks {
         for &part in parts {

@@ -311,10 +311,8 @@ impl RunLogs {
                 e.running_mean.to_string(),
             ])?;
         }
-        if let (Some(l), true) = (
-            report.losses,
-            report.step.is_multiple_of(log_interval.max(1)),
-        ) {
+        let log_step = report.step.is_multiple_of(log_interval.max(1));
+        if let (Some(l), true) = (report.losses, log_step) {
             self.losses.row(&[
                 report.step.to_string(),
                 l.critic.to_string(),
@@ -324,6 +322,9 @@ impl RunLogs {
                 l.alpha.to_string(),
                 l.entropy.to_string(),
             ])?;
+        }
+        // on disk at least every --log-interval steps (episodes of the warm-up included)
+        if log_step {
             self.flush()?;
         }
         Ok(())
@@ -591,5 +592,37 @@ fn evaluate(
             Ok(())
         }
         Err(e) => Err(e.into()),
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn the_logs_reach_the_disk_every_log_interval_steps() {
+        let dir = tempfile::tempdir().unwrap();
+        let mut logs = RunLogs::open(dir.path(), None).unwrap();
+        let episode = |step| StepReport {
+            step,
+            losses: None,
+            episode: Some(sac::EpisodeEnd {
+                index: step / 100,
+                ret: -1.0,
+                length: 100,
+                running_mean: -1.0,
+            }),
+        };
+        let lines = || {
+            std::fs::read_to_string(dir.path().join("episodes.csv"))
+                .unwrap()
+                .lines()
+                .count()
+        };
+        logs.record(&episode(150), 100).unwrap();
+        assert!(lines() <= 1, "written before step 200");
+        // a warm-up step (no losses row) at a multiple of --log-interval: both rows on disk
+        logs.record(&episode(200), 100).unwrap();
+        assert_eq!(lines(), 3);
     }
 }

@@ -129,6 +129,14 @@ fn status_codes_are_the_runtime_error_codes() {
             ActError::NonFiniteObservation { index: 0 }.code(),
             POLICY_ERR_NON_FINITE_OBSERVATION,
         ),
+        (
+            ActError::NonFiniteAction { index: 0 }.code(),
+            POLICY_ERR_NON_FINITE_ACTION,
+        ),
+        (
+            ActError::Overflow { stage: 0, index: 0 }.code(),
+            POLICY_ERR_OVERFLOW,
+        ),
     ];
     for (runtime, abi) in pairs {
         assert_eq!(runtime, abi);

@@ -1,7 +1,8 @@
 /* act_bench: policy_act timed from C (linked statically), the way benches/act_table.rs times the
  * Rust side: per-call time of 2000 batches of 20 calls, min and median. Rows: the host's default
  * floating-point mode; a host running FTZ+DAZ (policy_act then switches MXCSR twice per call);
- * and one read of the policy's bytes with AVX loads and adds, no multiplies (the memory floor).
+ * one read of the policy's bytes with AVX loads and adds, no multiplies (the memory floor); and
+ * policy_observation_size, which is the ABI's own cost per call (lookup, guard, MXCSR read).
  * Usage: act_bench <policy file>; prints "name|min_us|median_us" lines. */
 #define _POSIX_C_SOURCE 200112L
 #include <immintrin.h>
@@ -53,7 +54,7 @@ __attribute__((target("avx"))) static float read_once(const float *data, size_t 
 }
 
 int main(int argc, char **argv) {
-    static double plain[BATCHES], ftz[BATCHES], floor_[BATCHES];
+    static double plain[BATCHES], ftz[BATCHES], floor_[BATCHES], lookup[BATCHES];
     float observation[15], action[3];
     volatile float sink = 0.0f;
     PolicyHandle *policy = NULL;
@@ -97,10 +98,16 @@ int main(int argc, char **argv) {
             sink += read_once(bytes, len / 4);
         }
         floor_[b] = (seconds() - t) / CALLS;
+        t = seconds();
+        for (c = 0; c < CALLS; c++) {
+            policy_observation_size(policy, &n_obs);
+        }
+        lookup[b] = (seconds() - t) / CALLS;
     }
     report("C: policy_act", plain);
     report("C: policy_act, host in FTZ+DAZ (MXCSR switched)", ftz);
     report("C: read the policy's bytes once (AVX adds)", floor_);
+    report("C: policy_observation_size (handle lookup, guard, MXCSR read)", lookup);
     policy_free(policy);
     free(bytes);
     return sink == 12345.0f;

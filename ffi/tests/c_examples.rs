@@ -68,6 +68,17 @@ fn pkg_config(prefix: &Path, args: &[&str]) -> Vec<String> {
         .collect()
 }
 
+/// The installed static library and the system libraries it needs, as link arguments.
+fn static_link_args(prefix: &Path) -> Vec<String> {
+    let mut args = vec![prefix.join("lib/libpolicy_ffi.a").display().to_string()];
+    args.extend(
+        pkg_config(prefix, &["--static", "--libs-only-l"])
+            .into_iter()
+            .filter(|l| l != "-lpolicy_ffi"),
+    );
+    args
+}
+
 fn compile(compiler: &str, args: &[String]) {
     let output = Command::new(compiler)
         .args(args)
@@ -209,12 +220,7 @@ fn cpp_example_linked_statically_gives_the_golden_bits_under_valgrind() {
             .to_string(),
     );
     args.extend(["-o".to_string(), binary.display().to_string()]);
-    args.push(prefix.join("lib/libpolicy_ffi.a").display().to_string());
-    args.extend(
-        pkg_config(&prefix, &["--static", "--libs-only-l"])
-            .into_iter()
-            .filter(|l| l != "-lpolicy_ffi"),
-    );
+    args.extend(static_link_args(&prefix));
     compile("g++", &args);
     assert_golden_actions_under_valgrind(&binary);
 }
@@ -238,12 +244,7 @@ fn build_misuse(name: &str, extra: &[&str]) -> PathBuf {
             .to_string(),
     );
     args.extend(["-o".to_string(), binary.display().to_string()]);
-    args.push(prefix.join("lib/libpolicy_ffi.a").display().to_string());
-    args.extend(
-        pkg_config(&prefix, &["--static", "--libs-only-l"])
-            .into_iter()
-            .filter(|l| l != "-lpolicy_ffi"),
-    );
+    args.extend(static_link_args(&prefix));
     args.push("-pthread".to_string());
     args.push("-Wl,--wrap=malloc,--wrap=calloc,--wrap=realloc,--wrap=free".to_string());
     compile("gcc", &args);

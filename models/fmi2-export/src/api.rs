@@ -118,10 +118,20 @@ pub unsafe fn instantiate<M: Model>(
             );
             std::ptr::null_mut()
         };
-        let description = M::description();
         if name == "?" || name.is_empty() {
             return fail("instanceName must be a non-empty string".into());
         }
+        let resources = match resource_location.is_null() {
+            true => None,
+            false => match c_str(resource_location, "fmuResourceLocation").map(resource_path) {
+                Ok(Some(path)) => Some(path),
+                Ok(None) | Err(_) => return fail("fmuResourceLocation is not a file: URI".into()),
+            },
+        };
+        if let Err(message) = M::prepare(resources.as_deref()) {
+            return fail(message);
+        }
+        let description = M::description();
         if fmu_type != FMI2_CO_SIMULATION {
             return fail(format!(
                 "{} supports co-simulation only (fmuType {fmu_type} asked)",
@@ -138,13 +148,6 @@ pub unsafe fn instantiate<M: Model>(
             }
             Err(message) => return fail(message),
         }
-        let resources = match resource_location.is_null() {
-            true => None,
-            false => match c_str(resource_location, "fmuResourceLocation").map(resource_path) {
-                Ok(Some(path)) => Some(path),
-                Ok(None) | Err(_) => return fail("fmuResourceLocation is not a file: URI".into()),
-            },
-        };
         match M::instantiate(resources.as_deref()) {
             Ok(model) => {
                 let instance = Box::new(Instance::new(model, logger));

@@ -29,6 +29,13 @@ pub trait Model: Sized + 'static {
     /// The single description of the model's variables and metadata.
     fn description() -> &'static ModelDescription;
 
+    /// Reads what [`Model::description`] depends on from the FMU's `resources/` folder, before
+    /// fmi2Instantiate checks the GUID (default: nothing; a model whose variables come from a
+    /// resource file, such as the policy controller, loads it here). `Err` is logged and refuses.
+    fn prepare(_resources: Option<&Path>) -> Result<(), String> {
+        Ok(())
+    }
+
     /// Creates the model; `resources` is the FMU's extracted `resources/` folder, if the host gave one.
     fn instantiate(resources: Option<&Path>) -> Result<Self, String>;
 

@@ -49,6 +49,12 @@ pub struct ExportArgs {
     /// Episodes of that evaluation.
     #[arg(long, default_value_t = 10)]
     pub eval_episodes: u64,
+    /// Also package the policy as this controller FMU (FMI 2.0 co-simulation; see `export-fmu`;
+    /// the plant defaults to the run's FMU and binding).
+    #[arg(long, value_name = "FILE")]
+    pub fmu: Option<PathBuf>,
+    #[command(flatten)]
+    pub fmu_options: crate::export_fmu::FmuOptions,
 }
 
 /// The policy of a trained actor: its hidden layers, and its mean rows under tanh.
@@ -94,6 +100,9 @@ pub fn policy_def(trainer: &Trainer, env: &EnvironmentRecord, names: bool) -> Po
 
 /// Runs `trainer export`.
 pub fn run(args: &ExportArgs) -> anyhow::Result<()> {
+    if let Some(fmu) = &args.fmu {
+        crate::export_fmu::refuse_existing(fmu)?;
+    }
     let trainer = Trainer::load(&crate::fit::checkpoint_path(&args.run_dir))?;
     let record_file = record_path(&args.run_dir);
     let text = std::fs::read_to_string(&record_file)
@@ -142,6 +151,14 @@ pub fn run(args: &ExportArgs) -> anyhow::Result<()> {
     );
     if let Some(evaluation) = &sidecar.evaluation {
         print!("{}", evaluation.table());
+    }
+    if let Some(fmu) = &args.fmu {
+        let mut options = args.fmu_options.clone();
+        if options.plant.is_none() && options.sample_period.is_none() {
+            options.plant = Some(env.fmu.clone());
+            options.binding = crate::fit::recorded_binding(&args.run_dir);
+        }
+        crate::export_fmu::write_controller_fmu(&bytes, &options, fmu)?;
     }
     Ok(())
 }

@@ -5,6 +5,7 @@ mod csv_log;
 mod environment;
 mod eval;
 mod export;
+mod export_fmu;
 mod fit;
 mod inspect;
 mod plot;
@@ -34,6 +35,8 @@ enum Command {
     Inspect(inspect::InspectArgs),
     /// Writes a run's deterministic policy as a policy-runtime file.
     Export(export::ExportArgs),
+    /// Packages a policy file as an FMI 2.0 co-simulation controller FMU.
+    ExportFmu(export_fmu::ExportFmuArgs),
     /// Measures learner and environment throughput and prints a table.
     Bench(bench::BenchArgs),
     /// Evaluates a policy file through policy-runtime over fixed-seed episodes.
@@ -81,6 +84,7 @@ fn dispatch(command: Command) -> anyhow::Result<()> {
         Command::Fit(args) => fit::run(&args),
         Command::Inspect(args) => inspect::run(&args),
         Command::Export(args) => export::run(&args),
+        Command::ExportFmu(args) => export_fmu::run(&args),
         Command::Bench(args) => bench::run(&args),
         Command::Eval(args) => eval::run(&args),
         Command::Render(args) => render::run(&args),

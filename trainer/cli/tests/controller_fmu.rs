@@ -1,0 +1,484 @@
+//! The controller FMU (`trainer export-fmu`, `trainer export RUN --fmu`): closed loops in which
+//! our own Rust stack is the master (the plant through fmu-env exactly as `trainer eval` steps
+//! it, the controller FMU through the fmi crate that fmu-env is built on) give `trainer eval`'s
+//! returns bit for bit; the library links only libc/libm; a C master runs it valgrind-clean and
+//! gets `policy_act`'s bits; a mismatched, corrupt or missing policy is refused with a logged
+//! reason; bad requests are refused by name.
+
+mod c_policy;
+mod common;
+mod fixtures;
+
+use c_policy::CPolicy;
+use common::{failure, fit, scratch, trainer};
+use fixtures::{fmu, policy_bytes, write, PENDULUM};
+use fmi::fmi2::import::Fmi2Import;
+use fmi::fmi2::instance::{CoSimulation as _, Common as _, InstanceCS};
+use fmi::traits::FmiImport as _;
+use fmu_env::model::{Causality, ModelInfo};
+use fmu_env::FmuEnv;
+use std::path::{Path, PathBuf};
+use std::process::Command;
+
+/// HopperBulletEnv-v0's episode limit, as `trainer eval` cuts episodes.
+const MAX_STEPS: usize = 1000;
+
+fn shipped(file: &str) -> PathBuf {
+    Path::new(env!("CARGO_MANIFEST_DIR"))
+        .join("../../models/hopper/policies")
+        .join(file)
+}
+
+/// `trainer export-fmu POLICY --out OUT` plus `extra`; returns OUT.
+fn export_fmu(policy: &Path, out: &Path, extra: &[&str]) -> PathBuf {
+    let mut args = vec![
+        "export-fmu",
+        policy.to_str().unwrap(),
+        "--out",
+        out.to_str().unwrap(),
+    ];
+    args.extend_from_slice(extra);
+    trainer(&args);
+    out.to_path_buf()
+}
+
+/// The shipped Hopper policy as a controller FMU sampled at the Hopper's 0.0165 s.
+fn hopper_controller(dir: &Path) -> PathBuf {
+    let out = dir.join("hopper-controller.fmu");
+    export_fmu(
+        &shipped("hopper-sac.fpol"),
+        &out,
+        &["--sample-period", "0.0165"],
+    )
+}
+
+/// The controller FMU through the fmi crate, by the names in its modelDescription.xml.
+struct Controller {
+    instance: InstanceCS,
+    inputs: Vec<u32>,
+    outputs: Vec<u32>,
+    sample_period: f64,
+    fresh: bool,
+    // dropped after the instance
+    _import: Fmi2Import,
+}
+
+impl Controller {
+    fn load(path: &Path) -> Controller {
+        let import: Fmi2Import = fmi::import::from_path(path).expect("the fmi crate imports it");
+        let xml = std::fs::read_to_string(import.archive_path().join("modelDescription.xml"));
+        let model = ModelInfo::parse(&xml.unwrap()).unwrap();
+        let with = |causality| {
+            let vars = model
+                .variables
+                .iter()
+                .filter(move |v| v.causality == causality);
+            vars.map(|v| v.value_reference).collect::<Vec<_>>()
+        };
+        let instance = import.instantiate_cs("controller", false, true).unwrap();
+        Controller {
+            instance,
+            inputs: with(Causality::Input),
+            outputs: with(Causality::Output),
+            sample_period: model.default_experiment.step_size.unwrap(),
+            fresh: true,
+            _import: import,
+        }
+    }
+
+    /// fmi2Reset (after the first episode), setup, initialisation.
+    fn start(&mut self) {
+        if !self.fresh {
+            self.instance.reset().unwrap();
+        }
+        self.fresh = false;
+        self.instance.setup_experiment(None, 0.0, None).unwrap();
+        self.instance.enter_initialization_mode().unwrap();
+        self.instance.exit_initialization_mode().unwrap();
+    }
+
+    /// Step `k`: the observation in, one sample period, the actions out (plant units).
+    fn step(&mut self, k: usize, observation: &[f32]) -> Vec<f64> {
+        let inputs: Vec<f64> = observation.iter().map(|&o| f64::from(o)).collect();
+        let h = self.sample_period;
+        self.instance.set_real(&self.inputs, &inputs).unwrap();
+        self.instance.do_step(k as f64 * h, h, true).unwrap();
+        let mut actions = vec![0.0; self.outputs.len()];
+        self.instance.get_real(&self.outputs, &mut actions).unwrap();
+        actions
+    }
+}
+
+/// One episode: the plant through fmu-env as `trainer eval` runs it, the controller FMU as its
+/// policy. fmu-env takes actions in [-1, 1], so the plant-unit outputs go through the map that
+/// `trainer eval` applies to `policy_act`'s.
+fn closed_loop(plant: &mut FmuEnv, controller: &mut Controller, seed: u64) -> (f64, usize) {
+    let (low, high) = (
+        plant.spec().action_low.clone(),
+        plant.spec().action_high.clone(),
+    );
+    let mut observation = plant.reset(seed).unwrap();
+    controller.start();
+    let (mut ret, mut length) = (0.0, 0);
+    while length < MAX_STEPS {
+        let u = controller.step(length, &observation);
+        let a: Vec<f32> = (0..u.len())
+            .map(|i| (2.0 * (f64::from(u[i] as f32) - low[i]) / (high[i] - low[i]) - 1.0) as f32)
+            .collect();
+        let step = plant.step(&a).unwrap();
+        ret += step.reward;
+        length += 1;
+        observation = step.observation;
+        if step.terminated || step.truncated {
+            break;
+        }
+    }
+    (ret, length)
+}
+
+/// (seed, return as JSON text, length) of an evaluation JSON: equal text, equal bits.
+fn episodes(evaluation: &serde_json::Value) -> Vec<(u64, String, u64)> {
+    let episodes = evaluation["episodes"].as_array().expect("episodes");
+    let episode = |e: &serde_json::Value| {
+        let seed = e["seed"].as_u64().unwrap();
+        (seed, e["return"].to_string(), e["length"].as_u64().unwrap())
+    };
+    episodes.iter().map(episode).collect()
+}
+
+fn closed_loop_episodes(plant: &Path, controller: &Path, seeds: u64) -> Vec<(u64, String, u64)> {
+    let mut plant = fmu_env::FmuEnv::load(plant, None).unwrap();
+    let mut controller = Controller::load(controller);
+    let run = |seed| {
+        let (ret, length) = closed_loop(&mut plant, &mut controller, seed);
+        (
+            seed,
+            serde_json::Value::from(ret).to_string(),
+            length as u64,
+        )
+    };
+    (0..seeds).map(run).collect()
+}
+
+#[test]
+fn hopper_closed_loop_with_our_master_equals_the_golden_evaluation_bit_for_bit() {
+    let dir = scratch();
+    let plant = fmu("hopper.fmu");
+    let controller = dir.path().join("hopper-controller.fmu");
+    // --plant: the policy is checked against the plant, whose step becomes the sample period
+    export_fmu(
+        &shipped("hopper-sac.fpol"),
+        &controller,
+        &["--plant", plant.to_str().unwrap()],
+    );
+    let measured = closed_loop_episodes(&plant, &controller, 10);
+    let golden = std::fs::read(shipped("hopper-sac.golden.json")).unwrap();
+    let golden: serde_json::Value = serde_json::from_slice(&golden).unwrap();
+    assert_eq!(measured, episodes(&golden));
+}
+
+#[test]
+fn export_run_with_fmu_gives_a_pendulum_controller_equal_to_trainer_eval() {
+    let dir = scratch();
+    let run = dir.path().join("run");
+    let short = [
+        "--total-steps",
+        "600",
+        "--warmup-steps",
+        "300",
+        "--eval-interval",
+        "0",
+    ];
+    fit(&run, &short);
+    let controller = dir.path().join("pendulum-controller.fmu");
+    trainer(&[
+        "export",
+        run.to_str().unwrap(),
+        "--fmu",
+        controller.to_str().unwrap(),
+    ]);
+    let plant = fmu("pendulum.fmu");
+    let policy = run.join("policy.bin");
+    let args = [
+        "eval",
+        policy.to_str().unwrap(),
+        plant.to_str().unwrap(),
+        "--episodes",
+        "3",
+        "--json",
+    ];
+    let evaluation: serde_json::Value = serde_json::from_slice(&trainer(&args).stdout).unwrap();
+    assert_eq!(
+        closed_loop_episodes(&plant, &controller, 3),
+        episodes(&evaluation)
+    );
+}
+
+/// Unzips `fmu` into `dir` and returns the GUID of its modelDescription.xml.
+fn unzip(fmu: &Path, dir: &Path) -> String {
+    let mut archive = zip::ZipArchive::new(std::fs::File::open(fmu).unwrap()).unwrap();
+    archive.extract(dir).unwrap();
+    let xml = std::fs::read_to_string(dir.join("modelDescription.xml")).unwrap();
+    ModelInfo::parse(&xml).unwrap().guid
+}
+
+#[test]
+fn controller_library_needs_only_libc_and_libm() {
+    let dir = scratch();
+    unzip(&hopper_controller(dir.path()), dir.path());
+    let library = dir.path().join("binaries/linux64/policy_controller.so");
+    let output = Command::new("ldd")
+        .arg(&library)
+        .output()
+        .expect("ldd runs");
+    let text = String::from_utf8(output.stdout).unwrap();
+    assert!(output.status.success(), "{text}");
+    let needed: Vec<&str> = text
+        .lines()
+        .filter_map(|l| l.split_whitespace().next())
+        .collect();
+    let allowed = |lib: &&str| {
+        ["linux-vdso.so", "libc.so", "libm.so", "/lib64/ld-linux"]
+            .iter()
+            .any(|ok| lib.starts_with(ok))
+    };
+    assert!(
+        needed.iter().all(allowed),
+        "ldd {}:\n{text}",
+        library.display()
+    );
+}
+
+/// tests/c/controller_master.c compiled into `dir`.
+fn c_master(dir: &Path) -> PathBuf {
+    let source = Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/c/controller_master.c");
+    let binary = dir.join("controller_master");
+    let output = Command::new("cc")
+        .args(["-std=c99", "-Wall", "-Wextra", "-Werror", "-O1", "-g", "-o"])
+        .arg(&binary)
+        .arg(&source)
+        .arg("-ldl")
+        .output()
+        .expect("cc runs");
+    assert!(
+        output.status.success(),
+        "{}",
+        String::from_utf8_lossy(&output.stderr)
+    );
+    binary
+}
+
+/// The C master under valgrind memcheck: (exit code, stdout); any memcheck error or leaked
+/// byte fails.
+fn c_master_under_valgrind(
+    master: &Path,
+    unzipped: &Path,
+    guid: &str,
+    steps: usize,
+) -> (i32, String) {
+    let log = unzipped.join("valgrind.log");
+    let output = Command::new("valgrind")
+        .args([
+            "--leak-check=full",
+            "--show-leak-kinds=all",
+            "--errors-for-leak-kinds=all",
+        ])
+        .args(["--error-exitcode=99", "--track-origins=yes"])
+        .arg(format!("--log-file={}", log.display()))
+        .arg(master)
+        .arg(unzipped)
+        .args([guid, "15", "3", "0.0165", &steps.to_string()])
+        .output()
+        .expect("valgrind runs");
+    let report = std::fs::read_to_string(&log).unwrap();
+    let code = output.status.code().unwrap_or(-1);
+    assert_ne!(code, 99, "memcheck errors:\n{report}");
+    assert!(report.contains("ERROR SUMMARY: 0 errors"), "{report}");
+    assert!(
+        report.contains("All heap blocks were freed -- no leaks are possible"),
+        "{report}"
+    );
+    (code, String::from_utf8(output.stdout).unwrap())
+}
+
+#[test]
+fn c_master_runs_1000_steps_valgrind_clean_and_gets_policy_act_bits() {
+    let dir = scratch();
+    let unzipped = dir.path().join("fmu");
+    let guid = unzip(&hopper_controller(dir.path()), &unzipped);
+    let (code, stdout) = c_master_under_valgrind(&c_master(dir.path()), &unzipped, &guid, 1000);
+    assert_eq!(code, 0, "{stdout}");
+    // the master's inputs at its last step, k = 999, through the C ABI of policy-ffi
+    let k = 999;
+    let observation: Vec<f32> = (0..15)
+        .map(|i| ((7 * k + 3 * i) % 11 - 5) as f32 / 4.0)
+        .collect();
+    let mut action = [0.0f32; 3];
+    CPolicy::load(&shipped("hopper-sac.fpol")).act(&observation, &mut action);
+    let expected: Vec<String> = action
+        .iter()
+        .map(|&a| format!("{:016x}", f64::from(a).to_bits()))
+        .collect();
+    let line = stdout
+        .lines()
+        .find(|l| l.starts_with("outputs"))
+        .expect("an outputs line");
+    assert_eq!(line, format!("outputs {}", expected.join(" ")), "{stdout}");
+}
+
+#[test]
+fn mismatched_corrupt_or_missing_policies_are_refused_with_a_logged_reason() {
+    let dir = scratch();
+    let master = c_master(dir.path());
+    let controller = hopper_controller(dir.path());
+    // another valid policy of the same shape, and the shipped one with one byte flipped
+    let other = policy_bytes(&fixtures::HOPPER, 3);
+    let mut corrupt = std::fs::read(shipped("hopper-sac.fpol")).unwrap();
+    corrupt[100] ^= 0x40;
+    let cases: [(&str, Option<Vec<u8>>, &str); 3] = [
+        ("another policy", Some(other), "GUID mismatch"),
+        ("a corrupt policy", Some(corrupt), "checksum mismatch"),
+        ("no policy", None, "cannot read resources/policy.fpol"),
+    ];
+    for (i, (case, bytes, reason)) in cases.into_iter().enumerate() {
+        let unzipped = dir.path().join(format!("case{i}"));
+        let guid = unzip(&controller, &unzipped);
+        let file = unzipped.join("resources/policy.fpol");
+        match bytes {
+            Some(bytes) => std::fs::write(&file, bytes).unwrap(),
+            None => std::fs::remove_file(&file).unwrap(),
+        }
+        let (code, stdout) = c_master_under_valgrind(&master, &unzipped, &guid, 1);
+        assert_eq!(code, 2, "{case}: fmi2Instantiate must refuse:\n{stdout}");
+        assert!(
+            stdout.contains("fmi2Instantiate: ") && stdout.contains(reason),
+            "{case}: the logged reason should say '{reason}':\n{stdout}"
+        );
+    }
+}
+
+/// A valid one-layer Pendulum-shaped policy without the names section.
+fn unnamed_policy() -> Vec<u8> {
+    use policy_runtime::{Activation, LayerDef, PolicyDef};
+    let layer = LayerDef {
+        inputs: 3,
+        outputs: 1,
+        weights: vec![0.5, -0.25, 0.125],
+        bias: vec![0.0],
+        activation: Activation::Tanh,
+    };
+    let def = PolicyDef {
+        layers: vec![layer],
+        action_low: vec![-2.0],
+        action_high: vec![2.0],
+        normalisation: None,
+        names: None,
+    };
+    def.encode().unwrap()
+}
+
+#[test]
+fn bad_requests_are_refused_by_name_and_nothing_is_overwritten() {
+    let dir = scratch();
+    let pendulum = fmu("pendulum.fmu");
+    let hopper_policy = write(
+        dir.path(),
+        "hopper.fpol",
+        &policy_bytes(&fixtures::HOPPER, 1),
+    );
+    let pendulum_policy = write(dir.path(), "pendulum.fpol", &policy_bytes(&PENDULUM, 1));
+    let existing = write(dir.path(), "existing.fmu", b"the user's file");
+    let no_names = write(dir.path(), "unnamed.fpol", &unnamed_policy());
+    let garbage = write(dir.path(), "garbage.fpol", b"FPOL but not really");
+    let out = dir.path().join("new.fmu");
+    let p = |path: &Path| path.to_str().unwrap().to_string();
+    let cases: Vec<(Vec<String>, &str)> = vec![
+        (
+            vec![
+                p(&pendulum_policy),
+                "--out".into(),
+                p(&existing),
+                "--sample-period".into(),
+                "0.05".into(),
+            ],
+            "exists",
+        ),
+        (
+            vec![p(&pendulum_policy), "--out".into(), p(&out)],
+            "--plant",
+        ),
+        (
+            vec![
+                p(&hopper_policy),
+                "--out".into(),
+                p(&out),
+                "--plant".into(),
+                p(&pendulum),
+            ],
+            "does not fit the plant",
+        ),
+        (
+            vec![
+                p(&pendulum_policy),
+                "--out".into(),
+                p(&out),
+                "--sample-period".into(),
+                "0".into(),
+            ],
+            "--sample-period",
+        ),
+        (
+            vec![
+                p(&pendulum_policy),
+                "--out".into(),
+                p(&out),
+                "--sample-period".into(),
+                "NaN".into(),
+            ],
+            "--sample-period",
+        ),
+        (
+            vec![
+                p(&garbage),
+                "--out".into(),
+                p(&out),
+                "--sample-period".into(),
+                "0.05".into(),
+            ],
+            "not a valid policy file",
+        ),
+        (
+            vec![
+                p(&no_names),
+                "--out".into(),
+                p(&out),
+                "--sample-period".into(),
+                "0.05".into(),
+            ],
+            "no variable names",
+        ),
+        (
+            vec![
+                p(&pendulum_policy),
+                "--out".into(),
+                p(&out),
+                "--sample-period".into(),
+                "0.05".into(),
+                "--library".into(),
+                p(&garbage),
+            ],
+            "controller library",
+        ),
+    ];
+    for (args, expected) in cases {
+        let mut all = vec!["export-fmu"];
+        all.extend(args.iter().map(String::as_str));
+        let stderr = failure(&all);
+        assert!(
+            stderr.contains(expected),
+            "{all:?}: expected '{expected}' in:\n{stderr}"
+        );
+        assert!(!out.exists(), "{all:?} left {}", out.display());
+    }
+    assert_eq!(std::fs::read(&existing).unwrap(), b"the user's file");
+}

@@ -131,13 +131,18 @@ class Controller:
         self.fmu.instantiate()
         self.fresh = True
 
-    def start(self):
+    def start(self, observation):
+        """A new episode whose first actions are computed from `observation` at initialisation."""
         if not self.fresh:
             self.fmu.reset()
         self.fresh = False
         self.fmu.setupExperiment(startTime=0.0)
         self.fmu.enterInitializationMode()
+        self.fmu.setReal(self.inputs, list(observation))
         self.fmu.exitInitializationMode()
+
+    def outputs_now(self):
+        return self.fmu.getReal(self.outputs)
 
     def step(self, k, observation):
         self.fmu.setReal(self.inputs, list(observation))
@@ -150,19 +155,25 @@ class Controller:
         shutil.rmtree(self.dir, ignore_errors=True)
 
 
-def closed_loop(plant, controller, seed):
-    """One episode as `trainer eval` runs it, the controller stepped before the plant (sequential)."""
+def closed_loop(plant, controller, seed, order="sequential"):
+    """One episode as `trainer eval` runs it. "sequential": the controller steps first and the
+    plant gets its fresh outputs (what `trainer eval` does); "parallel": both step from the same
+    exchange at t_k (a Jacobi master), so the plant gets the actions of the previous observation."""
     names = plant.vr
     observations = [n for n in names if n.startswith("obs.")]
-    torques = ["thigh_torque", "leg_torque", "foot_torque"]
+    torques = [names[n] for n in ("thigh_torque", "leg_torque", "foot_torque")]
     plant.start(seed)
-    controller.start()
     observation = plant.get(*observations)
+    controller.start(observation)
+    action = controller.outputs_now()
     ret, length = 0.0, 0
     while length < MAX_STEPS:
-        action = controller.step(length, observation)
-        plant.time = length * HOPPER_STEP
-        plant.step(dict(zip(torques, action)), HOPPER_STEP)
+        if order == "sequential":
+            action = controller.step(length, observation)
+        plant.fmu.setReal(torques, list(action))
+        if order == "parallel":
+            action = controller.step(length, observation)
+        plant.fmu.doStep(currentCommunicationPoint=length * HOPPER_STEP, communicationStepSize=HOPPER_STEP)
         length += 1
         observation = plant.get(*observations)
         ret += plant.get("reward")[0]
@@ -197,3 +208,27 @@ def test_an_archive_whose_policy_was_swapped_is_refused_with_the_reason_logged(h
     finally:
         shutil.rmtree(unzipped, ignore_errors=True)
     assert "fmi2Instantiate: GUID mismatch" in capsys.readouterr().out
+
+
+if __name__ == "__main__":
+    # python3 tests/python/test_controller_fmu.py: the shipped Hopper policy's returns under the two
+    # master orders, beside the golden `trainer eval` (needs target/fmu/hopper.fmu and the trainer).
+    from conftest import FMU_DIR
+
+    scratch_dir = pathlib.Path(tempfile.mkdtemp())
+    path = scratch_dir / "hopper-controller.fmu"
+    trainer("export-fmu", POLICIES / "hopper-sac.fpol", "--plant", FMU_DIR / "hopper.fmu", "--out", path)
+    golden = json.loads((POLICIES / "hopper-sac.golden.json").read_text())["episodes"]
+    plant, controller = FmuSession(FMU_DIR / "hopper.fmu"), Controller(path)
+    print("| seed | trainer eval | sequential master | parallel (Jacobi) master | its length |")
+    print("|---|---|---|---|---|")
+    rows = []
+    for e in golden:
+        (s_ret, _), (p_ret, p_len) = (closed_loop(plant, controller, e["seed"], o) for o in ("sequential", "parallel"))
+        rows.append((e["return"], s_ret, p_ret))
+        print(f"| {e['seed']} | {e['return']:.3f} | {s_ret:.3f} | {p_ret:.3f} | {p_len} |")
+    means = [float(np.mean(column)) for column in zip(*rows)]
+    print(f"| mean | {means[0]:.3f} | {means[1]:.3f} | {means[2]:.3f} | |")
+    controller.close()
+    plant.close()
+    shutil.rmtree(scratch_dir, ignore_errors=True)

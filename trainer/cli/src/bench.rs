@@ -6,7 +6,7 @@ use anyhow::Context;
 use clap::Args;
 use rand::{Rng, SeedableRng};
 use sac::bench::{process_cpu_seconds, update_throughput};
-use sac::{Config, Environment, Trainer};
+use sac::{Config, Environment, Matmul, Trainer};
 use std::path::PathBuf;
 use std::process::Command;
 use std::time::Instant;
@@ -25,6 +25,9 @@ pub struct BenchArgs {
     /// Thread counts to try for the matrix products.
     #[arg(long, value_delimiter = ',', default_value = "1,2")]
     threads: Vec<usize>,
+    /// Product modes to measure (those this machine cannot run are reported as such).
+    #[arg(long, value_delimiter = ',', default_value = "f32,bf16x3,bf16")]
+    matmul: Vec<Matmul>,
     /// Timed training steps on the FMU, after the warm-up.
     #[arg(long, default_value_t = 2000)]
     steps: u64,
@@ -58,26 +61,37 @@ fn updates_table(args: &BenchArgs) {
     println!(
         "SAC updates, Table 1 settings (2x256, batch 256), obs {obs_dim}, actions {action_dim}:"
     );
-    println!("(per CPU-s: per second of this process's CPU time, all threads; robust to a shared machine)");
-    println!("| threads | kernel | updates/s | updates per CPU-s | MFLOP/update | update GFLOP per CPU-s | sgemm GFLOP per CPU-s (kernel) | update/sgemm | sgemm GFLOP per CPU-s (gemm crate) |");
-    println!("|---|---|---|---|---|---|---|---|---|");
-    for &threads in &args.threads {
-        let config = Config {
-            threads,
-            ..Config::default()
-        };
-        let t = update_throughput(&config, obs_dim, action_dim, args.updates);
-        println!(
-            "| {threads} | {:?} | {:.1} | {:.1} | {:.0} | {:.1} | {:.1} | {:.2} | {:.1} |",
-            t.kernel,
-            t.updates_per_s,
-            t.updates_per_cpu_s,
-            t.flops_per_update / 1e6,
-            t.update_gflops,
-            t.sgemm_gflops,
-            t.update_gflops / t.sgemm_gflops,
-            t.gemm_crate_gflops
-        );
+    println!("(per CPU-s: per second of this process's CPU time, all threads; robust to a shared machine; AMX GFLOP count the f32 product's operations)");
+    println!("| matmul | threads | kernel | updates/s | updates per CPU-s | MFLOP/update | update GFLOP per CPU-s | sgemm GFLOP per CPU-s (kernel) | update/sgemm | sgemm GFLOP per CPU-s (gemm crate) |");
+    println!("|---|---|---|---|---|---|---|---|---|---|");
+    for &matmul in &args.matmul {
+        for &threads in &args.threads {
+            let config = Config {
+                threads,
+                matmul,
+                ..Config::default()
+            };
+            match update_throughput(&config, obs_dim, action_dim, args.updates) {
+                Ok(t) => println!(
+                    "| {matmul} | {threads} | {:?} | {:.1} | {:.1} | {:.0} | {:.1} | {:.1} | {:.2} | {:.1} |",
+                    t.kernel,
+                    t.updates_per_s,
+                    t.updates_per_cpu_s,
+                    t.flops_per_update / 1e6,
+                    t.update_gflops,
+                    t.sgemm_gflops,
+                    t.update_gflops / t.sgemm_gflops,
+                    t.gemm_crate_gflops
+                ),
+                Err(e) => println!("| {matmul} | {threads} | not run: {e} | - | - | - | - | - | - | - |"),
+            }
+        }
+    }
+    match sac::candle_sac::update_throughput(obs_dim, action_dim, args.updates) {
+        Ok((wall, cpu)) => println!(
+            "| candle-nn 0.9 (the same update; `cargo bench -p sac --features candle`) | its own | gemm crate | {wall:.1} | {cpu:.1} | - | - | - | - | - |"
+        ),
+        Err(e) => println!("| candle-nn | - | failed: {e} | - | - | - | - | - | - | - |"),
     }
 }
 
@@ -127,18 +141,24 @@ fn fmu_table(args: &BenchArgs, fmu: &PathBuf) -> anyhow::Result<()> {
             true => Err("skipped (--no-sb3)".to_string()),
             false => sb3(args, fmu, threads),
         };
-        let ours = train_rate(args, &mut env, threads, obs_dim, action_dim)?;
-        let (vs_wall, vs_cpu) = match &sb3 {
-            Ok((rate, _)) => (
-                format!("{:.2}x", ours.wall / rate.wall),
-                format!("{:.2}x", ours.cpu / rate.cpu),
-            ),
-            Err(_) => ("-".into(), "-".into()),
-        };
-        println!(
-            "| sac (this crate) | {threads} | {:.1} | {:.1} | {raw:.0} | {vs_wall} | {vs_cpu} |",
-            ours.wall, ours.cpu
-        );
+        for &matmul in &args.matmul {
+            if let Err(e) = matmul.kernel() {
+                println!("| sac, matmul = {matmul} | {threads} | not run: {e} | - | - | - | - |");
+                continue;
+            }
+            let ours = train_rate(args, &mut env, threads, matmul, (obs_dim, action_dim))?;
+            let (vs_wall, vs_cpu) = match &sb3 {
+                Ok((rate, _)) => (
+                    format!("{:.2}x", ours.wall / rate.wall),
+                    format!("{:.2}x", ours.cpu / rate.cpu),
+                ),
+                Err(_) => ("-".into(), "-".into()),
+            };
+            println!(
+                "| sac, matmul = {matmul} | {threads} | {:.1} | {:.1} | {raw:.0} | {vs_wall} | {vs_cpu} |",
+                ours.wall, ours.cpu
+            );
+        }
         match &sb3 {
             Ok((rate, env_rate)) => println!(
                 "| Stable-Baselines3 (FMPy + gymnasium) | {threads} | {:.1} | {:.1} | {env_rate:.0} | 1.00x | 1.00x |",
@@ -155,11 +175,12 @@ fn train_rate(
     args: &BenchArgs,
     env: &mut FmuEnvironment,
     threads: usize,
-    obs: usize,
-    act: usize,
+    matmul: Matmul,
+    (obs, act): (usize, usize),
 ) -> anyhow::Result<Rate> {
     let config = Config {
         threads,
+        matmul,
         warmup_steps: args.warmup,
         total_steps: args.warmup + args.steps,
         eval_interval: 0,

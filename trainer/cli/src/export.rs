@@ -2,12 +2,13 @@
 //! written as a policy file with policy-runtime's encoder, then loaded back and checked
 //! against the trainer's own forward pass; a JSON sidecar records where it came from.
 
+use crate::best::{Checkpoint, Snapshot};
 use crate::sidecar::Sidecar;
 use anyhow::{bail, Context};
 use clap::Args;
 use policy_runtime::{Activation, LayerDef, NamesDef, Policy, PolicyDef};
 use rand::{Rng, SeedableRng};
-use sac::Trainer;
+use sac::actor::Actor;
 use serde::{Deserialize, Serialize};
 use std::path::{Path, PathBuf};
 
@@ -36,6 +37,10 @@ pub fn record_path(run_dir: &Path) -> PathBuf {
 pub struct ExportArgs {
     /// The run folder (written by `trainer fit`).
     pub run_dir: PathBuf,
+    /// latest: checkpoint.bin, the last step; best: best.bin, the step with the highest mean on
+    /// the validation episodes of `trainer fit`.
+    #[arg(long, value_enum, default_value_t = Checkpoint::Latest)]
+    pub checkpoint: Checkpoint,
     /// The policy file to write (default: <run_dir>/policy.bin).
     #[arg(long, short)]
     pub out: Option<PathBuf>,
@@ -58,8 +63,7 @@ pub struct ExportArgs {
 }
 
 /// The policy of a trained actor: its hidden layers, and its mean rows under tanh.
-pub fn policy_def(trainer: &Trainer, env: &EnvironmentRecord, names: bool) -> PolicyDef {
-    let actor = trainer.agent().actor();
+pub fn policy_def(actor: &Actor, env: &EnvironmentRecord, names: bool) -> PolicyDef {
     let network = actor.network();
     let sizes = network.mlp.sizes();
     let last = sizes.len() - 2;
@@ -103,14 +107,14 @@ pub fn run(args: &ExportArgs) -> anyhow::Result<()> {
     if let Some(fmu) = &args.fmu {
         crate::export_fmu::refuse_existing(fmu)?;
     }
-    let trainer = Trainer::load(&crate::fit::checkpoint_path(&args.run_dir))?;
+    let snapshot = Snapshot::load(&args.run_dir, args.checkpoint)?;
     let record_file = record_path(&args.run_dir);
     let text = std::fs::read_to_string(&record_file)
         .with_context(|| format!("read {}", record_file.display()))?;
     let env: EnvironmentRecord =
         toml::from_str(&text).with_context(|| format!("parse {}", record_file.display()))?;
-    let bytes = policy_def(&trainer, &env, !args.no_names).encode()?;
-    let worst = check_against_trainer(&trainer, &env, &bytes)?;
+    let bytes = policy_def(&snapshot.actor, &env, !args.no_names).encode()?;
+    let worst = check_against_trainer(&snapshot.actor, &env, &bytes)?;
     let out = args
         .out
         .clone()
@@ -136,17 +140,25 @@ pub fn run(args: &ExportArgs) -> anyhow::Result<()> {
         }
         None => None,
     };
-    let sidecar = Sidecar::new(&trainer, &args.run_dir, &env, &out, bytes.len(), evaluation)?;
+    let sidecar = Sidecar::new(
+        &snapshot,
+        &args.run_dir,
+        &env,
+        &out,
+        bytes.len(),
+        evaluation,
+    )?;
     let tmp = out.with_extension("tmp");
     std::fs::write(&tmp, &bytes).with_context(|| format!("write {}", tmp.display()))?;
     std::fs::rename(&tmp, &out).with_context(|| format!("write {}", out.display()))?;
     let sidecar_path = Sidecar::path_for(&out);
     sidecar.write(&sidecar_path)?;
     println!(
-        "{}: {} bytes, step {} policy; max |runtime - trainer| over 1000 observations {worst:.2e}; record in {}",
+        "{}: {} bytes, step {} policy{}; max |runtime - trainer| over 1000 observations {worst:.2e}; record in {}",
         out.display(),
         bytes.len(),
-        trainer.steps(),
+        snapshot.steps,
+        snapshot.validation.map(|v| format!(" (the best: validation mean {:.2} over {} episodes)", v.mean, v.episodes)).unwrap_or_default(),
         sidecar_path.display()
     );
     if let Some(evaluation) = &sidecar.evaluation {
@@ -166,12 +178,12 @@ pub fn run(args: &ExportArgs) -> anyhow::Result<()> {
 /// Loads the file with the runtime and compares its actions with the trainer's forward pass on
 /// random observations; returns the largest difference (in FMU input units).
 fn check_against_trainer(
-    trainer: &Trainer,
+    actor: &Actor,
     env: &EnvironmentRecord,
     bytes: &[u8],
 ) -> anyhow::Result<f32> {
     let policy = Policy::parse(bytes)?;
-    let mut actor = trainer.agent().actor().clone();
+    let mut actor = actor.clone();
     let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(0);
     let (obs_dim, action_dim) = (env.observation_names.len(), env.action_names.len());
     let mut worst = 0.0f32;

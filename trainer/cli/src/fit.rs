@@ -4,6 +4,7 @@
 //! bit-identically. Ctrl-C, SIGTERM and SIGHUP write a checkpoint and exit with 128 + the signal's
 //! number (130, 143, 129); the logs are on disk at least every `--log-interval` steps.
 
+use crate::best;
 use crate::csv_log::{self, CsvLog};
 use crate::environment::{FmuEnvironment, StepError};
 use crate::export::{record_path, EnvironmentRecord};
@@ -451,6 +452,9 @@ pub fn run(args: &FitArgs) -> anyhow::Result<()> {
             run_dir,
         )
     };
+    if !args.resume {
+        best::refuse_foreign(&run_dir, &trainer.config)?;
+    }
     let config = trainer.config.clone();
     std::fs::write(run_dir.join("config.toml"), config.to_toml())?;
     let spec = env.spec();
@@ -534,6 +538,7 @@ pub fn run(args: &FitArgs) -> anyhow::Result<()> {
         if config.eval_interval > 0 && report.step.is_multiple_of(config.eval_interval) {
             logs.flush()?;
             evaluate(
+                &run_dir,
                 &mut trainer,
                 &mut eval_env,
                 args,
@@ -563,7 +568,9 @@ pub fn run(args: &FitArgs) -> anyhow::Result<()> {
     Ok(())
 }
 
+/// Evaluates on the validation episodes, logs the row and keeps the actor if it is the best.
 fn evaluate(
+    run_dir: &Path,
     trainer: &mut Trainer,
     eval_env: &mut Option<FmuEnvironment>,
     args: &FitArgs,
@@ -579,12 +586,23 @@ fn evaluate(
         Ok(returns) => {
             let summary = EvalSummary::of(&returns);
             let (step, mean, std) = (trainer.steps(), summary.mean, summary.std);
-            progress.suspend(|| {
-                eprintln!("step {step}: evaluation mean return {mean:.2} (std {std:.2})")
-            });
             let wall_clock_s = logs.wall_clock_s();
             logs.evals.row(&summary.row(step, wall_clock_s))?;
-            logs.evals.flush()
+            logs.evals.flush()?;
+            let validation = best::Validation {
+                step,
+                episodes: returns.len(),
+                mean,
+                std,
+            };
+            let kept = match best::keep_if_best(run_dir, trainer, validation)? {
+                true => ", the best so far: kept as best.bin",
+                false => "",
+            };
+            progress.suspend(|| {
+                eprintln!("step {step}: evaluation mean return {mean:.2} (std {std:.2}){kept}")
+            });
+            Ok(())
         }
         Err(StepError::Failed(reason)) => {
             progress

@@ -1,6 +1,7 @@
 //! `trainer`: fit, export, inspect and benchmark SAC controllers for FMUs.
 
 mod bench;
+mod best;
 mod csv_log;
 mod environment;
 mod eval;

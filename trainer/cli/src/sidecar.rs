@@ -1,11 +1,11 @@
 //! The JSON record `trainer export` writes beside a policy file: where the policy came from (the
 //! effective config, seed, steps, training wall-clock) and how it scored.
 
+use crate::best::{Checkpoint, Snapshot, Validation};
 use crate::csv_log::read_columns;
 use crate::eval::Evaluation;
 use crate::export::EnvironmentRecord;
 use anyhow::Context;
-use sac::Trainer;
 use serde::Serialize;
 use std::path::{Path, PathBuf};
 
@@ -41,6 +41,10 @@ pub struct Sidecar {
     pub seed: u64,
     /// Environment steps the policy was trained for.
     pub steps: u64,
+    /// The run's checkpoint it was exported from: latest, or best (on the validation episodes).
+    pub checkpoint: Checkpoint,
+    /// The best's validation score (seeds 1_000_000_000 + i); null for the latest checkpoint.
+    pub validation: Option<Validation>,
     /// Training seconds up to the exported step, when evals.csv recorded them at that step.
     pub wall_clock_s: Option<f64>,
     /// The FMU and the variables the policy reads and drives.
@@ -52,16 +56,16 @@ pub struct Sidecar {
 }
 
 impl Sidecar {
-    /// The record of `trainer`'s policy written as `policy_file` (`bytes` long) from `run_dir`.
+    /// The record of `snapshot`'s policy written as `policy_file` (`bytes` long) from `run_dir`.
     pub fn new(
-        trainer: &Trainer,
+        snapshot: &Snapshot,
         run_dir: &Path,
         environment: &EnvironmentRecord,
         policy_file: &Path,
         bytes: usize,
         evaluation: Option<Evaluation>,
     ) -> anyhow::Result<Sidecar> {
-        let steps = trainer.steps();
+        let steps = snapshot.steps;
         let training_evaluations: Vec<TrainingEvaluation> =
             training_evaluations(&run_dir.join("evals.csv"))?
                 .into_iter()
@@ -78,9 +82,14 @@ impl Sidecar {
                 .unwrap_or_default(),
             policy_bytes: bytes,
             trainer_version: env!("CARGO_PKG_VERSION"),
-            config: trainer.config.clone(),
-            seed: trainer.config.seed,
+            config: snapshot.config.clone(),
+            seed: snapshot.config.seed,
             steps,
+            checkpoint: match snapshot.validation {
+                Some(_) => Checkpoint::Best,
+                None => Checkpoint::Latest,
+            },
+            validation: snapshot.validation,
             wall_clock_s,
             environment: environment.clone(),
             training_evaluations,

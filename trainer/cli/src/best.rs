@@ -1,0 +1,206 @@
+//! The run's best checkpoint, chosen on validation episodes only: after each evaluation of
+//! `trainer fit` (deterministic episodes with seeds `EVAL_SEED_BASE + i`, `eval_episodes` of
+//! them) whose mean beats the kept one, the actor is written to `best.bin` (temporary file +
+//! rename) with its step, validation score and config. The file holds no replay buffer or
+//! critics: it is what `trainer export --checkpoint best` needs, ~0.85 MB for the Hopper's
+//! 256 x 256 actor (its parameters and their Adam state) against ~108 MB for a full checkpoint at
+//! 1M steps. The kept score is read back from the file, so a resumed run keeps it.
+
+use anyhow::{bail, Context};
+use sac::actor::Actor;
+use sac::{Config, Trainer};
+use serde::{Deserialize, Serialize};
+use std::io::Write;
+use std::path::{Path, PathBuf};
+
+const MAGIC: &[u8; 8] = b"SACBEST1";
+
+/// The validation score of one evaluation: mean and spread of its deterministic returns.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+pub struct Validation {
+    /// Environment step of the evaluation.
+    pub step: u64,
+    /// Validation episodes (seeds `EVAL_SEED_BASE + 0 ..`).
+    pub episodes: usize,
+    /// Mean return.
+    pub mean: f64,
+    /// Standard deviation of the returns (ddof = 0).
+    pub std: f64,
+}
+
+/// Which of a run's checkpoints `trainer export` reads.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, clap::ValueEnum, Serialize)]
+#[serde(rename_all = "lowercase")]
+pub enum Checkpoint {
+    /// checkpoint.bin: the run's last step.
+    #[default]
+    Latest,
+    /// best.bin: the step with the highest validation mean.
+    Best,
+}
+
+/// An actor to export, the config it was trained with, its step, and its score when it is the best.
+pub struct Snapshot {
+    /// The policy network.
+    pub actor: Actor,
+    /// The run's configuration at that step.
+    pub config: Config,
+    /// Environment steps trained.
+    pub steps: u64,
+    /// Its validation score (the best's; none for the latest checkpoint).
+    pub validation: Option<Validation>,
+}
+
+/// best.bin's contents after the magic.
+#[derive(Serialize, Deserialize)]
+struct BestFile {
+    validation: Validation,
+    config: String,
+    actor: Actor,
+}
+
+/// The best checkpoint's file in a run folder.
+pub fn best_path(run_dir: &Path) -> PathBuf {
+    run_dir.join("best.bin")
+}
+
+fn bincode_config() -> impl bincode::config::Config {
+    bincode::config::standard().with_fixed_int_encoding()
+}
+
+impl Snapshot {
+    /// The run's checkpoint `which`.
+    pub fn load(run_dir: &Path, which: Checkpoint) -> anyhow::Result<Snapshot> {
+        match which {
+            Checkpoint::Latest => {
+                let trainer = Trainer::load(&crate::fit::checkpoint_path(run_dir))?;
+                Ok(Snapshot {
+                    actor: trainer.agent().actor().clone(),
+                    steps: trainer.steps(),
+                    config: trainer.config,
+                    validation: None,
+                })
+            }
+            Checkpoint::Best => read(&best_path(run_dir)),
+        }
+    }
+}
+
+/// Reads a best.bin.
+fn read(path: &Path) -> anyhow::Result<Snapshot> {
+    let bytes = std::fs::read(path).with_context(|| match path.exists() {
+        true => format!("read {}", path.display()),
+        false => format!(
+            "{} not found: the run has no evaluation yet (eval_interval > 0 writes it)",
+            path.display()
+        ),
+    })?;
+    let body = bytes
+        .strip_prefix(MAGIC)
+        .with_context(|| format!("{}: not a best checkpoint (bad magic)", path.display()))?;
+    let (file, read): (BestFile, usize) = bincode::serde::decode_from_slice(body, bincode_config())
+        .with_context(|| format!("{}: damaged", path.display()))?;
+    if read != body.len() {
+        bail!("{}: {} trailing bytes", path.display(), body.len() - read);
+    }
+    Ok(Snapshot {
+        actor: file.actor,
+        config: Config::from_toml(&file.config).with_context(|| path.display().to_string())?,
+        steps: file.validation.step,
+        validation: Some(file.validation),
+    })
+}
+
+/// The kept best's score, if the run has one.
+pub fn kept(run_dir: &Path) -> anyhow::Result<Option<Validation>> {
+    let path = best_path(run_dir);
+    match path.exists() {
+        true => Ok(read(&path)?.validation),
+        false => Ok(None),
+    }
+}
+
+/// Keeps `trainer`'s actor as the run's best when `validation` has a higher mean than the kept
+/// one (a tie keeps the earlier); returns whether it did.
+pub fn keep_if_best(
+    run_dir: &Path,
+    trainer: &Trainer,
+    validation: Validation,
+) -> anyhow::Result<bool> {
+    if kept(run_dir)?.is_some_and(|best| best.mean >= validation.mean) {
+        return Ok(false);
+    }
+    let file = BestFile {
+        validation,
+        config: trainer.config.to_toml(),
+        actor: trainer.agent().actor().clone(),
+    };
+    let body = bincode::serde::encode_to_vec(&file, bincode_config())?;
+    let path = best_path(run_dir);
+    let tmp = path.with_extension("tmp");
+    let write = || -> std::io::Result<()> {
+        let mut out = std::fs::File::create(&tmp)?;
+        out.write_all(MAGIC)?;
+        out.write_all(&body)?;
+        out.sync_all()?;
+        std::fs::rename(&tmp, &path)
+    };
+    write().with_context(|| format!("write {}", path.display()))?;
+    Ok(true)
+}
+
+/// Refuses a new run in a folder whose best.bin came from a run with another config (left by a
+/// run stopped before its first checkpoint); the same config is the same run started again.
+pub fn refuse_foreign(run_dir: &Path, config: &Config) -> anyhow::Result<()> {
+    let path = best_path(run_dir);
+    if path.exists() && read(&path)?.config.to_toml() != config.to_toml() {
+        bail!(
+            "{} is there without a checkpoint, from a run with another config: remove it, or use another --run-dir",
+            path.display()
+        );
+    }
+    Ok(())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn only_a_higher_mean_replaces_the_kept_best() {
+        let dir = tempfile::tempdir().unwrap();
+        let mut config = Config::default();
+        config.buffer_size = 10;
+        let trainer = Trainer::new(config, 3, 1);
+        let score = |step, mean| Validation {
+            step,
+            episodes: 2,
+            mean,
+            std: 1.0,
+        };
+        assert!(keep_if_best(dir.path(), &trainer, score(100, -5.0)).unwrap());
+        let bytes = std::fs::read(best_path(dir.path())).unwrap();
+        assert!(!keep_if_best(dir.path(), &trainer, score(200, -7.0)).unwrap());
+        assert!(!keep_if_best(dir.path(), &trainer, score(300, -5.0)).unwrap());
+        assert_eq!(std::fs::read(best_path(dir.path())).unwrap(), bytes);
+        assert!(keep_if_best(dir.path(), &trainer, score(400, -3.0)).unwrap());
+        let best = Snapshot::load(dir.path(), Checkpoint::Best).unwrap();
+        assert_eq!((best.steps, best.validation), (400, Some(score(400, -3.0))));
+        assert_eq!(
+            best.actor.network().params,
+            trainer.agent().actor().network().params
+        );
+    }
+
+    #[test]
+    fn a_damaged_best_is_refused_by_name() {
+        let dir = tempfile::tempdir().unwrap();
+        let path = best_path(dir.path());
+        std::fs::write(&path, b"SACBEST1\x01\x02").unwrap();
+        let error = format!("{:#}", kept(dir.path()).unwrap_err());
+        assert!(error.contains("best.bin: damaged"), "{error}");
+        std::fs::write(&path, b"nonsense").unwrap();
+        let error = format!("{:#}", kept(dir.path()).unwrap_err());
+        assert!(error.contains("not a best checkpoint"), "{error}");
+    }
+}

@@ -1,0 +1,154 @@
+//! The best checkpoint: `trainer fit` keeps the actor of the evaluation with the highest
+//! validation mean as best.bin, a resumed run keeps it unless a later evaluation beats it, and
+//! `trainer export --checkpoint best` writes the policy of that step, bit for bit.
+
+mod common;
+use common::{failure, fit, pendulum_fmu, scratch, trainer};
+use std::path::Path;
+
+const RUN: &[&str] = &[
+    "--warmup-steps",
+    "300",
+    "--eval-interval",
+    "300",
+    "--set",
+    "eval_episodes=2",
+    "--seed",
+    "4",
+];
+
+/// (step, mean) of each evals.csv row.
+fn evaluations(run: &Path) -> Vec<(u64, f64)> {
+    let text = std::fs::read_to_string(run.join("evals.csv")).unwrap();
+    text.lines()
+        .skip(1)
+        .map(|line| {
+            let fields: Vec<&str> = line.split(',').collect();
+            (fields[0].parse().unwrap(), fields[1].parse().unwrap())
+        })
+        .collect()
+}
+
+/// The step of the highest mean (the earliest of equal ones) and that mean.
+fn argmax(evaluations: &[(u64, f64)]) -> (u64, f64) {
+    evaluations
+        .iter()
+        .copied()
+        .fold((0, f64::NEG_INFINITY), |best, e| match e.1 > best.1 {
+            true => e,
+            false => best,
+        })
+}
+
+/// `trainer export RUN [--checkpoint best] -o OUT`; returns the policy bytes and the sidecar.
+fn export(run: &Path, out: &Path, checkpoint: &str) -> (Vec<u8>, serde_json::Value) {
+    let (run, out_str) = (run.to_str().unwrap(), out.to_str().unwrap());
+    trainer(&["export", run, "--checkpoint", checkpoint, "-o", out_str]);
+    let sidecar = std::fs::read(out.with_extension("json")).unwrap();
+    (
+        std::fs::read(out).unwrap(),
+        serde_json::from_slice(&sidecar).unwrap(),
+    )
+}
+
+#[test]
+fn the_best_is_the_argmax_of_the_validation_means_across_a_resume_and_exports_as_its_step() {
+    let dir = scratch();
+    let run = dir.path().join("run");
+    fit(&run, &[RUN, &["--total-steps", "1200"]].concat());
+    let first = evaluations(&run);
+    assert_eq!(first.len(), 4, "{first:?}");
+    let before = std::fs::read(run.join("best.bin")).expect("best.bin written");
+    let fmu = pendulum_fmu();
+    let run_str = run.to_str().unwrap();
+    let resume = ["fit", fmu.to_str().unwrap(), "--run-dir", run_str];
+    trainer(&[&resume[..], &["--resume", "--total-steps", "2100"]].concat());
+    let all = evaluations(&run);
+    assert_eq!(all.len(), 7, "{all:?}");
+    let (best_step, best_mean) = argmax(&all);
+    let after = std::fs::read(run.join("best.bin")).unwrap();
+    match best_step <= 1200 {
+        // the later evaluations were worse: the best of the first session is kept as it was
+        true => assert!(before == after, "best.bin replaced by a worse one"),
+        false => assert!(before != after, "best.bin not replaced by a better one"),
+    }
+
+    let (best_policy, sidecar) = export(&run, &dir.path().join("best.fpol"), "best");
+    assert_eq!(sidecar["checkpoint"], "best");
+    assert_eq!(sidecar["steps"].as_u64(), Some(best_step));
+    assert_eq!(sidecar["validation"]["step"].as_u64(), Some(best_step));
+    assert_eq!(sidecar["validation"]["episodes"].as_u64(), Some(2));
+    assert_eq!(sidecar["validation"]["mean"].as_f64(), Some(best_mean));
+
+    // the same run stopped at the best's step: its latest checkpoint is the same actor
+    let stopped = dir.path().join("stopped");
+    let steps = best_step.to_string();
+    fit(&stopped, &[RUN, &["--total-steps", &steps]].concat());
+    let (stopped_policy, stopped_sidecar) = export(&stopped, &dir.path().join("at.fpol"), "latest");
+    assert_eq!(stopped_sidecar["checkpoint"], "latest");
+    assert!(stopped_sidecar["validation"].is_null());
+    assert!(
+        best_policy == stopped_policy,
+        "best differs from the actor at step {best_step}"
+    );
+    let (latest_policy, _) = export(&run, &dir.path().join("latest.fpol"), "latest");
+    assert_eq!(best_step == 2100, best_policy == latest_policy);
+}
+
+#[test]
+fn a_run_without_evaluations_has_no_best_to_export() {
+    let dir = scratch();
+    let run = dir.path().join("run");
+    fit(
+        &run,
+        &[
+            "--total-steps",
+            "200",
+            "--warmup-steps",
+            "200",
+            "--eval-interval",
+            "0",
+        ],
+    );
+    let error = failure(&["export", run.to_str().unwrap(), "--checkpoint", "best"]);
+    assert!(
+        error.contains("best.bin not found") && error.contains("eval_interval"),
+        "{error}"
+    );
+}
+
+#[test]
+fn a_new_run_refuses_a_best_left_by_a_run_with_another_config() {
+    let dir = scratch();
+    let run = dir.path().join("run");
+    let args = [
+        "--total-steps",
+        "300",
+        "--warmup-steps",
+        "300",
+        "--eval-interval",
+        "300",
+    ];
+    fit(&run, &args);
+    // a run stopped before its first checkpoint leaves best.bin without checkpoint.bin
+    std::fs::remove_file(run.join("checkpoint.bin")).unwrap();
+    let best = std::fs::read(run.join("best.bin")).unwrap();
+    fit(&run, &args); // the same config: the same run started again
+    std::fs::remove_file(run.join("checkpoint.bin")).unwrap();
+    let fmu = pendulum_fmu();
+    let run_str = run.to_str().unwrap();
+    let other = [
+        "fit",
+        fmu.to_str().unwrap(),
+        "--run-dir",
+        run_str,
+        "--seed",
+        "9",
+    ];
+    let error = failure(&[&other[..], &args].concat());
+    assert!(
+        error.contains("best.bin is there without a checkpoint"),
+        "{error}"
+    );
+    assert_eq!(std::fs::read(run.join("best.bin")).unwrap(), best);
+}

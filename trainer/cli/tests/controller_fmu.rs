@@ -9,7 +9,7 @@ mod c_policy;
 mod common;
 mod fixtures;
 
-use c_policy::CPolicy;
+use c_policy::{episode, CPolicy};
 use common::{failure, fit, scratch, trainer};
 use fixtures::{fmu, policy_bytes, write, PENDULUM};
 use fmi::fmi2::import::Fmi2Import;
@@ -97,43 +97,17 @@ impl Controller {
         self.instance.exit_initialization_mode().unwrap();
     }
 
-    /// Step `k`: the observation in, one sample period, the actions out (plant units).
-    fn step(&mut self, k: usize, observation: &[f32]) -> Vec<f64> {
+    /// Step `k`: the observation in, one sample period, the actions out (plant units; f32
+    /// values, as the policy computes them).
+    fn step(&mut self, k: usize, observation: &[f32]) -> Vec<f32> {
         let inputs: Vec<f64> = observation.iter().map(|&o| f64::from(o)).collect();
         let h = self.sample_period;
         self.instance.set_real(&self.inputs, &inputs).unwrap();
         self.instance.do_step(k as f64 * h, h, true).unwrap();
         let mut actions = vec![0.0; self.outputs.len()];
         self.instance.get_real(&self.outputs, &mut actions).unwrap();
-        actions
+        actions.iter().map(|&a| a as f32).collect()
     }
-}
-
-/// One episode: the plant through fmu-env as `trainer eval` runs it, the controller FMU as its
-/// policy. fmu-env takes actions in [-1, 1], so the plant-unit outputs go through the map that
-/// `trainer eval` applies to `policy_act`'s.
-fn closed_loop(plant: &mut FmuEnv, controller: &mut Controller, seed: u64) -> (f64, usize) {
-    let (low, high) = (
-        plant.spec().action_low.clone(),
-        plant.spec().action_high.clone(),
-    );
-    let mut observation = plant.reset(seed).unwrap();
-    controller.start();
-    let (mut ret, mut length) = (0.0, 0);
-    while length < MAX_STEPS {
-        let u = controller.step(length, &observation);
-        let a: Vec<f32> = (0..u.len())
-            .map(|i| (2.0 * (f64::from(u[i] as f32) - low[i]) / (high[i] - low[i]) - 1.0) as f32)
-            .collect();
-        let step = plant.step(&a).unwrap();
-        ret += step.reward;
-        length += 1;
-        observation = step.observation;
-        if step.terminated || step.truncated {
-            break;
-        }
-    }
-    (ret, length)
 }
 
 /// (seed, return as JSON text, length) of an evaluation JSON: equal text, equal bits.
@@ -149,8 +123,9 @@ fn episodes(evaluation: &serde_json::Value) -> Vec<(u64, String, u64)> {
 fn closed_loop_episodes(plant: &Path, controller: &Path, seeds: u64) -> Vec<(u64, String, u64)> {
     let mut plant = fmu_env::FmuEnv::load(plant, None).unwrap();
     let mut controller = Controller::load(controller);
-    let run = |seed| {
-        let (ret, length) = closed_loop(&mut plant, &mut controller, seed);
+    let mut run = |seed| {
+        controller.start();
+        let (ret, length) = episode(&mut plant, seed, MAX_STEPS, |k, o| controller.step(k, o));
         (
             seed,
             serde_json::Value::from(ret).to_string(),

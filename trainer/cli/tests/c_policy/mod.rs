@@ -90,11 +90,27 @@ pub fn c_episode(policy: &CPolicy, fmu_path: &Path, seed: u64, max_steps: usize)
         (observations, actions),
         (spec.observation_names.len(), spec.action_names.len())
     );
+    let mut action = vec![0.0f32; actions];
+    episode(&mut env, seed, max_steps, |_, observation| {
+        policy.act(observation, &mut action);
+        action.clone()
+    })
+}
+
+/// One episode of `env` from `reset(seed)` whose step k applies `controller(k, observation)`, FMU
+/// input values mapped back to fmu-env's [-1, 1] as `trainer eval` maps `policy_act`'s; returns
+/// (return, length).
+pub fn episode(
+    env: &mut fmu_env::FmuEnv,
+    seed: u64,
+    max_steps: usize,
+    mut controller: impl FnMut(usize, &[f32]) -> Vec<f32>,
+) -> (f64, usize) {
+    let spec = env.spec().clone();
     let mut observation = env.reset(seed).unwrap();
-    let (mut action, mut ret, mut length) = (vec![0.0f32; actions], 0.0f64, 0);
+    let (mut ret, mut length) = (0.0f64, 0);
     while length < max_steps {
-        policy.act(&observation, &mut action);
-        let normalised: Vec<f32> = action
+        let normalised: Vec<f32> = controller(length, &observation)
             .iter()
             .enumerate()
             .map(|(i, &u)| {

@@ -16,7 +16,6 @@ use fmi::fmi2::import::Fmi2Import;
 use fmi::fmi2::instance::{CoSimulation as _, Common as _, InstanceCS};
 use fmi::traits::FmiImport as _;
 use fmu_env::model::{Causality, ModelInfo};
-use fmu_env::FmuEnv;
 use std::path::{Path, PathBuf};
 use std::process::Command;
 
@@ -123,7 +122,7 @@ fn episodes(evaluation: &serde_json::Value) -> Vec<(u64, String, u64)> {
 fn closed_loop_episodes(plant: &Path, controller: &Path, seeds: u64) -> Vec<(u64, String, u64)> {
     let mut plant = fmu_env::FmuEnv::load(plant, None).unwrap();
     let mut controller = Controller::load(controller);
-    let mut run = |seed| {
+    let run = |seed| {
         controller.start();
         let (ret, length) = episode(&mut plant, seed, MAX_STEPS, |k, o| controller.step(k, o));
         (

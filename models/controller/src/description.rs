@@ -152,3 +152,77 @@ impl Strings {
         view
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use policy_runtime::{Activation, LayerDef, NamesDef, PolicyDef};
+
+    /// A one-layer policy 2 -> 1 with `weight`, named as given.
+    fn policy(observations: &[&str], action: &str, weight: f32) -> Vec<u8> {
+        let layer = LayerDef {
+            inputs: 2,
+            outputs: 1,
+            weights: vec![weight, 0.5],
+            bias: vec![0.0],
+            activation: Activation::Tanh,
+        };
+        let names = NamesDef {
+            observations: observations.iter().map(|s| s.to_string()).collect(),
+            actions: vec![action.to_string()],
+        };
+        let def = PolicyDef {
+            layers: vec![layer],
+            action_low: vec![-2.0],
+            action_high: vec![2.0],
+            normalisation: None,
+            names: Some(names),
+        };
+        def.encode().unwrap()
+    }
+
+    fn description(bytes: &[u8]) -> Result<ModelDescription, String> {
+        let policy = Policy::parse(bytes).unwrap();
+        // the test's strings live until the end of the process
+        describe(&policy, bytes, 0.05, Box::leak(Box::default()))
+    }
+
+    #[test]
+    fn inputs_are_observations_and_outputs_actions_in_their_range() {
+        let d = description(&policy(&["x", "v"], "u", 1.0)).unwrap();
+        let shape: Vec<_> = d.variables.iter().map(|v| (v.name, v.causality)).collect();
+        use Causality::{Input, Output};
+        assert_eq!(shape, [("x", Input), ("v", Input), ("u", Output)]);
+        assert!(matches!(
+            d.variables[2].kind,
+            VariableKind::Real {
+                min: Some(-2.0),
+                max: Some(2.0),
+                ..
+            }
+        ));
+        assert_eq!((d.control_step, d.default_stop_time), (0.05, 50.0));
+    }
+
+    #[test]
+    fn the_guid_changes_with_one_weight() {
+        let a = description(&policy(&["x", "v"], "u", 1.0)).unwrap();
+        let b = description(&policy(&["x", "v"], "u", 1.0 + f32::EPSILON)).unwrap();
+        assert_eq!(a.variables, b.variables);
+        assert_ne!(a.guid(), b.guid());
+    }
+
+    #[test]
+    fn names_must_be_unique_and_non_empty() {
+        let twice = description(&policy(&["x", "u"], "u", 1.0)).unwrap_err();
+        assert!(
+            twice.contains("two variables 'u' (observation 1 and action 0)"),
+            "{twice}"
+        );
+        let empty = description(&policy(&["x", ""], "u", 1.0)).unwrap_err();
+        assert!(
+            empty.contains("variable name 1 of the policy file is empty"),
+            "{empty}"
+        );
+    }
+}

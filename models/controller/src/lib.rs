@@ -2,7 +2,7 @@
 //!
 //! One library serves every policy: `fmi2Instantiate` reads `resources/policy.fpol` (the
 //! policy-runtime file, CRC-checked by [`Policy::parse`]) and `resources/sample_period.txt`,
-//! builds the model description from them ([`describe`]) and only then checks the GUID, so an
+//! builds the model description from them and only then checks the GUID, so an
 //! archive whose XML was generated for another policy is refused with the reason logged.
 //!
 //! Semantics: inputs are the observations, outputs the actions (`a = act(o)`, exactly
@@ -20,7 +20,7 @@ mod description;
 mod loaded;
 mod resources;
 
-pub use description::{describe, Strings, DEFAULT_EXPERIMENT_STEPS, MODEL_IDENTIFIER};
+pub use description::MODEL_IDENTIFIER;
 pub use resources::{parse_sample_period, Resources, POLICY_FILE, SAMPLE_PERIOD_FILE};
 
 use fmi2_export::{Model, ModelDescription, Values};

@@ -62,3 +62,32 @@ pub fn parse_sample_period(bytes: &[u8]) -> Result<f64, String> {
         )),
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn a_sample_period_is_a_finite_positive_number_of_seconds() {
+        assert_eq!(parse_sample_period(b"0.0165\n"), Ok(0.0165));
+        for bad in [&b"0"[..], b"-1", b"inf", b"NaN", b"fast", b"\xff"] {
+            assert!(parse_sample_period(bad).is_err(), "{bad:?}");
+        }
+    }
+
+    #[test]
+    fn what_is_written_reads_back_and_a_missing_file_is_named() {
+        let dir = tempfile::tempdir().unwrap();
+        let resources = Resources {
+            policy: b"FPOL".to_vec(),
+            sample_period: 0.0165,
+        };
+        let missing = Resources::read(dir.path()).unwrap_err();
+        assert!(
+            missing.contains("cannot read resources/policy.fpol"),
+            "{missing}"
+        );
+        resources.write(dir.path()).unwrap();
+        assert_eq!(Resources::read(dir.path()), Ok(resources));
+    }
+}

@@ -452,8 +452,10 @@ pub fn run(args: &FitArgs) -> anyhow::Result<()> {
             run_dir,
         )
     };
-    if !args.resume {
-        best::refuse_foreign(&run_dir, &trainer.config)?;
+    match args.resume {
+        // a damaged best.bin is refused now, not at the first evaluation
+        true => drop(best::kept(&run_dir)?),
+        false => best::refuse_foreign(&run_dir, &trainer.config)?,
     }
     let config = trainer.config.clone();
     std::fs::write(run_dir.join("config.toml"), config.to_toml())?;

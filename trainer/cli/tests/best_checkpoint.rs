@@ -152,3 +152,34 @@ fn a_new_run_refuses_a_best_left_by_a_run_with_another_config() {
     );
     assert_eq!(std::fs::read(run.join("best.bin")).unwrap(), best);
 }
+
+#[test]
+fn a_resume_refuses_a_damaged_best_before_training() {
+    let dir = scratch();
+    let run = dir.path().join("run");
+    fit(
+        &run,
+        &[
+            "--total-steps",
+            "300",
+            "--warmup-steps",
+            "300",
+            "--eval-interval",
+            "300",
+        ],
+    );
+    std::fs::write(run.join("best.bin"), b"not a best").unwrap();
+    let checkpoint = common::checkpoint(&run);
+    let fmu = pendulum_fmu();
+    let run_str = run.to_str().unwrap();
+    let resume = [
+        "fit",
+        fmu.to_str().unwrap(),
+        "--run-dir",
+        run_str,
+        "--resume",
+    ];
+    let error = failure(&[&resume[..], &["--total-steps", "600"]].concat());
+    assert!(error.contains("best.bin: not a best checkpoint"), "{error}");
+    assert_eq!(common::checkpoint(&run), checkpoint, "checkpoint untouched");
+}

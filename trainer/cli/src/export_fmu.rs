@@ -30,7 +30,8 @@ pub struct FmuOptions {
     /// Seconds between two samples of the controller (default: the plant's step size).
     #[arg(long, value_name = "SECONDS")]
     pub sample_period: Option<f64>,
-    /// The controller library (default: libpolicy_controller.so beside the trainer binary).
+    /// The controller library (default: libpolicy_controller.so beside the trainer binary or in
+    /// its deps/ folder, whichever cargo built last).
     #[arg(long, value_name = "FILE")]
     pub library: Option<PathBuf>,
 }
@@ -128,10 +129,13 @@ fn library_path(given: Option<&Path>) -> anyhow::Result<PathBuf> {
         None => {
             let exe = std::env::current_exe().context("locate the trainer binary")?;
             let dir = exe.parent().context("the trainer binary's folder")?;
-            // test binaries live one level down, in deps/
-            [dir.join(LIBRARY_FILE), dir.join("..").join(LIBRARY_FILE)]
+            // cargo leaves the library beside the binary when it builds the workspace, and only in
+            // deps/ when it builds it as the trainer's dependency: the newer one is current
+            let modified = |p: &PathBuf| std::fs::metadata(p).and_then(|m| m.modified()).ok();
+            [dir.join(LIBRARY_FILE), dir.join("deps").join(LIBRARY_FILE)]
                 .into_iter()
-                .find(|p| p.is_file())
+                .filter(|p| p.is_file())
+                .max_by_key(modified)
                 .unwrap_or_else(|| dir.join(LIBRARY_FILE))
         }
     };
@@ -167,12 +171,20 @@ fn model_description(library: &Path, resources: &Path) -> anyhow::Result<String>
     }
 }
 
-/// Zips the staged folder and the XML into `out`, through a partial file renamed at the end.
+/// Zips the staged folder and the XML into `out`, through a partial file renamed at the end (and
+/// removed if anything fails).
 fn write_archive(stage: &Path, xml: &str, out: &Path) -> anyhow::Result<()> {
     let partial = out.with_extension("fmu.partial");
-    let file =
-        std::fs::File::create(&partial).with_context(|| format!("create {}", partial.display()))?;
-    let mut zip = zip::ZipWriter::new(file);
+    let written = zip_into(stage, xml, &partial)
+        .and_then(|()| std::fs::rename(&partial, out).map_err(anyhow::Error::from));
+    if written.is_err() {
+        let _ = std::fs::remove_file(&partial);
+    }
+    written.with_context(|| format!("write {}", out.display()))
+}
+
+fn zip_into(stage: &Path, xml: &str, path: &Path) -> anyhow::Result<()> {
+    let mut zip = zip::ZipWriter::new(std::fs::File::create(path)?);
     let options = zip::write::SimpleFileOptions::default()
         .compression_method(zip::CompressionMethod::Deflated)
         .last_modified_time(zip::DateTime::default());
@@ -189,6 +201,5 @@ fn write_archive(stage: &Path, xml: &str, out: &Path) -> anyhow::Result<()> {
         zip.write_all(&std::fs::read(stage.join(entry))?)?;
     }
     zip.finish()?;
-    std::fs::rename(&partial, out).with_context(|| format!("write {}", out.display()))?;
     Ok(())
 }

@@ -52,33 +52,42 @@ fn export(run: &Path, out: &Path, checkpoint: &str) -> (Vec<u8>, serde_json::Val
 }
 
 #[test]
-fn the_best_is_the_argmax_of_the_validation_means_across_a_resume_and_exports_as_its_step() {
+fn the_best_is_the_argmax_of_the_validation_means_across_resumes_and_exports_as_its_step() {
     let dir = scratch();
     let run = dir.path().join("run");
+    let out = dir.path().join("best.fpol");
     fit(&run, &[RUN, &["--total-steps", "1200"]].concat());
-    let first = evaluations(&run);
-    assert_eq!(first.len(), 4, "{first:?}");
-    let before = std::fs::read(run.join("best.bin")).expect("best.bin written");
     let fmu = pendulum_fmu();
     let run_str = run.to_str().unwrap();
-    let resume = ["fit", fmu.to_str().unwrap(), "--run-dir", run_str];
-    trainer(&[&resume[..], &["--resume", "--total-steps", "2100"]].concat());
-    let all = evaluations(&run);
-    assert_eq!(all.len(), 7, "{all:?}");
-    let (best_step, best_mean) = argmax(&all);
-    let after = std::fs::read(run.join("best.bin")).unwrap();
-    match best_step <= 1200 {
-        // the later evaluations were worse: the best of the first session is kept as it was
-        true => assert!(before == after, "best.bin replaced by a worse one"),
-        false => assert!(before != after, "best.bin not replaced by a better one"),
+    let resume = [
+        "fit",
+        fmu.to_str().unwrap(),
+        "--run-dir",
+        run_str,
+        "--resume",
+    ];
+    let (mut best, mut bytes) = (argmax(&evaluations(&run)), vec![]);
+    // (with seed 4 here: the best stays at 300 through 1800 and is replaced at 2100)
+    for total_steps in ["1800", "2100"] {
+        bytes = std::fs::read(run.join("best.bin")).expect("best.bin written");
+        trainer(&[&resume[..], &["--total-steps", total_steps]].concat());
+        let now = argmax(&evaluations(&run));
+        let after = std::fs::read(run.join("best.bin")).unwrap();
+        match now == best {
+            true => assert!(after == bytes, "best.bin replaced by a worse or equal one"),
+            false => assert!(after != bytes, "best.bin not replaced by a better one"),
+        }
+        (best, bytes) = (now, after);
     }
-
-    let (best_policy, sidecar) = export(&run, &dir.path().join("best.fpol"), "best");
+    assert_eq!(evaluations(&run).len(), 7);
+    let (best_step, best_mean) = best;
+    let (best_policy, sidecar) = export(&run, &out, "best");
     assert_eq!(sidecar["checkpoint"], "best");
     assert_eq!(sidecar["steps"].as_u64(), Some(best_step));
     assert_eq!(sidecar["validation"]["step"].as_u64(), Some(best_step));
     assert_eq!(sidecar["validation"]["episodes"].as_u64(), Some(2));
     assert_eq!(sidecar["validation"]["mean"].as_f64(), Some(best_mean));
+    assert_eq!(std::fs::read(run.join("best.bin")).unwrap(), bytes);
 
     // the same run stopped at the best's step: its latest checkpoint is the same actor
     let stopped = dir.path().join("stopped");

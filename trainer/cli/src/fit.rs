@@ -567,6 +567,16 @@ pub fn run(args: &FitArgs) -> anyhow::Result<()> {
         trainer.running_mean().unwrap_or(f64::NAN),
         run_dir.display()
     );
+    if let Some(best) = best::kept(&run_dir)? {
+        println!(
+            "best: step {}, validation mean {:.2} (std {:.2}) over {} episodes, in {} (trainer export --checkpoint best)",
+            best.step,
+            best.mean,
+            best.std,
+            best.episodes,
+            best::best_path(&run_dir).display()
+        );
+    }
     Ok(())
 }
 

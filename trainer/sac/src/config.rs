@@ -159,7 +159,7 @@ pub struct Config {
     pub stochastic_acting: bool,
     /// Environment steps between deterministic evaluations (0: none).
     pub eval_interval: u64,
-    /// Episodes per evaluation.
+    /// Episodes per evaluation: the validation episodes, seeds `EVAL_SEED_BASE + i`.
     pub eval_episodes: usize,
     /// Environment steps between checkpoints (taken at the next episode end; 0: only at the end).
     pub checkpoint_interval: u64,

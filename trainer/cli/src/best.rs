@@ -169,8 +169,10 @@ mod tests {
     #[test]
     fn only_a_higher_mean_replaces_the_kept_best() {
         let dir = tempfile::tempdir().unwrap();
-        let mut config = Config::default();
-        config.buffer_size = 10;
+        let config = Config {
+            buffer_size: 10,
+            ..Config::default()
+        };
         let trainer = Trainer::new(config, 3, 1);
         let score = |step, mean| Validation {
             step,

@@ -2,8 +2,8 @@
 //! `trainer fit` (deterministic episodes with seeds `EVAL_SEED_BASE + i`, `eval_episodes` of
 //! them) whose mean beats the kept one, the actor is written to `best.bin` (temporary file +
 //! rename) with its step, validation score and config. The file holds no replay buffer or
-//! critics: it is what `trainer export --checkpoint best` needs, ~0.85 MB for the Hopper's
-//! 256 x 256 actor (its parameters and their Adam state) against ~108 MB for a full checkpoint at
+//! critics: it is what `trainer export --checkpoint best` needs, 0.86 MB for the Hopper's
+//! 256 x 256 actor (its parameters and their Adam state) against 143 MB for a full checkpoint at
 //! 1M steps. The kept score is read back from the file, so a resumed run keeps it.
 
 use anyhow::{bail, Context};

@@ -275,7 +275,9 @@ mod tests {
         );
         let c = Config::from_toml("matmul = \"bf16x3\"").unwrap();
         assert_eq!(c.matmul, Matmul::Bf16x3);
-        let e = Config::from_toml("matmul = \"fp16\"").unwrap_err().to_string();
+        let e = Config::from_toml("matmul = \"fp16\"")
+            .unwrap_err()
+            .to_string();
         assert!(e.contains("fp16") && e.contains("bf16x3"), "{e}");
         let e = Config::from_toml("batch_sise = 3").unwrap_err().to_string();
         assert!(e.contains("batch_sise"), "{e}");

@@ -1,7 +1,8 @@
 //! Soft Actor-Critic on the CPU, knowing nothing of FMI.
 //!
 //! The networks are hand-written MLPs (`mlp`) whose forward and backward passes are explicit
-//! matrix products over the `gemm` crate (`matmul`), trained by Adam (`adam`). The SAC variants
+//! matrix products (`matmul`: f32 on AVX-512 or the `gemm` crate, or bf16 on AMX tiles, as
+//! `Config::matmul` says), trained by Adam (`adam`). The SAC variants
 //! (`sac`: learned temperature, twin target Q, the default; `sac2018`: value network, fixed
 //! temperature) each show their equations top to bottom. `training` runs the loop against any
 //! [`Environment`]; `checkpoint` saves and restores all of it bit-exactly.

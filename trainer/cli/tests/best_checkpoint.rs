@@ -3,7 +3,7 @@
 //! `trainer export --checkpoint best` writes the policy of that step, bit for bit.
 
 mod common;
-use common::{failure, fit, pendulum_fmu, scratch, trainer};
+use common::{failure, fit, scratch, trainer};
 use std::path::Path;
 
 const RUN: &[&str] = &[
@@ -57,20 +57,11 @@ fn the_best_is_the_argmax_of_the_validation_means_across_resumes_and_exports_as_
     let run = dir.path().join("run");
     let out = dir.path().join("best.fpol");
     fit(&run, &[RUN, &["--total-steps", "1200"]].concat());
-    let fmu = pendulum_fmu();
-    let run_str = run.to_str().unwrap();
-    let resume = [
-        "fit",
-        fmu.to_str().unwrap(),
-        "--run-dir",
-        run_str,
-        "--resume",
-    ];
     let (mut best, mut bytes) = (argmax(&evaluations(&run)), vec![]);
     // (with seed 4 here: the best stays at 300 through 1800 and is replaced at 2100)
     for total_steps in ["1800", "2100"] {
         bytes = std::fs::read(run.join("best.bin")).expect("best.bin written");
-        trainer(&[&resume[..], &["--total-steps", total_steps]].concat());
+        fit(&run, &["--resume", "--total-steps", total_steps]);
         let now = argmax(&evaluations(&run));
         let after = std::fs::read(run.join("best.bin")).unwrap();
         match now == best {
@@ -144,17 +135,7 @@ fn a_new_run_refuses_a_best_left_by_a_run_with_another_config() {
     let best = std::fs::read(run.join("best.bin")).unwrap();
     fit(&run, &args); // the same config: the same run started again
     std::fs::remove_file(run.join("checkpoint.bin")).unwrap();
-    let fmu = pendulum_fmu();
-    let run_str = run.to_str().unwrap();
-    let other = [
-        "fit",
-        fmu.to_str().unwrap(),
-        "--run-dir",
-        run_str,
-        "--seed",
-        "9",
-    ];
-    let error = failure(&[&other[..], &args].concat());
+    let error = common::fit_failure(&run, &[&["--seed", "9"][..], &args].concat());
     assert!(
         error.contains("best.bin is there without a checkpoint"),
         "{error}"
@@ -179,16 +160,7 @@ fn a_resume_refuses_a_damaged_best_before_training() {
     );
     std::fs::write(run.join("best.bin"), b"not a best").unwrap();
     let checkpoint = common::checkpoint(&run);
-    let fmu = pendulum_fmu();
-    let run_str = run.to_str().unwrap();
-    let resume = [
-        "fit",
-        fmu.to_str().unwrap(),
-        "--run-dir",
-        run_str,
-        "--resume",
-    ];
-    let error = failure(&[&resume[..], &["--total-steps", "600"]].concat());
+    let error = common::fit_failure(&run, &["--resume", "--total-steps", "600"]);
     assert!(error.contains("best.bin: not a best checkpoint"), "{error}");
     assert_eq!(common::checkpoint(&run), checkpoint, "checkpoint untouched");
 }

@@ -50,25 +50,16 @@ fn resume_changes_the_schedule_only() {
     let dir = scratch();
     let run = dir.path().join("run");
     fit(&run, &[RUN, &["--total-steps", "350"]].concat());
-    let fmu = pendulum_fmu();
-    let run_str = run.to_str().unwrap();
-    let resume = [
-        "fit",
-        fmu.to_str().unwrap(),
-        "--run-dir",
-        run_str,
-        "--resume",
-    ];
     for (extra, named) in [
         (&["--set", "gamma=0.5"][..], "`gamma` cannot change"),
         (&["--seed", "9"][..], "--seed cannot change"),
         (&["--set", "eval_episodes=two"][..], "eval_episodes=two"),
     ] {
-        let stderr = common::failure(&[&resume[..], extra].concat());
+        let stderr = common::fit_failure(&run, &[&["--resume"][..], extra].concat());
         assert!(stderr.contains(named), "{extra:?}: {stderr}");
     }
     let schedule = ["--total-steps", "400", "--set", "checkpoint_interval=50"];
-    common::trainer(&[&resume[..], &schedule[..]].concat());
+    common::fit(&run, &[&["--resume"][..], &schedule[..]].concat());
     let config = std::fs::read_to_string(run.join("config.toml")).unwrap();
     assert!(config.contains("checkpoint_interval = 50"), "{config}");
 }

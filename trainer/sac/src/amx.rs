@@ -7,7 +7,7 @@
 //! Rust has no AMX intrinsics on stable: the tile instructions are inline `asm!`.
 
 use crate::bf16::{self, Packed, Part, Side, TILE};
-use crate::matmul::Mat;
+use crate::matmul::{Mat, OutPtr};
 use std::arch::asm;
 use std::cell::Cell;
 use std::sync::OnceLock;
@@ -137,13 +137,6 @@ thread_local! {
     /// Whether this thread has loaded the tile configuration.
     static CONFIGURED: Cell<bool> = const { Cell::new(false) };
 }
-
-/// The output pointer, shared by threads that write disjoint columns.
-#[derive(Clone, Copy)]
-struct OutPtr(*mut f32);
-// SAFETY: each thread writes a disjoint set of columns (see `matmul`).
-unsafe impl Send for OutPtr {}
-unsafe impl Sync for OutPtr {}
 
 /// Column blocks `columns` of `out (+)= A B`, over all rows.
 unsafe fn blocks(

@@ -7,7 +7,7 @@
 //! its `nightly` feature), half this CPU's vector width. Each output element is one fixed-order
 //! sum over k, whatever the thread count, so results are bit-reproducible.
 
-use crate::matmul::Mat;
+use crate::matmul::{Mat, OutPtr};
 use std::arch::x86_64::*;
 
 const MR: usize = 8;
@@ -47,13 +47,6 @@ pub fn matmul(out: &mut [f32], accumulate: bool, a: Mat<'_>, b: Mat<'_>, threads
         }
     });
 }
-
-/// The output pointer, shared by threads that write disjoint columns.
-#[derive(Clone, Copy)]
-struct OutPtr(*mut f32);
-// SAFETY: each thread writes a disjoint set of columns (see `matmul`).
-unsafe impl Send for OutPtr {}
-unsafe impl Sync for OutPtr {}
 
 /// Columns `panels` (in units of NR) of `out (+)= a b`, over all rows.
 unsafe fn panels_of(

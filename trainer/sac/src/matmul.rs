@@ -57,6 +57,13 @@ pub fn for_each_at_once<T: Send>(items: &mut [T], f: impl Fn(usize, &mut T) + Sy
     rayon::join(|| alone(0, &mut first[0]), || alone(1, &mut second[0]));
 }
 
+/// The output pointer of a product, shared by the kernels' threads, which write disjoint columns.
+#[derive(Clone, Copy)]
+pub(crate) struct OutPtr(pub(crate) *mut f32);
+// SAFETY: each kernel's threads write disjoint sets of columns (see `avx512::matmul`, `amx::matmul`).
+unsafe impl Send for OutPtr {}
+unsafe impl Sync for OutPtr {}
+
 /// A read-only view of a row-major `rows x cols` matrix, possibly transposed or a column window.
 #[derive(Clone, Copy)]
 pub struct Mat<'a> {

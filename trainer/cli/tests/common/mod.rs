@@ -51,8 +51,17 @@ pub fn scratch() -> tempfile::TempDir {
     tempfile::tempdir().expect("temporary folder")
 }
 
-/// `trainer fit` on the pendulum into `run_dir` with a short schedule plus `extra` flags.
+/// `trainer fit` on the pendulum into `run_dir` plus `extra` flags (e.g. `--resume`), asserting success.
 pub fn fit(run_dir: &Path, extra: &[&str]) -> Output {
+    with_fit_args(run_dir, extra, trainer)
+}
+
+/// `trainer fit` on the pendulum into `run_dir` plus `extra` flags, expecting failure; returns stderr.
+pub fn fit_failure(run_dir: &Path, extra: &[&str]) -> String {
+    with_fit_args(run_dir, extra, failure)
+}
+
+fn with_fit_args<T>(run_dir: &Path, extra: &[&str], run: impl FnOnce(&[&str]) -> T) -> T {
     let fmu = pendulum_fmu();
     let mut args = vec![
         "fit",
@@ -61,7 +70,7 @@ pub fn fit(run_dir: &Path, extra: &[&str]) -> Output {
         run_dir.to_str().unwrap(),
     ];
     args.extend_from_slice(extra);
-    trainer(&args)
+    run(&args)
 }
 
 /// The bytes of a run's checkpoint.

@@ -102,7 +102,15 @@ fn plan_lists_every_run_and_collect_says_which_are_missing_or_failed() {
     );
     assert!(!Path::new(run_dir).exists(), "--plan runs nothing");
     let fresh = command(gamma, "command");
-    assert_eq!(fresh[0], env!("CARGO_BIN_EXE_trainer"));
+    // the plan names the running executable with its links resolved (a target folder may be a link)
+    let same_file = |a: &str, b: &str| {
+        Path::new(a).canonicalize().unwrap() == Path::new(b).canonicalize().unwrap()
+    };
+    assert!(
+        same_file(&fresh[0], env!("CARGO_BIN_EXE_trainer")),
+        "{}",
+        fresh[0]
+    );
     assert!(
         fresh.windows(2).any(|w| w == ["--set", "gamma=0.9"]),
         "{fresh:?}"

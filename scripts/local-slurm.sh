@@ -56,6 +56,9 @@ SlurmdPort=$slurmd_port
 SlurmUser=root
 SlurmdUser=root
 AuthType=auth/munge
+# how long a requeued job waits before it starts again (default 120 s): short for tests. Lifting the
+# wait by hand (scontrol update StartTime=now) races slurmd, which refuses the job's revoked credential.
+AuthInfo=cred_expire=10
 CredType=cred/munge
 StateSaveLocation=$dir/state
 SlurmdSpoolDir=$dir/spool

@@ -420,20 +420,13 @@ fn slurm_array_runs_the_plan_and_interrupted_tasks_end_with_the_same_bits() {
     let tasks = [format!("{job}_0"), format!("{job}_1")];
     slurm.run("scontrol", &["requeue", &tasks[0]]);
     slurm.run("scancel", &["--signal=USR1", "--batch", &tasks[1]]);
-    // Slurm holds a requeued job back for a while (its BeginTime); let it start again now
+    // Slurm holds a requeued job back for the credential lifetime (cred_expire=10 in local-slurm.sh)
     wait_for(
         &slurm,
         Duration::from_secs(120),
         "both to start again",
         || {
-            tasks.iter().zip(&run_dirs).all(|(task, run_dir)| {
-                let state = slurm.run("squeue", &["-h", "-j", task, "-o", "%t"]);
-                if state.trim() == "PD" {
-                    let _ = slurm
-                        .command("scontrol")
-                        .args(["update", &format!("JobId={task}"), "StartTime=now"])
-                        .output();
-                }
+            run_dirs.iter().all(|run_dir| {
                 let log = std::fs::read_to_string(run_dir.join("fit.log")).unwrap_or_default();
                 log.contains(", restart 1)")
             })

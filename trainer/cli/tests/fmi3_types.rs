@@ -22,26 +22,48 @@ fn inspect_fit_export_and_eval_an_fmi3_fmu_of_every_type() {
         "observation 9   u64",
         "observation 12  xs[2]",
     ] {
-        assert!(inspect.contains(expected), "missing `{expected}` in\n{inspect}");
+        assert!(
+            inspect.contains(expected),
+            "missing `{expected}` in\n{inspect}"
+        );
     }
 
     let run = dir.path().join("run");
     let run_str = run.to_str().unwrap();
     trainer(&[
-        "fit", fmu, "--run-dir", run_str, "--total-steps", "150", "--warmup-steps", "100",
-        "--eval-interval", "0",
+        "fit",
+        fmu,
+        "--run-dir",
+        run_str,
+        "--total-steps",
+        "150",
+        "--warmup-steps",
+        "100",
+        "--eval-interval",
+        "0",
     ]);
     let record = std::fs::read_to_string(run.join("environment.toml")).unwrap();
     for expected in [
         r#"observation_names = ["x", "x32", "i8", "i16", "i32", "i64", "u8", "u16", "u32", "u64", "xs[0]", "xs[1]", "xs[2]"]"#,
         r#"action_names = ["u[0]", "u[1]", "f"]"#,
     ] {
-        assert!(record.contains(expected), "missing `{expected}` in\n{record}");
+        assert!(
+            record.contains(expected),
+            "missing `{expected}` in\n{record}"
+        );
     }
     trainer(&["export", run_str]);
     let policy = run.join("policy.bin");
     let eval = String::from_utf8(
-        trainer(&["eval", policy.to_str().unwrap(), fmu, "--episodes", "2", "--json"]).stdout,
+        trainer(&[
+            "eval",
+            policy.to_str().unwrap(),
+            fmu,
+            "--episodes",
+            "2",
+            "--json",
+        ])
+        .stdout,
     )
     .unwrap();
     assert!(eval.contains("\"length\":20"), "{eval}");

@@ -7,7 +7,7 @@
 //! Rust has no AMX intrinsics on stable: the tile instructions are inline `asm!`.
 
 use crate::bf16::{self, Packed, Part, Side, TILE};
-use crate::matmul::{Mat, OutPtr};
+use crate::matmul::{for_column_ranges, Mat, OutPtr};
 use std::arch::asm;
 use std::cell::Cell;
 use std::sync::OnceLock;
@@ -112,21 +112,9 @@ pub fn matmul(
         }
         let (pa, pb) = (&*pa, &*pb);
         let out = OutPtr(out.as_mut_ptr());
-        let threads = threads.min(n_blocks).max(1);
-        let per_thread = n_blocks.div_ceil(threads);
-        let run = |t: usize| {
-            let columns = t * per_thread..((t + 1) * per_thread).min(n_blocks);
-            // SAFETY: thread t writes only the columns of its own blocks; shapes were asserted.
+        for_column_ranges(n_blocks, threads, |columns| {
+            // SAFETY: each range writes only the columns of its own blocks; shapes were asserted.
             unsafe { blocks(out, accumulate, m, n, pa, pb, columns) }
-        };
-        if threads == 1 {
-            return run(0);
-        }
-        rayon::scope(|s| {
-            for t in 0..threads {
-                let run = &run;
-                s.spawn(move |_| run(t));
-            }
         });
     });
 }

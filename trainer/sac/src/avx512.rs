@@ -7,7 +7,7 @@
 //! its `nightly` feature), half this CPU's vector width. Each output element is one fixed-order
 //! sum over k, whatever the thread count, so results are bit-reproducible.
 
-use crate::matmul::{Mat, OutPtr};
+use crate::matmul::{for_column_ranges, Mat, OutPtr};
 use std::arch::x86_64::*;
 
 const MR: usize = 8;
@@ -28,23 +28,10 @@ pub fn matmul(out: &mut [f32], accumulate: bool, a: Mat<'_>, b: Mat<'_>, threads
         out.len() >= m * n && b.rows == a.cols,
         "shapes checked by matmul_with"
     );
-    let n_panels = n.div_ceil(NR);
-    let threads = threads.min(n_panels).max(1);
     let out = OutPtr(out.as_mut_ptr());
-    let per_thread = n_panels.div_ceil(threads);
-    let run = |t: usize| {
-        let panels = t * per_thread..((t + 1) * per_thread).min(n_panels);
-        // SAFETY: thread t writes only the columns of its own panels; the shapes were asserted.
+    for_column_ranges(n.div_ceil(NR), threads, |panels| {
+        // SAFETY: each range writes only the columns of its own panels; the shapes were asserted.
         unsafe { panels_of(out, accumulate, a, b, panels) }
-    };
-    if threads == 1 {
-        return run(0);
-    }
-    rayon::scope(|s| {
-        for t in 0..threads {
-            let run = &run;
-            s.spawn(move |_| run(t));
-        }
     });
 }
 

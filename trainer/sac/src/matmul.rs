@@ -64,6 +64,27 @@ pub(crate) struct OutPtr(pub(crate) *mut f32);
 unsafe impl Send for OutPtr {}
 unsafe impl Sync for OutPtr {}
 
+/// Splits `blocks` column blocks of a product into at most `threads` contiguous ranges and runs
+/// `run` on each, on rayon's threads (inline for one): the kernels' one way to share a product.
+pub(crate) fn for_column_ranges(
+    blocks: usize,
+    threads: usize,
+    run: impl Fn(std::ops::Range<usize>) + Sync,
+) {
+    let threads = threads.min(blocks).max(1);
+    let per_thread = blocks.div_ceil(threads);
+    let range = |t: usize| t * per_thread..((t + 1) * per_thread).min(blocks);
+    if threads == 1 {
+        return run(range(0));
+    }
+    rayon::scope(|s| {
+        for t in 0..threads {
+            let (run, range) = (&run, &range);
+            s.spawn(move |_| run(range(t)));
+        }
+    });
+}
+
 /// A read-only view of a row-major `rows x cols` matrix, possibly transposed or a column window.
 #[derive(Clone, Copy)]
 pub struct Mat<'a> {

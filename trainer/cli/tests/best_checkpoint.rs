@@ -17,6 +17,16 @@ const RUN: &[&str] = &[
     "4",
 ];
 
+/// 300 warm-up steps and one evaluation at their end: the shortest run that writes best.bin.
+const ONE_EVALUATION: &[&str] = &[
+    "--total-steps",
+    "300",
+    "--warmup-steps",
+    "300",
+    "--eval-interval",
+    "300",
+];
+
 /// (step, mean) of each evals.csv row.
 fn evaluations(run: &Path) -> Vec<(u64, f64)> {
     let text = std::fs::read_to_string(run.join("evals.csv")).unwrap();
@@ -121,21 +131,13 @@ fn a_run_without_evaluations_has_no_best_to_export() {
 fn a_new_run_refuses_a_best_left_by_a_run_with_another_config() {
     let dir = scratch();
     let run = dir.path().join("run");
-    let args = [
-        "--total-steps",
-        "300",
-        "--warmup-steps",
-        "300",
-        "--eval-interval",
-        "300",
-    ];
-    fit(&run, &args);
+    fit(&run, ONE_EVALUATION);
     // a run stopped before its first checkpoint leaves best.bin without checkpoint.bin
     std::fs::remove_file(run.join("checkpoint.bin")).unwrap();
     let best = std::fs::read(run.join("best.bin")).unwrap();
-    fit(&run, &args); // the same config: the same run started again
+    fit(&run, ONE_EVALUATION); // the same config: the same run started again
     std::fs::remove_file(run.join("checkpoint.bin")).unwrap();
-    let error = common::fit_failure(&run, &[&["--seed", "9"][..], &args].concat());
+    let error = common::fit_failure(&run, &[&["--seed", "9"][..], ONE_EVALUATION].concat());
     assert!(
         error.contains("best.bin is there without a checkpoint"),
         "{error}"
@@ -147,17 +149,7 @@ fn a_new_run_refuses_a_best_left_by_a_run_with_another_config() {
 fn a_resume_refuses_a_damaged_best_before_training() {
     let dir = scratch();
     let run = dir.path().join("run");
-    fit(
-        &run,
-        &[
-            "--total-steps",
-            "300",
-            "--warmup-steps",
-            "300",
-            "--eval-interval",
-            "300",
-        ],
-    );
+    fit(&run, ONE_EVALUATION);
     std::fs::write(run.join("best.bin"), b"not a best").unwrap();
     let checkpoint = common::checkpoint(&run);
     let error = common::fit_failure(&run, &["--resume", "--total-steps", "600"]);

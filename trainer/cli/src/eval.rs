@@ -206,19 +206,32 @@ impl<'a> Controller<'a> {
     }
 }
 
-/// Runs one episode from `reset(seed)`; `on_observation` sees the full env observation after the
-/// reset and after every step (the policy reads its first `observation_size()` values).
+/// What [`run_episode`] shows its observer after the reset and after every step.
+pub struct Moment<'a> {
+    /// The full env observation (the policy reads its first `observation_size()` values).
+    pub observation: &'a [f32],
+    /// The step that led here: the action given to the env and the reward; None after the reset.
+    pub step: Option<(&'a [f32], f64)>,
+    /// The return so far.
+    pub ret: f64,
+}
+
+/// Runs one episode from `reset(seed)`; `observe` sees every [`Moment`] of it in order.
 pub fn run_episode(
     env: &mut FmuEnv,
     controller: &mut Controller,
     seed: u64,
     max_steps: usize,
-    mut on_observation: impl FnMut(&[f32], f64),
+    mut observe: impl FnMut(Moment<'_>),
 ) -> anyhow::Result<Episode> {
     let mut observation = env
         .reset(seed)
         .with_context(|| format!("reset with seed {seed}"))?;
-    on_observation(&observation, 0.0);
+    observe(Moment {
+        observation: &observation,
+        step: None,
+        ret: 0.0,
+    });
     let (mut ret, mut length) = (0.0, 0);
     while length < max_steps {
         let action = controller.act(&observation[..controller.observation_size()])?;
@@ -228,7 +241,11 @@ pub fn run_episode(
         ret += step.reward;
         length += 1;
         observation = step.observation;
-        on_observation(&observation, ret);
+        observe(Moment {
+            observation: &observation,
+            step: Some((&action, step.reward)),
+            ret,
+        });
         if step.terminated || step.truncated {
             break;
         }
@@ -246,7 +263,7 @@ pub fn evaluate(
 ) -> anyhow::Result<Evaluation> {
     let mut controller = Controller::new(bytes, env.spec())?;
     let episodes = (seed..seed + episodes)
-        .map(|s| run_episode(env, &mut controller, s, max_steps, |_, _| {}))
+        .map(|s| run_episode(env, &mut controller, s, max_steps, |_| {}))
         .collect::<anyhow::Result<Vec<_>>>()?;
     Ok(Evaluation::of(episodes))
 }

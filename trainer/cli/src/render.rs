@@ -108,13 +108,13 @@ pub fn run(args: &RenderArgs) -> anyhow::Result<()> {
         &mut controller,
         args.seed,
         args.max_steps,
-        |observation, ret| {
+        |moment| {
             if step.is_multiple_of(args.frame_every) {
-                let pose = Pose::from_outputs(&observation[policy_observations..]);
+                let pose = Pose::from_outputs(&moment.observation[policy_observations..]);
                 frames.push(Frame {
                     pose,
                     time: step as f64 * spec.step_size,
-                    ret,
+                    ret: moment.ret,
                 });
             }
             step += 1;

@@ -24,6 +24,7 @@
 #[cfg(feature = "alloc")]
 extern crate alloc;
 
+mod action_range;
 pub mod dense;
 #[cfg(feature = "alloc")]
 mod encode;
@@ -39,6 +40,7 @@ mod simd;
 
 #[cfg(feature = "alloc")]
 pub use encode::{EncodeError, LayerDef, NamesDef, NormalisationDef, PolicyDef};
+pub use action_range::ActionRange;
 pub use error::{ActError, LoadError};
 pub use format::Activation;
 pub use kernel::Kernel;

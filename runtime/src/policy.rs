@@ -3,13 +3,14 @@
 //! ```text
 //! x_0 = (obs - mean) / std                       (if the file normalises observations)
 //! x_l = act_l(W_l x_(l-1) + b_l)                 l = 1..L, see `dense`
-//! a   = (high/2 + low/2) + (high/2 - low/2) x_L  the affine map of [-1, 1] onto [low, high],
-//!       clamped to [low, high] (rounding may overshoot by an ulp; an unbounded head saturates)
+//! a   = (high/2 + low/2) + (high/2 - low/2) x_L  the affine map of [-1, 1] onto [low, high]
+//!       (`ActionRange::to_input`), clamped to [low, high]
 //! ```
 //!
 //! Any value on the way that is not finite is an error: `x_0` or a pre-activation
 //! `W_l x_(l-1) + b_l` is `Overflow` (ReLU would turn a NaN into 0), `a` is `NonFiniteAction`.
 
+use crate::action_range::ActionRange;
 use crate::dense::Dense;
 use crate::error::{ActError, LoadError};
 use crate::format::{Activation, CHECKSUM, FLAG_NAMES, FLAG_NORMALISATION, MAX_LAYERS, MAX_WIDTH};
@@ -162,15 +163,12 @@ impl<'a> Policy<'a> {
             core::mem::swap(&mut x, &mut y);
         }
         let ranges = self.action_ranges();
-        for (index, ((a, x), (low, high))) in
+        for (index, ((a, &x), (low, high))) in
             action.iter_mut().zip(x.iter()).zip(ranges).enumerate()
         {
-            let (half_low, half_high) = (0.5 * low, 0.5 * high);
-            let scaled = (half_high + half_low) + (half_high - half_low) * x;
-            if !scaled.is_finite() {
-                return Err(ActError::NonFiniteAction { index });
-            }
-            *a = scaled.max(low).min(high);
+            *a = ActionRange { low, high }
+                .to_input(x)
+                .ok_or(ActError::NonFiniteAction { index })?;
         }
         Ok(())
     }

@@ -38,9 +38,9 @@ mod reader;
 #[cfg(target_arch = "x86_64")]
 mod simd;
 
+pub use action_range::ActionRange;
 #[cfg(feature = "alloc")]
 pub use encode::{EncodeError, LayerDef, NamesDef, NormalisationDef, PolicyDef};
-pub use action_range::ActionRange;
 pub use error::{ActError, LoadError};
 pub use format::Activation;
 pub use kernel::Kernel;

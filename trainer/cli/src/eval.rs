@@ -110,6 +110,15 @@ pub fn load_env(fmu: &Path, binding: Option<&Path>) -> anyhow::Result<FmuEnv> {
     FmuEnv::load(fmu, bound.as_ref()).with_context(|| loading(fmu, binding))
 }
 
+/// The binding file a policy runs with: `binding` (--binding), else the one recorded in the run
+/// folder the policy file is in (`trainer eval` and `trainer render` see the same episodes).
+pub fn policy_binding(policy: &Path, binding: Option<&Path>) -> Option<PathBuf> {
+    let run_dir = policy.parent().unwrap_or(Path::new("."));
+    binding
+        .map(Path::to_path_buf)
+        .or_else(|| crate::fit::recorded_binding(run_dir))
+}
+
 /// "load FMU" or "load FMU with binding FILE": the context of an error loading `fmu`.
 pub fn loading(fmu: &Path, binding: Option<&Path>) -> String {
     match binding {
@@ -274,11 +283,7 @@ pub fn run(args: &EvalArgs) -> anyhow::Result<()> {
         bail!("--episodes and --max-steps must be at least 1");
     }
     let bytes = read_policy_file(&args.policy)?;
-    let run_dir = args.policy.parent().unwrap_or(Path::new("."));
-    let binding = args
-        .binding
-        .clone()
-        .or_else(|| crate::fit::recorded_binding(run_dir));
+    let binding = policy_binding(&args.policy, args.binding.as_deref());
     let mut env = load_env(&args.fmu, binding.as_deref())?;
     let evaluation = evaluate(&mut env, &bytes, args.seed, args.episodes, args.max_steps)
         .with_context(|| {

@@ -57,7 +57,7 @@ pub fn draw(out: &Path, title: &str, points: &[PointRuns]) -> anyhow::Result<()>
         ys,
         y_desc,
         legend,
-        |chart, with_text| {
+        |chart| {
             for (i, (point, band)) in points.iter().zip(&bands).enumerate() {
                 let colour = Palette99::pick(i).to_rgba();
                 let upper = band.iter().map(|&(s, m, d)| (s, m + d));
@@ -70,12 +70,10 @@ pub fn draw(out: &Path, title: &str, points: &[PointRuns]) -> anyhow::Result<()>
                     band.iter().map(|&(s, m, _)| (s, m)),
                     colour.stroke_width(2),
                 ))?;
-                if with_text {
-                    let label = format!("{} ({} seeds)", point.label, point.curves.len());
-                    line.label(label).legend(move |(x, y)| {
-                        PathElement::new([(x, y), (x + 20, y)], colour.stroke_width(2))
-                    });
-                }
+                let label = format!("{} ({} seeds)", point.label, point.curves.len());
+                line.label(label).legend(move |(x, y)| {
+                    PathElement::new([(x, y), (x + 20, y)], colour.stroke_width(2))
+                });
             }
             Ok(())
         },

@@ -1,7 +1,7 @@
 //! The controller FMU's variables, generated from its policy file: one input per observation,
 //! one output per action, each named after the plant variable the policy was trained on.
 
-use fmi2_export::{Causality, ModelDescription, Variability, Variable, VariableKind};
+use fmi2_export::{ModelDescription, Variable};
 use policy_runtime::Policy;
 
 /// The controller FMU's modelIdentifier: the library's name in `binaries/<platform>/`.
@@ -24,7 +24,8 @@ pub fn describe(
     for (index, name) in observations.into_iter().enumerate() {
         let description =
             format!("Observation {index} of the policy: connect the plant's output '{name}' here");
-        variables.push(observation_input(
+        // Without a declared range: observations are whatever the plant outputs.
+        variables.push(Variable::real_input(
             strings.keep(name),
             strings.keep(description),
         ));
@@ -34,12 +35,9 @@ pub fn describe(
         let description = format!(
             "Action {index} of the policy, in the plant's units [{low}, {high}]: connect it to the plant's input '{name}'"
         );
-        variables.push(action_output(
-            strings.keep(name),
-            strings.keep(description),
-            low,
-            high,
-        ));
+        // Discrete: the actions change only at sample instants.
+        let action = Variable::real_output(strings.keep(name), strings.keep(description));
+        variables.push(action.discrete().range(f64::from(low), f64::from(high)));
     }
     let crc = bytes.len().checked_sub(4).map_or(0, |at| {
         u32::from_le_bytes([bytes[at], bytes[at + 1], bytes[at + 2], bytes[at + 3]])
@@ -105,38 +103,6 @@ fn role(k: usize, observations: usize) -> String {
     }
 }
 
-/// An input without a declared range (observations are whatever the plant outputs).
-fn observation_input(name: &'static str, description: &'static str) -> Variable {
-    Variable {
-        name,
-        description,
-        causality: Causality::Input,
-        variability: Variability::Continuous,
-        kind: VariableKind::Real {
-            start: 0.0,
-            min: None,
-            max: None,
-            unit: None,
-        },
-    }
-}
-
-/// An output in the action's range; discrete: it changes only at sample instants.
-fn action_output(name: &'static str, description: &'static str, low: f32, high: f32) -> Variable {
-    Variable {
-        name,
-        description,
-        causality: Causality::Output,
-        variability: Variability::Discrete,
-        kind: VariableKind::Real {
-            start: 0.0,
-            min: Some(f64::from(low)),
-            max: Some(f64::from(high)),
-            unit: None,
-        },
-    }
-}
-
 /// Owns the text of a generated description, whose `&'static str` fields point into it.
 #[derive(Default)]
 pub struct Strings(Vec<Box<str>>);
@@ -156,6 +122,7 @@ impl Strings {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use fmi2_export::{Causality, VariableKind};
     use policy_runtime::{Activation, LayerDef, NamesDef, PolicyDef};
 
     /// A one-layer policy 2 -> 1 with `weight`, named as given.

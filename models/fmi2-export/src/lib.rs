@@ -61,7 +61,8 @@ macro_rules! export_fmu {
     ($model:ty) => {
         /// The exported FMI 2.0 functions (plus `fmi2exportModelDescription`, the XML this binary implements).
         pub mod fmi2_exports {
-            #![allow(clippy::missing_safety_doc, non_snake_case)]
+            // The FMI 2.0 standard documents these functions, their names and their safety rules.
+            #![allow(clippy::missing_safety_doc, missing_docs, non_snake_case)]
             use super::*;
             use std::ffi::{c_char, c_int};
             use $crate::api;

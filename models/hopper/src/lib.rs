@@ -11,7 +11,7 @@ pub mod bullet;
 pub mod task;
 
 use bullet::{JointInfo, JointState, LinkState, Physics, WorldSettings};
-use fmi2_export::{Causality, Model, ModelDescription, Values, Variable};
+use fmi2_export::{Model, ModelDescription, Values, Variable};
 use rand::{Rng, SeedableRng};
 use rand_pcg::Pcg64Mcg;
 use std::cell::RefCell;
@@ -19,87 +19,74 @@ use std::f64::consts::PI;
 use std::path::Path;
 use std::rc::Rc;
 use std::sync::OnceLock;
-use task::{Observation, Reward, JOINTS, OBSERVATIONS};
+use task::{Observation, Reward, JOINTS};
 
-/// Value references of [`Hopper::description`]'s variables.
-pub mod vr {
-    /// Inputs: thigh, leg, foot commands (3 consecutive references).
-    pub const COMMANDS: u32 = 0;
+fmi2_export::variables! {
+    /// Value references of [`Hopper::description`]'s variables, numbered in declaration order.
+    pub mod vr;
+    /// Inputs: thigh, leg, foot commands (consecutive).
+    COMMANDS[JOINTS]: [
+        Variable::real_input("thigh_torque", "Hip motor command; torque = 75 N.m x clip(command, -1, 1)").range(-1.0, 1.0),
+        Variable::real_input("leg_torque", "Knee motor command; torque = 75 N.m x clip(command, -1, 1)").range(-1.0, 1.0),
+        Variable::real_input("foot_torque", "Ankle motor command; torque = 75 N.m x clip(command, -1, 1)").range(-1.0, 1.0),
+    ];
     /// Parameter: seed of the initial joint-angle noise.
-    pub const SEED: u32 = 3;
+    SEED: Variable::integer_parameter("seed", "Seed of the initial joint-angle noise; advanced by one on every fmi2Reset", 0);
     /// Parameter: half-width of the initial joint-angle noise.
-    pub const NOISE_SCALE: u32 = 4;
+    NOISE_SCALE: Variable::real_parameter("noise_scale", "Initial thigh, knee and ankle angles get U(-noise_scale, noise_scale) added [rad]", 0.1).range(0.0, 1.0);
     /// Parameters: thigh, leg, foot angles the noise is added to (consecutive).
-    pub const INITIAL_ANGLES: u32 = 5;
-    /// Outputs: the 15 observations (consecutive references).
-    pub const OBSERVATIONS: u32 = 8;
+    INITIAL_ANGLES[JOINTS]: [
+        Variable::real_parameter("initial.thigh_angle", "Hip angle at reset before the noise [rad]", 0.0).range(-PI, PI),
+        Variable::real_parameter("initial.leg_angle", "Knee angle at reset before the noise [rad]", 0.0).range(-PI, PI),
+        Variable::real_parameter("initial.foot_angle", "Ankle angle at reset before the noise [rad]", 0.0).range(-PI, PI),
+    ];
+    /// Outputs: the observations, in [`Observation::values`]'s order (consecutive).
+    OBSERVATIONS[task::OBSERVATIONS]: [
+        Variable::real_output("obs.height_change", "Torso centre-of-mass height minus its height at reset [m]"),
+        Variable::real_output("obs.sin_angle_to_target", "sin of the heading error towards the target 1 km ahead"),
+        Variable::real_output("obs.cos_angle_to_target", "cos of the heading error towards the target"),
+        Variable::real_output("obs.forward_velocity", "0.3 x torso velocity along the heading [m/s]"),
+        Variable::real_output("obs.lateral_velocity", "0.3 x torso velocity across the heading [m/s]"),
+        Variable::real_output("obs.vertical_velocity", "0.3 x torso vertical velocity [m/s]"),
+        Variable::real_output("obs.torso_roll", "Torso roll [rad]"),
+        Variable::real_output("obs.torso_pitch", "Torso pitch, positive leaning forward [rad]"),
+        Variable::real_output("obs.thigh_position", "Thigh angle relative to its range, -1..1"),
+        Variable::real_output("obs.thigh_speed", "0.1 x thigh angular velocity [rad/s]"),
+        Variable::real_output("obs.leg_position", "Knee angle relative to its range, -1..1"),
+        Variable::real_output("obs.leg_speed", "0.1 x knee angular velocity [rad/s]"),
+        Variable::real_output("obs.foot_position", "Ankle angle relative to its range, -1..1"),
+        Variable::real_output("obs.foot_speed", "0.1 x ankle angular velocity [rad/s]"),
+        Variable::real_output("obs.foot_contact", "1 if the foot touched the floor at the previous step, else 0"),
+    ];
     /// Output: reward of the last step.
-    pub const REWARD: u32 = 23;
+    REWARD: Variable::real_output("reward", "Reward of the last step: alive + progress + electricity + joints_at_limit");
     /// Output: whether the task ended the episode.
-    pub const TERMINATED: u32 = 24;
-    /// Outputs: alive, progress, electricity, joints-at-limit reward components.
-    pub const REWARD_COMPONENTS: u32 = 25;
+    TERMINATED: Variable::boolean_output("terminated", "The torso fell (height <= 0.8 m or |pitch| >= 1 rad) or the state is not finite");
+    /// Outputs: alive, progress, electricity, joints-at-limit reward components (consecutive).
+    REWARD_COMPONENTS: [
+        Variable::real_output("reward.alive", "+1 while the torso is up, -1 when it fell"),
+        Variable::real_output("reward.progress", "Progress towards the target: change of -distance / 0.0165 s"),
+        Variable::real_output("reward.electricity", "-2 mean|command x 0.1 joint speed| - 0.1 mean command^2"),
+        Variable::real_output("reward.joints_at_limit", "-0.1 per joint beyond 99% of its range"),
+    ];
     /// Outputs: torso x, torso z, torso pitch (consecutive).
-    pub const TORSO: u32 = 29;
+    TORSO: [
+        Variable::real_output("torso.x", "Torso centre of mass, forward position [m]").unit("m"),
+        Variable::real_output("torso.z", "Torso centre of mass, height [m]").unit("m"),
+        Variable::real_output("torso.pitch", "Torso pitch [rad]").unit("rad"),
+    ];
     /// Outputs: thigh, leg, foot joint angles (consecutive).
-    pub const JOINT_ANGLES: u32 = 32;
+    JOINT_ANGLES[JOINTS]: [
+        Variable::real_output("joint.thigh_angle", "Hip angle [rad], in [-2.618, 0]").unit("rad"),
+        Variable::real_output("joint.leg_angle", "Knee angle [rad], in [-2.618, 0]").unit("rad"),
+        Variable::real_output("joint.foot_angle", "Ankle angle [rad], in [-0.785, 0.785]").unit("rad"),
+    ];
 }
 
 /// pybullet's loadMJCF flags: URDF_USE_SELF_COLLISION | ..._EXCLUDE_ALL_PARENTS | URDF_GOOGLEY_UNDEFINED_COLORS.
 const MJCF_FLAGS: i32 = 8 | 32 | (1 << 23);
 /// The actuated joints, in action order.
 const MOTOR_JOINTS: [&str; JOINTS] = ["thigh_joint", "leg_joint", "foot_joint"];
-
-const OBSERVATION_VARIABLES: [(&str, &str); OBSERVATIONS] = [
-    (
-        "obs.height_change",
-        "Torso centre-of-mass height minus its height at reset [m]",
-    ),
-    (
-        "obs.sin_angle_to_target",
-        "sin of the heading error towards the target 1 km ahead",
-    ),
-    (
-        "obs.cos_angle_to_target",
-        "cos of the heading error towards the target",
-    ),
-    (
-        "obs.forward_velocity",
-        "0.3 x torso velocity along the heading [m/s]",
-    ),
-    (
-        "obs.lateral_velocity",
-        "0.3 x torso velocity across the heading [m/s]",
-    ),
-    (
-        "obs.vertical_velocity",
-        "0.3 x torso vertical velocity [m/s]",
-    ),
-    ("obs.torso_roll", "Torso roll [rad]"),
-    (
-        "obs.torso_pitch",
-        "Torso pitch, positive leaning forward [rad]",
-    ),
-    (
-        "obs.thigh_position",
-        "Thigh angle relative to its range, -1..1",
-    ),
-    ("obs.thigh_speed", "0.1 x thigh angular velocity [rad/s]"),
-    (
-        "obs.leg_position",
-        "Knee angle relative to its range, -1..1",
-    ),
-    ("obs.leg_speed", "0.1 x knee angular velocity [rad/s]"),
-    (
-        "obs.foot_position",
-        "Ankle angle relative to its range, -1..1",
-    ),
-    ("obs.foot_speed", "0.1 x ankle angular velocity [rad/s]"),
-    (
-        "obs.foot_contact",
-        "1 if the foot touched the floor at the previous step, else 0",
-    ),
-];
 
 /// The Hopper world and the task's episode state.
 pub struct Hopper {
@@ -133,14 +120,6 @@ impl Drop for Snapshot {
     fn drop(&mut self) {
         self.released_states.borrow_mut().push(self.state);
     }
-}
-
-fn real_output(
-    name: &'static str,
-    description: &'static str,
-    unit: Option<&'static str>,
-) -> Variable {
-    Variable::real_output(name, description, unit)
 }
 
 impl Hopper {
@@ -237,32 +216,6 @@ impl Model for Hopper {
     fn description() -> &'static ModelDescription {
         static DESCRIPTION: OnceLock<ModelDescription> = OnceLock::new();
         DESCRIPTION.get_or_init(|| {
-            let mut variables = vec![
-                Variable::real_input("thigh_torque", "Hip motor command; torque = 75 N.m x clip(command, -1, 1)", -1.0, 1.0, None),
-                Variable::real_input("leg_torque", "Knee motor command; torque = 75 N.m x clip(command, -1, 1)", -1.0, 1.0, None),
-                Variable::real_input("foot_torque", "Ankle motor command; torque = 75 N.m x clip(command, -1, 1)", -1.0, 1.0, None),
-                Variable::integer_parameter("seed", "Seed of the initial joint-angle noise; advanced by one on every fmi2Reset", 0),
-                Variable::real_parameter("noise_scale", "Initial thigh, knee and ankle angles get U(-noise_scale, noise_scale) added [rad]", 0.1, 0.0, 1.0),
-                Variable::real_parameter("initial.thigh_angle", "Hip angle at reset before the noise [rad]", 0.0, -PI, PI),
-                Variable::real_parameter("initial.leg_angle", "Knee angle at reset before the noise [rad]", 0.0, -PI, PI),
-                Variable::real_parameter("initial.foot_angle", "Ankle angle at reset before the noise [rad]", 0.0, -PI, PI),
-            ];
-            variables.extend(OBSERVATION_VARIABLES.iter().map(|&(name, description)| real_output(name, description, None)));
-            variables.extend([
-                real_output("reward", "Reward of the last step: alive + progress + electricity + joints_at_limit", None),
-                Variable::boolean_output("terminated", "The torso fell (height <= 0.8 m or |pitch| >= 1 rad) or the state is not finite"),
-                real_output("reward.alive", "+1 while the torso is up, -1 when it fell", None),
-                real_output("reward.progress", "Progress towards the target: change of -distance / 0.0165 s", None),
-                real_output("reward.electricity", "-2 mean|command x 0.1 joint speed| - 0.1 mean command^2", None),
-                real_output("reward.joints_at_limit", "-0.1 per joint beyond 99% of its range", None),
-                real_output("torso.x", "Torso centre of mass, forward position [m]", Some("m")),
-                real_output("torso.z", "Torso centre of mass, height [m]", Some("m")),
-                real_output("torso.pitch", "Torso pitch [rad]", Some("rad")),
-                real_output("joint.thigh_angle", "Hip angle [rad], in [-2.618, 0]", Some("rad")),
-                real_output("joint.leg_angle", "Knee angle [rad], in [-2.618, 0]", Some("rad")),
-                real_output("joint.foot_angle", "Ankle angle [rad], in [-0.785, 0.785]", Some("rad")),
-            ]);
-            debug_assert!(variables.iter().all(|v| v.causality != Causality::Local));
             ModelDescription {
                 model_name: "Hopper",
                 model_identifier: "hopper",
@@ -271,7 +224,7 @@ impl Model for Hopper {
                 control_step: task::CONTROL_STEP,
                 default_stop_time: 1000.0 * task::CONTROL_STEP,
                 can_get_and_set_state: true,
-                variables,
+                variables: vr::variables(),
             }
         })
     }
@@ -398,26 +351,3 @@ impl Model for Hopper {
 }
 
 fmi2_export::export_fmu!(Hopper);
-
-#[cfg(test)]
-mod tests {
-    use super::*;
-
-    #[test]
-    fn value_references_name_their_variables() {
-        let d = Hopper::description();
-        let name = |r: u32| d.variables[r as usize].name;
-        assert_eq!(name(vr::COMMANDS), "thigh_torque");
-        assert_eq!(name(vr::SEED), "seed");
-        assert_eq!(name(vr::NOISE_SCALE), "noise_scale");
-        assert_eq!(name(vr::INITIAL_ANGLES), "initial.thigh_angle");
-        assert_eq!(name(vr::OBSERVATIONS), "obs.height_change");
-        assert_eq!(name(vr::OBSERVATIONS + 14), "obs.foot_contact");
-        assert_eq!(name(vr::REWARD), "reward");
-        assert_eq!(name(vr::TERMINATED), "terminated");
-        assert_eq!(name(vr::REWARD_COMPONENTS), "reward.alive");
-        assert_eq!(name(vr::TORSO), "torso.x");
-        assert_eq!(name(vr::JOINT_ANGLES + 2), "joint.foot_angle");
-        assert_eq!(d.variables.len(), vr::JOINT_ANGLES as usize + 3);
-    }
-}

@@ -14,24 +14,25 @@ use std::f64::consts::PI;
 use std::path::Path;
 use std::sync::OnceLock;
 
-/// Value references, in the order of [`Pendulum::description`]'s variables.
-pub mod vr {
+fmi2_export::variables! {
+    /// Value references of [`Pendulum::description`]'s variables, numbered in declaration order.
+    pub mod vr;
     /// Input: torque command.
-    pub const TORQUE: u32 = 0;
+    TORQUE: Variable::real_input("torque", "Torque at the pivot [N.m], clipped to [-2, 2]").range(-MAX_TORQUE, MAX_TORQUE).unit("N.m");
     /// Parameter: initial-state seed.
-    pub const SEED: u32 = 1;
+    SEED: Variable::integer_parameter("seed", "Seed of the initial state; advanced by one on every fmi2Reset", 0);
     /// Output: cos(theta).
-    pub const COS_THETA: u32 = 2;
+    COS_THETA: Variable::real_output("cos_theta", "cos(theta), theta the angle from upright");
     /// Output: sin(theta).
-    pub const SIN_THETA: u32 = 3;
+    SIN_THETA: Variable::real_output("sin_theta", "sin(theta)");
     /// Output: angular velocity.
-    pub const ANGULAR_VELOCITY: u32 = 4;
+    ANGULAR_VELOCITY: Variable::real_output("angular_velocity", "d theta/dt [rad/s], in [-8, 8]").unit("rad/s");
     /// Output: reward of the last step.
-    pub const REWARD: u32 = 5;
+    REWARD: Variable::real_output("reward", "Reward of the last step: -(theta^2 + 0.1 thetadot^2 + 0.001 u^2)");
     /// Output: terminated (always false).
-    pub const TERMINATED: u32 = 6;
+    TERMINATED: Variable::boolean_output("terminated", "Episode ended by the task (never: Pendulum only truncates)");
     /// Local: the unwrapped angle.
-    pub const THETA: u32 = 7;
+    THETA: Variable::real_output("theta", "Angle from upright, not wrapped [rad]").unit("rad").local();
 }
 
 const GRAVITY: f64 = 10.0;
@@ -75,19 +76,7 @@ impl Model for Pendulum {
             control_step: DT,
             default_stop_time: 200.0 * DT,
             can_get_and_set_state: true,
-            variables: vec![
-                Variable::real_input("torque", "Torque at the pivot [N.m], clipped to [-2, 2]", -MAX_TORQUE, MAX_TORQUE, Some("N.m")),
-                Variable::integer_parameter("seed", "Seed of the initial state; advanced by one on every fmi2Reset", 0),
-                Variable::real_output("cos_theta", "cos(theta), theta the angle from upright", None),
-                Variable::real_output("sin_theta", "sin(theta)", None),
-                Variable::real_output("angular_velocity", "d theta/dt [rad/s], in [-8, 8]", Some("rad/s")),
-                Variable::real_output("reward", "Reward of the last step: -(theta^2 + 0.1 thetadot^2 + 0.001 u^2)", None),
-                Variable::boolean_output("terminated", "Episode ended by the task (never: Pendulum only truncates)"),
-                Variable {
-                    causality: fmi2_export::Causality::Local,
-                    ..Variable::real_output("theta", "Angle from upright, not wrapped [rad]", Some("rad"))
-                },
-            ],
+            variables: vr::variables(),
         })
     }
 
@@ -136,25 +125,6 @@ fmi2_export::export_fmu!(Pendulum);
 #[cfg(test)]
 mod tests {
     use super::*;
-
-    #[test]
-    fn value_references_name_their_variables() {
-        let d = Pendulum::description();
-        let names = [
-            (vr::TORQUE, "torque"),
-            (vr::SEED, "seed"),
-            (vr::COS_THETA, "cos_theta"),
-            (vr::SIN_THETA, "sin_theta"),
-            (vr::ANGULAR_VELOCITY, "angular_velocity"),
-            (vr::REWARD, "reward"),
-            (vr::TERMINATED, "terminated"),
-            (vr::THETA, "theta"),
-        ];
-        for (r, name) in names {
-            assert_eq!(d.value_reference(name), Some(r), "{name}");
-        }
-        assert_eq!(d.variables.len(), names.len());
-    }
 
     #[test]
     fn wrap_matches_gymnasium_angle_normalize() {

@@ -6,12 +6,13 @@
 //! 256 x 256 actor (its parameters and their Adam state) against 143 MB for a full checkpoint at
 //! 1M steps. The kept score is read back from the file, so a resumed run keeps it.
 
+use crate::run_dir::RunDir;
 use anyhow::{bail, Context};
 use sac::actor::Actor;
 use sac::{Config, Trainer};
 use serde::{Deserialize, Serialize};
 use std::io::Write;
-use std::path::{Path, PathBuf};
+use std::path::Path;
 
 const MAGIC: &[u8; 8] = b"SACBEST1";
 
@@ -59,21 +60,16 @@ struct BestFile {
     actor: Actor,
 }
 
-/// The best checkpoint's file in a run folder.
-pub fn best_path(run_dir: &Path) -> PathBuf {
-    run_dir.join("best.bin")
-}
-
 fn bincode_config() -> impl bincode::config::Config {
     bincode::config::standard().with_fixed_int_encoding()
 }
 
 impl Snapshot {
     /// The run's checkpoint `which`.
-    pub fn load(run_dir: &Path, which: Checkpoint) -> anyhow::Result<Snapshot> {
+    pub fn load(run_dir: &RunDir, which: Checkpoint) -> anyhow::Result<Snapshot> {
         match which {
             Checkpoint::Latest => {
-                let trainer = Trainer::load(&crate::fit::checkpoint_path(run_dir))?;
+                let trainer = Trainer::load(&run_dir.checkpoint())?;
                 Ok(Snapshot {
                     actor: trainer.agent().actor().clone(),
                     steps: trainer.steps(),
@@ -81,7 +77,7 @@ impl Snapshot {
                     validation: None,
                 })
             }
-            Checkpoint::Best => read(&best_path(run_dir)),
+            Checkpoint::Best => read(&run_dir.best()),
         }
     }
 }
@@ -112,8 +108,8 @@ fn read(path: &Path) -> anyhow::Result<Snapshot> {
 }
 
 /// The kept best's score, if the run has one.
-pub fn kept(run_dir: &Path) -> anyhow::Result<Option<Validation>> {
-    let path = best_path(run_dir);
+pub fn kept(run_dir: &RunDir) -> anyhow::Result<Option<Validation>> {
+    let path = run_dir.best();
     match path.exists() {
         true => Ok(read(&path)?.validation),
         false => Ok(None),
@@ -123,7 +119,7 @@ pub fn kept(run_dir: &Path) -> anyhow::Result<Option<Validation>> {
 /// Keeps `trainer`'s actor as the run's best when `validation` has a higher mean than the kept
 /// one (a tie keeps the earlier); returns whether it did.
 pub fn keep_if_best(
-    run_dir: &Path,
+    run_dir: &RunDir,
     trainer: &Trainer,
     validation: Validation,
 ) -> anyhow::Result<bool> {
@@ -136,7 +132,7 @@ pub fn keep_if_best(
         actor: trainer.agent().actor().clone(),
     };
     let body = bincode::serde::encode_to_vec(&file, bincode_config())?;
-    let path = best_path(run_dir);
+    let path = run_dir.best();
     let tmp = path.with_extension("tmp");
     let write = || -> std::io::Result<()> {
         let mut out = std::fs::File::create(&tmp)?;
@@ -151,8 +147,8 @@ pub fn keep_if_best(
 
 /// Refuses a new run in a folder whose best.bin came from a run with another config (left by a
 /// run stopped before its first checkpoint); the same config is the same run started again.
-pub fn refuse_foreign(run_dir: &Path, config: &Config) -> anyhow::Result<()> {
-    let path = best_path(run_dir);
+pub fn refuse_foreign(run_dir: &RunDir, config: &Config) -> anyhow::Result<()> {
+    let path = run_dir.best();
     if path.exists() && read(&path)?.config.to_toml() != config.to_toml() {
         bail!(
             "{} is there without a checkpoint, from a run with another config: remove it, or use another --run-dir",
@@ -168,7 +164,8 @@ mod tests {
 
     #[test]
     fn only_a_higher_mean_replaces_the_kept_best() {
-        let dir = tempfile::tempdir().unwrap();
+        let tmp = tempfile::tempdir().unwrap();
+        let dir = RunDir::new(tmp.path());
         let config = Config {
             buffer_size: 10,
             ..Config::default()
@@ -180,13 +177,13 @@ mod tests {
             mean,
             std: 1.0,
         };
-        assert!(keep_if_best(dir.path(), &trainer, score(100, -5.0)).unwrap());
-        let bytes = std::fs::read(best_path(dir.path())).unwrap();
-        assert!(!keep_if_best(dir.path(), &trainer, score(200, -7.0)).unwrap());
-        assert!(!keep_if_best(dir.path(), &trainer, score(300, -5.0)).unwrap());
-        assert_eq!(std::fs::read(best_path(dir.path())).unwrap(), bytes);
-        assert!(keep_if_best(dir.path(), &trainer, score(400, -3.0)).unwrap());
-        let best = Snapshot::load(dir.path(), Checkpoint::Best).unwrap();
+        assert!(keep_if_best(&dir, &trainer, score(100, -5.0)).unwrap());
+        let bytes = std::fs::read(dir.best()).unwrap();
+        assert!(!keep_if_best(&dir, &trainer, score(200, -7.0)).unwrap());
+        assert!(!keep_if_best(&dir, &trainer, score(300, -5.0)).unwrap());
+        assert_eq!(std::fs::read(dir.best()).unwrap(), bytes);
+        assert!(keep_if_best(&dir, &trainer, score(400, -3.0)).unwrap());
+        let best = Snapshot::load(&dir, Checkpoint::Best).unwrap();
         assert_eq!((best.steps, best.validation), (400, Some(score(400, -3.0))));
         assert_eq!(
             best.actor.network().params,
@@ -196,13 +193,14 @@ mod tests {
 
     #[test]
     fn a_damaged_best_is_refused_by_name() {
-        let dir = tempfile::tempdir().unwrap();
-        let path = best_path(dir.path());
+        let tmp = tempfile::tempdir().unwrap();
+        let dir = RunDir::new(tmp.path());
+        let path = dir.best();
         std::fs::write(&path, b"SACBEST1\x01\x02").unwrap();
-        let error = format!("{:#}", kept(dir.path()).unwrap_err());
+        let error = format!("{:#}", kept(&dir).unwrap_err());
         assert!(error.contains("best.bin: damaged"), "{error}");
         std::fs::write(&path, b"nonsense").unwrap();
-        let error = format!("{:#}", kept(dir.path()).unwrap_err());
+        let error = format!("{:#}", kept(&dir).unwrap_err());
         assert!(error.contains("not a best checkpoint"), "{error}");
     }
 }

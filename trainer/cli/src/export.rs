@@ -1,16 +1,18 @@
-//! `trainer export`: the deterministic policy a ↦ low + (tanh(μ(s)) + 1)(high - low)/2 of a run,
-//! written as a policy file with policy-runtime's encoder, then loaded back and checked
-//! against the trainer's own forward pass; a JSON sidecar records where it came from.
+//! `trainer export`: the deterministic policy tanh(μ(s)) of a run, mapped onto the FMU input
+//! ranges by policy-runtime's `ActionRange`, written as a policy file with policy-runtime's
+//! encoder, then loaded back and checked against the trainer's own forward pass; a JSON sidecar
+//! records where it came from.
 
 use crate::best::{Checkpoint, Snapshot};
+use crate::run_dir::RunDir;
 use crate::sidecar::Sidecar;
 use anyhow::{bail, Context};
 use clap::Args;
-use policy_runtime::{Activation, LayerDef, NamesDef, Policy, PolicyDef};
+use policy_runtime::{ActionRange, Activation, LayerDef, NamesDef, Policy, PolicyDef};
 use rand::{Rng, SeedableRng};
 use sac::actor::Actor;
 use serde::{Deserialize, Serialize};
-use std::path::{Path, PathBuf};
+use std::path::PathBuf;
 
 /// What a run folder records about its environment (environment.toml), for export.
 #[derive(Clone, Debug, Serialize, Deserialize)]
@@ -25,11 +27,6 @@ pub struct EnvironmentRecord {
     pub action_low: Vec<f64>,
     /// FMU input value of action +1.
     pub action_high: Vec<f64>,
-}
-
-/// The record's file in a run folder.
-pub fn record_path(run_dir: &Path) -> PathBuf {
-    run_dir.join("environment.toml")
 }
 
 /// Options of `trainer export`.
@@ -107,18 +104,16 @@ pub fn run(args: &ExportArgs) -> anyhow::Result<()> {
     if let Some(fmu) = &args.fmu {
         crate::export_fmu::refuse_existing(fmu)?;
     }
-    let snapshot = Snapshot::load(&args.run_dir, args.checkpoint)?;
-    let record_file = record_path(&args.run_dir);
+    let run_dir = RunDir::new(&args.run_dir);
+    let snapshot = Snapshot::load(&run_dir, args.checkpoint)?;
+    let record_file = run_dir.environment();
     let text = std::fs::read_to_string(&record_file)
         .with_context(|| format!("read {}", record_file.display()))?;
     let env: EnvironmentRecord =
         toml::from_str(&text).with_context(|| format!("parse {}", record_file.display()))?;
     let bytes = policy_def(&snapshot.actor, &env, !args.no_names).encode()?;
     let worst = check_against_trainer(&snapshot.actor, &env, &bytes)?;
-    let out = args
-        .out
-        .clone()
-        .unwrap_or_else(|| args.run_dir.join("policy.bin"));
+    let out = args.out.clone().unwrap_or_else(|| run_dir.policy());
     if Sidecar::path_for(&out) == out {
         bail!(
             "{}: a .json policy path would be overwritten by its own sidecar; choose another extension",
@@ -127,7 +122,7 @@ pub fn run(args: &ExportArgs) -> anyhow::Result<()> {
     }
     let evaluation = match &args.eval_fmu {
         Some(fmu) => {
-            let binding = crate::fit::recorded_binding(&args.run_dir);
+            let binding = run_dir.recorded_binding();
             let mut env = crate::eval::load_env(fmu, binding.as_deref())?;
             let episodes = args.eval_episodes;
             Some(crate::eval::evaluate(
@@ -140,14 +135,7 @@ pub fn run(args: &ExportArgs) -> anyhow::Result<()> {
         }
         None => None,
     };
-    let sidecar = Sidecar::new(
-        &snapshot,
-        &args.run_dir,
-        &env,
-        &out,
-        bytes.len(),
-        evaluation,
-    )?;
+    let sidecar = Sidecar::new(&snapshot, &run_dir, &env, &out, bytes.len(), evaluation)?;
     let tmp = out.with_extension("tmp");
     std::fs::write(&tmp, &bytes).with_context(|| format!("write {}", tmp.display()))?;
     std::fs::rename(&tmp, &out).with_context(|| format!("write {}", out.display()))?;
@@ -168,7 +156,7 @@ pub fn run(args: &ExportArgs) -> anyhow::Result<()> {
         let mut options = args.fmu_options.clone();
         if options.plant.is_none() && options.sample_period.is_none() {
             options.plant = Some(env.fmu.clone());
-            options.binding = crate::fit::recorded_binding(&args.run_dir);
+            options.binding = run_dir.recorded_binding();
         }
         crate::export_fmu::write_controller_fmu(&bytes, &options, fmu)?;
     }
@@ -193,7 +181,10 @@ fn check_against_trainer(
         policy.act(&obs, &mut action)?;
         for (i, (&a, &m)) in action.iter().zip(&actor.mean(&obs, 1)).enumerate() {
             let (low, high) = (env.action_low[i] as f32, env.action_high[i] as f32);
-            worst = worst.max((a - (low + (m + 1.0) * 0.5 * (high - low))).abs());
+            let expected = ActionRange { low, high }
+                .to_input(m)
+                .unwrap_or(f32::INFINITY);
+            worst = worst.max((a - expected).abs());
         }
     }
     if worst > 1e-4 {

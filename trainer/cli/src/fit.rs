@@ -1,20 +1,24 @@
-//! `trainer fit model.fmu`: trains SAC on the FMU and keeps everything in a run folder:
-//! config.toml (effective), episodes.csv, losses.csv, evals.csv, learning_curve.png and
-//! checkpoint.bin (the whole training state, written atomically). `--resume` continues a run
-//! bit-identically. Ctrl-C, SIGTERM and SIGHUP write a checkpoint and exit with 128 + the signal's
-//! number (130, 143, 129); the logs are on disk at least every `--log-interval` steps.
+//! `trainer fit model.fmu`: trains SAC on the FMU and keeps everything in a run folder (see
+//! `run_dir` for its layout): the effective config, the logs, the learning curve, the command
+//! lines and checkpoint.bin (the whole training state, written atomically). `--resume` continues
+//! a run bit-identically. Ctrl-C, SIGTERM and SIGHUP write a checkpoint and exit with 128 + the
+//! signal's number (130, 143, 129); the logs are on disk at least every `--log-interval` steps.
 
 use crate::best;
 use crate::csv_log::{self, CsvLog};
 use crate::environment::{FmuEnvironment, StepError};
-use crate::export::{record_path, EnvironmentRecord};
+use crate::export::EnvironmentRecord;
 use crate::plot::learning_curve;
-use crate::stop_signal::{StopSignal, Stopped};
+use crate::run_dir::{same_contents, RunDir, Session};
+use crate::settings::{self, Setting};
+use crate::shell;
+use crate::stats;
+use crate::stop_signal::{Stop, StopSignal, Stopped};
 use anyhow::{bail, Context};
 use clap::Args;
-use fmu_env::Binding;
+use fmu_env::{Binding, EnvSpec};
 use indicatif::{ProgressBar, ProgressState, ProgressStyle};
-use sac::{Config, StepReport, Trainer};
+use sac::{Algorithm, Alpha, Config, StepReport, Trainer};
 use std::path::{Path, PathBuf};
 use std::time::Instant;
 
@@ -26,8 +30,8 @@ pub struct FitArgs {
     /// Run folder (default: runs/<fmu name>-seed<seed>).
     #[arg(long)]
     pub run_dir: Option<PathBuf>,
-    /// Continue the run in --run-dir from its checkpoint (only the schedule may change:
-    /// --total-steps, --eval-interval, and --set of eval_episodes or checkpoint_interval).
+    /// Continue the run in --run-dir from its checkpoint (only the schedule may change: when to
+    /// stop, evaluate and checkpoint; and matmul when set explicitly).
     #[arg(long)]
     pub resume: bool,
     /// TOML file with hyperparameters (fields of the config.toml a run writes).
@@ -48,11 +52,11 @@ pub struct FitArgs {
     #[arg(long)]
     pub warmup_steps: Option<u64>,
     /// sac (learned temperature, default) or sac2018 (value network, fixed temperature).
-    #[arg(long)]
-    pub algorithm: Option<String>,
+    #[arg(long, value_parser = settings::word::<Algorithm>)]
+    pub algorithm: Option<Algorithm>,
     /// Temperature: "auto" or a number.
     #[arg(long)]
-    pub alpha: Option<String>,
+    pub alpha: Option<Alpha>,
     /// Q-networks: 2, or 1 for the single-critic ablation.
     #[arg(long)]
     pub critics: Option<usize>,
@@ -76,9 +80,60 @@ pub struct FitArgs {
     pub max_failures: u32,
 }
 
-/// The effective configuration: defaults, then the TOML file, then the flags.
+impl FitArgs {
+    /// Whether this session starts the run or continues it.
+    fn session(&self) -> Session {
+        match self.resume {
+            true => Session::Resumed,
+            false => Session::Fresh,
+        }
+    }
+
+    /// The config settings of the command line: the flags, each a shorthand for one config key,
+    /// then the `--set`s in order (a later setting of a key wins).
+    fn settings(&self) -> anyhow::Result<Vec<Setting>> {
+        let int = |v: u64| toml::Value::Integer(v as i64);
+        let count = |v: usize| toml::Value::Integer(v as i64);
+        let flags = [
+            ("--seed", "seed", self.seed.map(int)),
+            ("--total-steps", "total_steps", self.total_steps.map(int)),
+            ("--warmup-steps", "warmup_steps", self.warmup_steps.map(int)),
+            (
+                "--algorithm",
+                "algorithm",
+                self.algorithm.map(to_toml).transpose()?,
+            ),
+            ("--alpha", "alpha", self.alpha.map(to_toml).transpose()?),
+            ("--critics", "critics", self.critics.map(count)),
+            (
+                "--mean-actions",
+                "stochastic_acting",
+                self.mean_actions.then_some(false.into()),
+            ),
+            (
+                "--eval-interval",
+                "eval_interval",
+                self.eval_interval.map(int),
+            ),
+            ("--threads", "threads", self.threads.map(count)),
+        ];
+        let flags = flags
+            .into_iter()
+            .filter_map(|(flag, key, value)| Some(Setting::flag(flag, key, value?)));
+        let sets = self.set.iter().map(|pair| Setting::parse(pair));
+        flags.map(Ok).chain(sets).collect()
+    }
+}
+
+/// A flag's typed value as the TOML of its config key.
+fn to_toml(value: impl serde::Serialize) -> anyhow::Result<toml::Value> {
+    Ok(toml::Value::try_from(value)?)
+}
+
+/// The effective configuration of a new run: defaults, then the TOML file, then the flags and
+/// `--set`s.
 pub(crate) fn effective_config(args: &FitArgs) -> anyhow::Result<Config> {
-    let mut table = match &args.config {
+    let table = match &args.config {
         Some(path) => {
             let text = std::fs::read_to_string(path)
                 .with_context(|| format!("config {}", path.display()))?;
@@ -87,104 +142,18 @@ pub(crate) fn effective_config(args: &FitArgs) -> anyhow::Result<Config> {
         }
         None => toml::Table::new(),
     };
-    let mut put = |key: &str, value: toml::Value| table.insert(key.to_string(), value);
-    if let Some(v) = args.seed {
-        put("seed", toml::Value::Integer(v as i64));
-    }
-    if let Some(v) = args.total_steps {
-        put("total_steps", toml::Value::Integer(v as i64));
-    }
-    if let Some(v) = args.warmup_steps {
-        put("warmup_steps", toml::Value::Integer(v as i64));
-    }
-    if let Some(v) = &args.algorithm {
-        put("algorithm", toml::Value::String(v.clone()));
-    }
-    if let Some(v) = &args.alpha {
-        let value: sac::Alpha = v.parse().map_err(anyhow::Error::msg)?;
-        put("alpha", toml::Value::try_from(value)?);
-    }
-    if let Some(v) = args.critics {
-        put("critics", toml::Value::Integer(v as i64));
-    }
-    if args.mean_actions {
-        put("stochastic_acting", toml::Value::Boolean(false));
-    }
-    if let Some(v) = args.eval_interval {
-        put("eval_interval", toml::Value::Integer(v as i64));
-    }
-    if let Some(v) = args.threads {
-        put("threads", toml::Value::Integer(v as i64));
-    }
-    for pair in &args.set {
-        let (key, value) = pair
-            .split_once('=')
-            .with_context(|| format!("--set {pair:?}: expected KEY=VALUE"))?;
-        let doc: toml::Table = format!("v = {value}").parse().unwrap_or_else(|_| {
-            toml::Table::from_iter([("v".to_string(), toml::Value::String(value.to_string()))])
-        });
-        put(key.trim(), doc["v"].clone());
-    }
-    Ok(Config::from_toml(&toml::to_string(&table)?)?)
+    settings::apply(table, &args.settings()?)
 }
 
-/// The config keys a resumed run may change: when to stop, evaluate and checkpoint. None of them
-/// touches the learning, so the run stays bit-identical to an uninterrupted one.
-const SCHEDULE_KEYS: [&str; 4] = [
-    "total_steps",
-    "eval_interval",
-    "eval_episodes",
-    "checkpoint_interval",
-];
-
-/// Applies --total-steps, --eval-interval and schedule `--set`s to a resumed run's config;
-/// any other change is an error that names it.
-fn resume_schedule(config: &mut Config, args: &FitArgs) -> anyhow::Result<()> {
-    let learning_flags = [
-        ("--config", args.config.is_some()),
-        ("--seed", args.seed.is_some()),
-        ("--warmup-steps", args.warmup_steps.is_some()),
-        ("--algorithm", args.algorithm.is_some()),
-        ("--alpha", args.alpha.is_some()),
-        ("--critics", args.critics.is_some()),
-        ("--mean-actions", args.mean_actions),
-        ("--threads", args.threads.is_some()),
-    ];
-    if let Some((flag, _)) = learning_flags.iter().find(|(_, given)| *given) {
-        bail!("--resume keeps the run's config: {flag} cannot change");
+/// A resumed run's config with this session's changes, which may only be its schedule (and
+/// matmul, explicitly; see `settings::on_resume`).
+fn resumed_config(config: &Config, args: &FitArgs) -> anyhow::Result<Config> {
+    if args.config.is_some() {
+        bail!("--resume keeps the run's config: --config cannot change");
     }
-    let mut table: toml::Table = config.to_toml().parse()?;
-    if let Some(v) = args.total_steps {
-        table.insert("total_steps".into(), toml::Value::Integer(v as i64));
-    }
-    if let Some(v) = args.eval_interval {
-        table.insert("eval_interval".into(), toml::Value::Integer(v as i64));
-    }
-    for pair in &args.set {
-        let (key, value) = pair
-            .split_once('=')
-            .with_context(|| format!("--set {pair:?}: expected KEY=VALUE"))?;
-        let key = key.trim();
-        if key == "matmul" {
-            // the one learning setting a resumed run may change when asked: the product numerics
-            table.insert(key.into(), toml::Value::String(value.trim().into()));
-            continue;
-        }
-        if !SCHEDULE_KEYS.contains(&key) {
-            bail!(
-                "--resume keeps the run's config: `{key}` cannot change (only {}, or matmul explicitly)",
-                SCHEDULE_KEYS.join(", ")
-            );
-        }
-        let value: i64 = value
-            .trim()
-            .parse()
-            .with_context(|| format!("--set {pair:?}: expected a whole number"))?;
-        table.insert(key.into(), toml::Value::Integer(value));
-    }
-    *config = Config::from_toml(&toml::to_string(&table)?)?;
-    config.matmul = config.matmul.resolved();
-    Ok(())
+    let config = settings::apply_on_resume(config, &args.settings()?)?;
+    check_resumed_matmul(&config)?;
+    Ok(config)
 }
 
 /// Refuses to resume a run whose product mode this machine cannot run, instead of changing its
@@ -209,11 +178,10 @@ struct EvalSummary {
 
 impl EvalSummary {
     fn of(returns: &[f64]) -> EvalSummary {
-        let n = returns.len() as f64;
-        let mean = returns.iter().sum::<f64>() / n;
+        let (mean, std) = stats::mean_std(returns);
         EvalSummary {
             mean,
-            std: (returns.iter().map(|r| (r - mean) * (r - mean)).sum::<f64>() / n).sqrt(),
+            std,
             min: returns.iter().copied().fold(f64::INFINITY, f64::min),
             max: returns.iter().copied().fold(f64::NEG_INFINITY, f64::max),
         }
@@ -250,8 +218,8 @@ struct RunLogs {
 }
 
 impl RunLogs {
-    fn open(dir: &Path, resume_step: Option<u64>) -> anyhow::Result<RunLogs> {
-        let evals_path = dir.join("evals.csv");
+    fn open(dir: &RunDir, resume_step: Option<u64>) -> anyhow::Result<RunLogs> {
+        let evals_path = dir.evals();
         let evals = CsvLog::open(
             &evals_path,
             &[
@@ -269,12 +237,12 @@ impl RunLogs {
             .unwrap_or(0.0);
         Ok(RunLogs {
             episodes: CsvLog::open(
-                &dir.join("episodes.csv"),
+                &dir.episodes(),
                 &["step", "episode", "return", "length", "running_mean_30"],
                 resume_step,
             )?,
             losses: CsvLog::open(
-                &dir.join("losses.csv"),
+                &dir.losses(),
                 &[
                     "step",
                     "critic_loss",
@@ -332,19 +300,9 @@ impl RunLogs {
     }
 }
 
-/// The checkpoint file of a run folder.
-pub fn checkpoint_path(run_dir: &Path) -> PathBuf {
-    run_dir.join("checkpoint.bin")
-}
-
-/// The run folder's copy of the binding file the run was started with.
-fn binding_path(run_dir: &Path) -> PathBuf {
-    run_dir.join("binding.toml")
-}
-
 /// The copy of the binding file `run_dir`'s run was started with, if it was started with one.
 pub fn recorded_binding(run_dir: &Path) -> Option<PathBuf> {
-    Some(binding_path(run_dir)).filter(|path| path.is_file())
+    RunDir::new(run_dir).recorded_binding()
 }
 
 /// The binding file of this session: --binding, or on --resume the run's copy (a --binding that
@@ -353,11 +311,12 @@ fn session_binding(args: &FitArgs) -> anyhow::Result<Option<PathBuf>> {
     if !args.resume {
         return Ok(args.binding.clone());
     }
-    let run_dir = args
-        .run_dir
-        .as_deref()
-        .context("--resume needs --run-dir")?;
-    match (&args.binding, recorded_binding(run_dir)) {
+    let run_dir = RunDir::new(
+        args.run_dir
+            .as_deref()
+            .context("--resume needs --run-dir")?,
+    );
+    match (&args.binding, run_dir.recorded_binding()) {
         (None, recorded) => Ok(recorded),
         (Some(given), Some(recorded)) if same_contents(given, &recorded)? => Ok(Some(recorded)),
         (Some(given), Some(recorded)) => bail!(
@@ -372,94 +331,61 @@ fn session_binding(args: &FitArgs) -> anyhow::Result<Option<PathBuf>> {
     }
 }
 
-/// Keeps a copy of a new run's binding file in its folder, refusing a copy that is there already
-/// without a run (it would be taken for this run's on --resume).
-fn record_binding(run_dir: &Path, binding: Option<&Path>) -> anyhow::Result<()> {
-    let copy = binding_path(run_dir);
-    match binding {
-        // the same file again: a run stopped before its first checkpoint, started anew
-        Some(file) if copy.exists() && same_contents(file, &copy)? => Ok(()),
-        Some(_) | None if copy.exists() => bail!(
-            "{} is there without a checkpoint: remove it, or pass it as --binding",
-            copy.display()
-        ),
-        Some(file) => {
-            std::fs::copy(file, &copy)
-                .with_context(|| format!("copy {} to {}", file.display(), copy.display()))?;
-            Ok(())
-        }
-        None => Ok(()),
-    }
+/// The trainer of a resumed run, from its checkpoint, with the environment where it stopped.
+fn resumed_trainer(args: &FitArgs, env: &mut FmuEnvironment) -> anyhow::Result<(Trainer, RunDir)> {
+    let dir = RunDir::new(args.run_dir.clone().context("--resume needs --run-dir")?);
+    let mut trainer = Trainer::load(&dir.checkpoint())?;
+    trainer.config = resumed_config(&trainer.config, args)?;
+    trainer
+        .restore_environment(env)
+        .map_err(|e| anyhow::anyhow!("resume: {e}"))?;
+    // a damaged best.bin is refused now, not at the first evaluation
+    best::kept(&dir)?;
+    Ok((trainer, dir))
 }
 
-/// Whether two binding files hold the same bytes.
-fn same_contents(a: &Path, b: &Path) -> anyhow::Result<bool> {
-    let read =
-        |path: &Path| std::fs::read(path).with_context(|| format!("binding {}", path.display()));
-    Ok(read(a)? == read(b)?)
-}
-
-/// Runs `trainer fit`.
-pub fn run(args: &FitArgs) -> anyhow::Result<()> {
-    if !args.fmu.is_file() {
-        bail!("FMU {} not found", args.fmu.display());
+/// The trainer of a new run, and its folder (created, with the binding's copy).
+fn new_trainer(
+    args: &FitArgs,
+    env: &FmuEnvironment,
+    binding_file: Option<&Path>,
+) -> anyhow::Result<(Trainer, RunDir)> {
+    let config = effective_config(args)?;
+    config.matmul.kernel()?; // a mode this machine cannot run is refused up front
+    let dir = RunDir::new(args.run_dir.clone().unwrap_or_else(|| {
+        PathBuf::from(format!("runs/{}-seed{}", fmu_stem(&args.fmu), config.seed))
+    }));
+    if dir.checkpoint().exists() {
+        bail!(
+            "{} already holds a run: pass --resume, or another --run-dir",
+            dir.path().display()
+        );
     }
-    let binding_file = session_binding(args)?;
-    let binding = binding_file
-        .as_deref()
-        .map(Binding::from_toml_file)
-        .transpose()?;
-    let mut env = FmuEnvironment::load(&args.fmu, binding.as_ref())
-        .with_context(|| crate::eval::loading(&args.fmu, binding_file.as_deref()))?;
-    let stem = args
-        .fmu
-        .file_stem()
-        .map(|s| s.to_string_lossy().into_owned())
-        .unwrap_or_else(|| "run".into());
-
-    let (mut trainer, run_dir) = if args.resume {
-        let run_dir = args.run_dir.clone().context("--resume needs --run-dir")?;
-        let mut trainer = Trainer::load(&checkpoint_path(&run_dir))?;
-        resume_schedule(&mut trainer.config, args)?;
-        check_resumed_matmul(&trainer.config)?;
-        trainer
-            .restore_environment(&mut env)
-            .map_err(|e| anyhow::anyhow!("resume: {e}"))?;
-        (trainer, run_dir)
-    } else {
-        let config = effective_config(args)?;
-        config.matmul.kernel()?; // a mode this machine cannot run is refused up front
-        let run_dir = args
-            .run_dir
-            .clone()
-            .unwrap_or_else(|| PathBuf::from(format!("runs/{stem}-seed{}", config.seed)));
-        if checkpoint_path(&run_dir).exists() {
-            bail!(
-                "{} already holds a run: pass --resume, or another --run-dir",
-                run_dir.display()
-            );
-        }
-        std::fs::create_dir_all(&run_dir)
-            .with_context(|| format!("create {}", run_dir.display()))?;
-        record_binding(&run_dir, binding_file.as_deref())?;
-        let spec = env.spec();
-        (
-            Trainer::new(
-                config,
-                spec.observation_names.len(),
-                spec.action_names.len(),
-            ),
-            run_dir,
-        )
-    };
-    match args.resume {
-        // a damaged best.bin is refused now, not at the first evaluation
-        true => drop(best::kept(&run_dir)?),
-        false => best::refuse_foreign(&run_dir, &trainer.config)?,
-    }
-    let config = trainer.config.clone();
-    std::fs::write(run_dir.join("config.toml"), config.to_toml())?;
+    std::fs::create_dir_all(dir.path())
+        .with_context(|| format!("create {}", dir.path().display()))?;
+    dir.record_binding(binding_file)?;
+    best::refuse_foreign(&dir, &config)?;
     let spec = env.spec();
+    let (observations, actions) = (spec.observation_names.len(), spec.action_names.len());
+    Ok((Trainer::new(config, observations, actions), dir))
+}
+
+/// The FMU's file name without its extension: the run's name in titles and default folders.
+fn fmu_stem(fmu: &Path) -> String {
+    fmu.file_stem()
+        .map(|s| s.to_string_lossy().into_owned())
+        .unwrap_or_else(|| "run".into())
+}
+
+/// Writes the session's records into the run folder: the effective config, the environment, and
+/// the command line (appended on --resume).
+fn write_records(
+    dir: &RunDir,
+    args: &FitArgs,
+    config: &Config,
+    spec: &EnvSpec,
+) -> anyhow::Result<()> {
+    std::fs::write(dir.config(), config.to_toml())?;
     let record = EnvironmentRecord {
         fmu: std::fs::canonicalize(&args.fmu).unwrap_or_else(|_| args.fmu.clone()),
         observation_names: spec.observation_names.clone(),
@@ -467,162 +393,262 @@ pub fn run(args: &FitArgs) -> anyhow::Result<()> {
         action_low: spec.action_low.clone(),
         action_high: spec.action_high.clone(),
     };
-    std::fs::write(record_path(&run_dir), toml::to_string(&record)?)?;
-    let resume_step = args.resume.then(|| trainer.steps());
-    let mut logs = RunLogs::open(&run_dir, resume_step)?;
-    let mut eval_env: Option<FmuEnvironment> = None;
-
-    let stop_signal = StopSignal::install().context("install the SIGINT/SIGTERM/SIGHUP handler")?;
-
-    let progress = ProgressBar::new(config.total_steps).with_position(trainer.steps());
-    progress.set_style(
-        ProgressStyle::with_template("{bar:30} {pos}/{len} steps  {rate}  ETA {eta}  {msg}")
-            .expect("valid template")
-            .with_key(
-                "rate",
-                |state: &ProgressState, w: &mut dyn std::fmt::Write| {
-                    let _ = write!(w, "{:.0} steps/s", state.per_sec());
-                },
-            ),
-    );
-    let save = |trainer: &Trainer, logs: &mut RunLogs| -> anyhow::Result<()> {
-        logs.flush()?;
-        trainer.save(&checkpoint_path(&run_dir))?;
-        Ok(())
-    };
-    let start = (Instant::now(), trainer.steps());
-    let (mut failures, mut consecutive_failures) = (0u64, 0u32);
-    while !trainer.finished() {
-        if let Some(stop) = stop_signal.received() {
-            save(&trainer, &mut logs)?;
-            progress.abandon();
-            println!(
-                "interrupted by {} at step {}: checkpoint written to {}; continue with --resume --run-dir {}",
-                stop.name,
-                trainer.steps(),
-                checkpoint_path(&run_dir).display(),
-                run_dir.display()
-            );
-            return Err(Stopped(stop).into());
-        }
-        let report = match trainer.step(&mut env) {
-            Ok(report) => report,
-            Err(StepError::Failed(reason)) => {
-                failures += 1;
-                consecutive_failures += 1;
-                trainer.abandon_episode();
-                progress.suspend(|| {
-                    eprintln!(
-                        "step {}: {reason}; episode dropped ({failures} failures)",
-                        trainer.steps()
-                    )
-                });
-                if consecutive_failures >= args.max_failures {
-                    save(&trainer, &mut logs)?;
-                    bail!("{consecutive_failures} FMU step failures in a row; stopped with a checkpoint at step {}", trainer.steps());
-                }
-                continue;
-            }
-            Err(e) => {
-                save(&trainer, &mut logs)?;
-                return Err(e).context(format!("step {}; checkpoint written", trainer.steps()));
-            }
-        };
-        logs.record(&report, args.log_interval)?;
-        if report.episode.is_some() {
-            consecutive_failures = 0;
-            progress.set_message(format!(
-                "mean30 {:.1}",
-                trainer.running_mean().unwrap_or(f64::NAN)
-            ));
-        }
-        progress.set_position(report.step);
-        if config.eval_interval > 0 && report.step.is_multiple_of(config.eval_interval) {
-            logs.flush()?;
-            evaluate(
-                &run_dir,
-                &mut trainer,
-                &mut eval_env,
-                args,
-                binding.as_ref(),
-                &mut logs,
-                &progress,
-            )?;
-        }
-        if config.checkpoint_interval > 0 && report.step.is_multiple_of(config.checkpoint_interval)
-        {
-            save(&trainer, &mut logs)?;
-            learning_curve(&run_dir, &run_dir.join("learning_curve.png"), &stem)?;
-        }
-    }
-    progress.finish_and_clear();
-    let elapsed = start.0.elapsed().as_secs_f64();
-    save(&trainer, &mut logs)?;
-    learning_curve(&run_dir, &run_dir.join("learning_curve.png"), &stem)?;
-    let steps = trainer.steps() - start.1;
-    println!(
-        "{} steps in {elapsed:.1} s ({:.1} steps/s), running mean of 30 episodes {:.2}, {failures} FMU step failures; run folder {}",
-        steps,
-        steps as f64 / elapsed,
-        trainer.running_mean().unwrap_or(f64::NAN),
-        run_dir.display()
-    );
-    if let Some(best) = best::kept(&run_dir)? {
-        println!(
-            "best: step {}, validation mean {:.2} (std {:.2}) over {} episodes, in {} (trainer export --checkpoint best)",
-            best.step,
-            best.mean,
-            best.std,
-            best.episodes,
-            best::best_path(&run_dir).display()
-        );
-    }
-    Ok(())
+    std::fs::write(dir.environment(), toml::to_string(&record)?)?;
+    let words: Vec<String> = std::env::args_os()
+        .map(|w| w.to_string_lossy().into_owned())
+        .collect();
+    dir.record_command(&shell::command_line(&words), args.session())
 }
 
-/// Evaluates on the validation episodes, logs the row and keeps the actor if it is the best.
-fn evaluate(
-    run_dir: &Path,
-    trainer: &mut Trainer,
-    eval_env: &mut Option<FmuEnvironment>,
-    args: &FitArgs,
-    binding: Option<&Binding>,
-    logs: &mut RunLogs,
-    progress: &ProgressBar,
-) -> anyhow::Result<()> {
-    let env = match eval_env {
-        Some(env) => env,
-        None => eval_env.insert(FmuEnvironment::load(&args.fmu, binding)?),
+/// The progress bar: steps, rate, ETA and the running mean.
+fn progress_bar(total_steps: u64, position: u64) -> ProgressBar {
+    let rate = |state: &ProgressState, w: &mut dyn std::fmt::Write| {
+        let _ = write!(w, "{:.0} steps/s", state.per_sec());
     };
-    match trainer.evaluate(env, trainer.config.eval_episodes) {
-        Ok(returns) => {
-            let summary = EvalSummary::of(&returns);
-            let (step, mean, std) = (trainer.steps(), summary.mean, summary.std);
-            let wall_clock_s = logs.wall_clock_s();
-            logs.evals.row(&summary.row(step, wall_clock_s))?;
-            logs.evals.flush()?;
-            let validation = best::Validation {
-                step,
-                episodes: returns.len(),
-                mean,
-                std,
-            };
-            let kept = match best::keep_if_best(run_dir, trainer, validation)? {
-                true => ", the best so far: kept as best.bin",
-                false => "",
-            };
-            progress.suspend(|| {
-                eprintln!("step {step}: evaluation mean return {mean:.2} (std {std:.2}){kept}")
-            });
-            Ok(())
+    let style =
+        ProgressStyle::with_template("{bar:30} {pos}/{len} steps  {rate}  ETA {eta}  {msg}")
+            .expect("valid template")
+            .with_key("rate", rate);
+    let progress = ProgressBar::new(total_steps).with_position(position);
+    progress.set_style(style);
+    progress
+}
+
+/// The failure policy: a failed FMU step drops its episode; `max_in_a_row` failures without an
+/// episode finishing in between stop the run (with a checkpoint).
+struct Failures {
+    total: u64,
+    in_a_row: u32,
+    max_in_a_row: u32,
+}
+
+/// Whether `step` is a multiple of a nonzero `interval`.
+fn due(step: u64, interval: u64) -> bool {
+    interval > 0 && step.is_multiple_of(interval)
+}
+
+/// One `trainer fit` session's training: the trainer, its environments, the run folder and its logs.
+struct Training {
+    trainer: Trainer,
+    env: FmuEnvironment,
+    /// The validation episodes' own instance, loaded at the first evaluation.
+    eval_env: Option<FmuEnvironment>,
+    fmu: PathBuf,
+    binding: Option<Binding>,
+    dir: RunDir,
+    logs: RunLogs,
+    progress: ProgressBar,
+}
+
+impl Training {
+    /// Loads the FMU and the trainer (new, or from the checkpoint on --resume) and writes the
+    /// run's records.
+    fn start(args: &FitArgs) -> anyhow::Result<Training> {
+        if !args.fmu.is_file() {
+            bail!("FMU {} not found", args.fmu.display());
         }
-        Err(StepError::Failed(reason)) => {
-            progress
-                .suspend(|| eprintln!("step {}: evaluation skipped, {reason}", trainer.steps()));
-            Ok(())
-        }
-        Err(e) => Err(e.into()),
+        let binding_file = session_binding(args)?;
+        let binding = binding_file
+            .as_deref()
+            .map(Binding::from_toml_file)
+            .transpose()?;
+        let mut env = FmuEnvironment::load(&args.fmu, binding.as_ref())
+            .with_context(|| crate::eval::loading(&args.fmu, binding_file.as_deref()))?;
+        let (trainer, dir) = match args.session() {
+            Session::Resumed => resumed_trainer(args, &mut env)?,
+            Session::Fresh => new_trainer(args, &env, binding_file.as_deref())?,
+        };
+        write_records(&dir, args, &trainer.config, env.spec())?;
+        let resume_step = args.resume.then(|| trainer.steps());
+        Ok(Training {
+            logs: RunLogs::open(&dir, resume_step)?,
+            progress: progress_bar(trainer.config.total_steps, trainer.steps()),
+            trainer,
+            env,
+            eval_env: None,
+            fmu: args.fmu.clone(),
+            binding,
+            dir,
+        })
     }
+
+    /// Trains to the total steps; a stop signal, an FMU error or the failure policy end the
+    /// session early, with a checkpoint. Returns the failed steps.
+    fn train(&mut self, stop_signal: &StopSignal, args: &FitArgs) -> anyhow::Result<u64> {
+        let mut failures = Failures {
+            total: 0,
+            in_a_row: 0,
+            max_in_a_row: args.max_failures,
+        };
+        while !self.trainer.finished() {
+            if let Some(stop) = stop_signal.received() {
+                return Err(self.stop(stop)?.into());
+            }
+            match self.trainer.step(&mut self.env) {
+                Ok(report) => {
+                    if report.episode.is_some() {
+                        failures.in_a_row = 0;
+                    }
+                    self.after_step(&report, args.log_interval)?;
+                }
+                Err(StepError::Failed(reason)) => self.step_failed(&reason, &mut failures)?,
+                Err(e) => {
+                    self.save()?;
+                    let at = format!("step {}; checkpoint written", self.trainer.steps());
+                    return Err(e).context(at);
+                }
+            }
+        }
+        Ok(failures.total)
+    }
+
+    /// Writes the checkpoint after a stop signal and says how to continue.
+    fn stop(&mut self, stop: Stop) -> anyhow::Result<Stopped> {
+        self.save()?;
+        self.progress.abandon();
+        println!(
+            "interrupted by {} at step {}: checkpoint written to {}; continue with --resume --run-dir {}",
+            stop.name,
+            self.trainer.steps(),
+            self.dir.checkpoint().display(),
+            self.dir.path().display()
+        );
+        Ok(Stopped(stop))
+    }
+
+    /// Drops the episode of a failed FMU step; stops the run when the policy says so.
+    fn step_failed(&mut self, reason: &str, failures: &mut Failures) -> anyhow::Result<()> {
+        failures.total += 1;
+        failures.in_a_row += 1;
+        self.trainer.abandon_episode();
+        let (step, total) = (self.trainer.steps(), failures.total);
+        self.progress
+            .suspend(|| eprintln!("step {step}: {reason}; episode dropped ({total} failures)"));
+        if failures.in_a_row >= failures.max_in_a_row {
+            self.save()?;
+            bail!(
+                "{} FMU step failures in a row; stopped with a checkpoint at step {step}",
+                failures.in_a_row
+            );
+        }
+        Ok(())
+    }
+
+    /// Logs the step, moves the progress bar, and evaluates and checkpoints when they are due.
+    fn after_step(&mut self, report: &StepReport, log_interval: u64) -> anyhow::Result<()> {
+        self.logs.record(report, log_interval)?;
+        if report.episode.is_some() {
+            let mean = self.trainer.running_mean().unwrap_or(f64::NAN);
+            self.progress.set_message(format!("mean30 {mean:.1}"));
+        }
+        self.progress.set_position(report.step);
+        let config = &self.trainer.config;
+        let (eval_interval, checkpoint_interval) =
+            (config.eval_interval, config.checkpoint_interval);
+        if due(report.step, eval_interval) {
+            self.logs.flush()?;
+            self.evaluate()?;
+        }
+        if due(report.step, checkpoint_interval) {
+            self.save()?;
+            self.draw_learning_curve()?;
+        }
+        Ok(())
+    }
+
+    /// Evaluates on the validation episodes, logs the row and keeps the actor if it is the best.
+    fn evaluate(&mut self) -> anyhow::Result<()> {
+        let env = match &mut self.eval_env {
+            Some(env) => env,
+            None => self
+                .eval_env
+                .insert(FmuEnvironment::load(&self.fmu, self.binding.as_ref())?),
+        };
+        let step = self.trainer.steps();
+        let returns = match self
+            .trainer
+            .evaluate(env, self.trainer.config.eval_episodes)
+        {
+            Ok(returns) => returns,
+            Err(StepError::Failed(reason)) => {
+                self.progress
+                    .suspend(|| eprintln!("step {step}: evaluation skipped, {reason}"));
+                return Ok(());
+            }
+            Err(e) => return Err(e.into()),
+        };
+        let summary = EvalSummary::of(&returns);
+        let wall_clock_s = self.logs.wall_clock_s();
+        self.logs.evals.row(&summary.row(step, wall_clock_s))?;
+        self.logs.evals.flush()?;
+        let (mean, std) = (summary.mean, summary.std);
+        let validation = best::Validation {
+            step,
+            episodes: returns.len(),
+            mean,
+            std,
+        };
+        let kept = match best::keep_if_best(&self.dir, &self.trainer, validation)? {
+            true => ", the best so far: kept as best.bin",
+            false => "",
+        };
+        self.progress.suspend(|| {
+            eprintln!("step {step}: evaluation mean return {mean:.2} (std {std:.2}){kept}")
+        });
+        Ok(())
+    }
+
+    /// Flushes the logs and writes the checkpoint.
+    fn save(&mut self) -> anyhow::Result<()> {
+        self.logs.flush()?;
+        self.trainer.save(&self.dir.checkpoint())?;
+        Ok(())
+    }
+
+    /// Draws learning_curve.png from the logs.
+    fn draw_learning_curve(&self) -> anyhow::Result<()> {
+        learning_curve(
+            self.dir.path(),
+            &self.dir.learning_curve(),
+            &fmu_stem(&self.fmu),
+        )
+    }
+
+    /// Ends a session that trained to its total steps: checkpoint, curve, and the summary lines.
+    fn finish(mut self, started: (Instant, u64), failures: u64) -> anyhow::Result<()> {
+        self.progress.finish_and_clear();
+        let elapsed = started.0.elapsed().as_secs_f64();
+        self.save()?;
+        self.draw_learning_curve()?;
+        let steps = self.trainer.steps() - started.1;
+        println!(
+            "{} steps in {elapsed:.1} s ({:.1} steps/s), running mean of 30 episodes {:.2}, {failures} FMU step failures; run folder {}",
+            steps,
+            steps as f64 / elapsed,
+            self.trainer.running_mean().unwrap_or(f64::NAN),
+            self.dir.path().display()
+        );
+        if let Some(best) = best::kept(&self.dir)? {
+            println!(
+                "best: step {}, validation mean {:.2} (std {:.2}) over {} episodes, in {} (trainer export --checkpoint best)",
+                best.step,
+                best.mean,
+                best.std,
+                best.episodes,
+                self.dir.best().display()
+            );
+        }
+        Ok(())
+    }
+}
+
+/// Runs `trainer fit`.
+pub fn run(args: &FitArgs) -> anyhow::Result<()> {
+    let mut session = Training::start(args)?;
+    let stop_signal = StopSignal::install().context("install the SIGINT/SIGTERM/SIGHUP handler")?;
+    let started = (Instant::now(), session.trainer.steps());
+    let failures = session.train(&stop_signal, args)?;
+    session.finish(started, failures)
 }
 
 #[cfg(test)]
@@ -632,7 +658,8 @@ mod tests {
     #[test]
     fn the_logs_reach_the_disk_every_log_interval_steps() {
         let dir = tempfile::tempdir().unwrap();
-        let mut logs = RunLogs::open(dir.path(), None).unwrap();
+        let run = RunDir::new(dir.path());
+        let mut logs = RunLogs::open(&run, None).unwrap();
         let episode = |step| StepReport {
             step,
             losses: None,
@@ -644,7 +671,7 @@ mod tests {
             }),
         };
         let lines = || {
-            std::fs::read_to_string(dir.path().join("episodes.csv"))
+            std::fs::read_to_string(run.episodes())
                 .unwrap()
                 .lines()
                 .count()

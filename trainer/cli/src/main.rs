@@ -11,7 +11,11 @@ mod fit;
 mod inspect;
 mod plot;
 mod render;
+mod run_dir;
+mod settings;
+mod shell;
 mod sidecar;
+mod stats;
 mod stop_signal;
 mod sweep;
 

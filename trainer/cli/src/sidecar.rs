@@ -5,6 +5,7 @@ use crate::best::{Checkpoint, Snapshot, Validation};
 use crate::csv_log::read_columns;
 use crate::eval::Evaluation;
 use crate::export::EnvironmentRecord;
+use crate::run_dir::RunDir;
 use anyhow::Context;
 use serde::Serialize;
 use std::path::{Path, PathBuf};
@@ -59,18 +60,17 @@ impl Sidecar {
     /// The record of `snapshot`'s policy written as `policy_file` (`bytes` long) from `run_dir`.
     pub fn new(
         snapshot: &Snapshot,
-        run_dir: &Path,
+        run_dir: &RunDir,
         environment: &EnvironmentRecord,
         policy_file: &Path,
         bytes: usize,
         evaluation: Option<Evaluation>,
     ) -> anyhow::Result<Sidecar> {
         let steps = snapshot.steps;
-        let training_evaluations: Vec<TrainingEvaluation> =
-            training_evaluations(&run_dir.join("evals.csv"))?
-                .into_iter()
-                .filter(|e| e.step <= steps)
-                .collect();
+        let training_evaluations: Vec<TrainingEvaluation> = training_evaluations(&run_dir.evals())?
+            .into_iter()
+            .filter(|e| e.step <= steps)
+            .collect();
         let wall_clock_s = training_evaluations
             .iter()
             .find(|e| e.step == steps)

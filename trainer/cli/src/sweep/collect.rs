@@ -3,7 +3,7 @@
 //! running, interrupted) or failed, with the reason.
 
 use super::curves;
-use super::plan::{self, PlanEntry, EXIT_FILE, LOG_FILE};
+use super::plan::{self, PlanEntry};
 use super::summary::{self, PointRuns, RunCurve};
 use anyhow::{bail, Context};
 use std::path::Path;
@@ -23,12 +23,12 @@ const STOPPED_BY_SIGNAL: [i32; 3] = [129, 130, 143];
 
 /// The state of `entry`'s run.
 pub fn run_state(entry: &PlanEntry) -> RunState {
-    let dir = &entry.run_dir;
-    let log = dir.join(LOG_FILE);
-    let exit: Option<i32> = std::fs::read_to_string(dir.join(EXIT_FILE))
+    let dir = entry.dir();
+    let log = dir.fit_log();
+    let exit: Option<i32> = std::fs::read_to_string(dir.fit_exit())
         .ok()
         .and_then(|t| t.trim().parse().ok());
-    let checkpoint = crate::fit::checkpoint_path(dir);
+    let checkpoint = dir.checkpoint();
     let steps = match checkpoint.exists().then(|| sac::Trainer::load(&checkpoint)) {
         Some(Ok(trainer)) => Some(trainer.steps()),
         Some(Err(e)) => return RunState::Failed(format!("{}: {e}", checkpoint.display())),
@@ -41,7 +41,7 @@ pub fn run_state(entry: &PlanEntry) -> RunState {
                 log.display()
             ))
         }
-        (_, Some(steps)) if steps >= entry.total_steps => match RunCurve::read(dir) {
+        (_, Some(steps)) if steps >= entry.total_steps => match RunCurve::read(&dir) {
             Ok(curve) => RunState::Finished(curve),
             Err(e) => RunState::Failed(format!("{e:#}")),
         },

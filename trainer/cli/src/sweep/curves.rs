@@ -1,8 +1,9 @@
 //! The sweep's PNG: per grid point, the mean over seeds of the running-mean-of-30 training return,
 //! with a band of ± one standard deviation, on a common grid of steps.
 
-use super::summary::{mean_std, PointRuns, RunCurve};
+use super::summary::{PointRuns, RunCurve};
 use crate::plot::returns_chart;
+use crate::stats::mean_std;
 use plotters::prelude::*;
 use std::path::Path;
 
@@ -50,32 +51,24 @@ pub fn draw(out: &Path, title: &str, points: &[PointRuns]) -> anyhow::Result<()>
     let ys = bands.iter().flatten().flat_map(|&(_, m, s)| [m - s, m + s]);
     let y_desc = "return (running mean of 30 episodes)";
     let legend = SeriesLabelPosition::LowerRight;
-    returns_chart(
-        out,
-        title,
-        max_step,
-        ys,
-        y_desc,
-        legend,
-        |chart| {
-            for (i, (point, band)) in points.iter().zip(&bands).enumerate() {
-                let colour = Palette99::pick(i).to_rgba();
-                let upper = band.iter().map(|&(s, m, d)| (s, m + d));
-                let lower = band.iter().rev().map(|&(s, m, d)| (s, m - d));
-                chart.draw_series([Polygon::new(
-                    upper.chain(lower).collect::<Vec<_>>(),
-                    colour.mix(0.2).filled(),
-                )])?;
-                let line = chart.draw_series(LineSeries::new(
-                    band.iter().map(|&(s, m, _)| (s, m)),
-                    colour.stroke_width(2),
-                ))?;
-                let label = format!("{} ({} seeds)", point.label, point.curves.len());
-                line.label(label).legend(move |(x, y)| {
-                    PathElement::new([(x, y), (x + 20, y)], colour.stroke_width(2))
-                });
-            }
-            Ok(())
-        },
-    )
+    returns_chart(out, title, max_step, ys, y_desc, legend, |chart| {
+        for (i, (point, band)) in points.iter().zip(&bands).enumerate() {
+            let colour = Palette99::pick(i).to_rgba();
+            let upper = band.iter().map(|&(s, m, d)| (s, m + d));
+            let lower = band.iter().rev().map(|&(s, m, d)| (s, m - d));
+            chart.draw_series([Polygon::new(
+                upper.chain(lower).collect::<Vec<_>>(),
+                colour.mix(0.2).filled(),
+            )])?;
+            let line = chart.draw_series(LineSeries::new(
+                band.iter().map(|&(s, m, _)| (s, m)),
+                colour.stroke_width(2),
+            ))?;
+            let label = format!("{} ({} seeds)", point.label, point.curves.len());
+            line.label(label).legend(move |(x, y)| {
+                PathElement::new([(x, y), (x + 20, y)], colour.stroke_width(2))
+            });
+        }
+        Ok(())
+    })
 }

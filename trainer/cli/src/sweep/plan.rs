@@ -5,6 +5,7 @@
 //! plan; nothing else decides what a run is.
 
 use super::grid::Point;
+use crate::run_dir::RunDir;
 use anyhow::{bail, Context};
 use clap::Parser;
 use serde::{Deserialize, Serialize};
@@ -12,14 +13,6 @@ use std::path::{Path, PathBuf};
 
 /// The plan's file in a sweep folder.
 pub const PLAN_FILE: &str = "plan.jsonl";
-/// The engine's log of every `trainer fit` started in a run folder (appended to).
-pub const LOG_FILE: &str = "fit.log";
-/// The exit status of the last `trainer fit` an engine ran in a run folder.
-pub const EXIT_FILE: &str = "fit.exit";
-/// Where an engine moves the logs of an attempt that was killed before its first checkpoint.
-pub const ABORTED_DIR: &str = "aborted";
-/// The logs `trainer fit` appends to (moved aside before a fresh start over an aborted attempt).
-pub const RUN_LOGS: [&str; 3] = ["episodes.csv", "losses.csv", "evals.csv"];
 
 /// One run of the plan.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
@@ -36,7 +29,7 @@ pub struct PlanEntry {
     pub fmu: PathBuf,
     /// Environment steps the run trains for.
     pub total_steps: u64,
-    /// The run folder.
+    /// The run folder (see [`PlanEntry::dir`]).
     pub run_dir: PathBuf,
     /// `trainer fit ...` for a fresh start, the program first.
     pub command: Vec<String>,
@@ -226,9 +219,14 @@ fn without_program(entry: &PlanEntry) -> PlanEntry {
 }
 
 impl PlanEntry {
+    /// The run folder.
+    pub fn dir(&self) -> RunDir {
+        RunDir::new(&self.run_dir)
+    }
+
     /// The command an engine runs now: resume if the run folder holds a checkpoint, else fresh.
     pub fn next_command(&self) -> &[String] {
-        if crate::fit::checkpoint_path(&self.run_dir).exists() {
+        if self.dir().checkpoint().exists() {
             &self.resume_command
         } else {
             &self.command

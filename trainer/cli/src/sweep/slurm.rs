@@ -12,7 +12,9 @@
 //! for a large checkpoint.)
 
 use super::collect::{run_state, RunState};
-use super::plan::{self, PlanEntry, ABORTED_DIR, EXIT_FILE, LOG_FILE, RUN_LOGS};
+use super::plan::{self, PlanEntry};
+use crate::run_dir;
+use crate::shell::quote;
 use anyhow::{bail, Context};
 use clap::Args;
 use std::path::Path;
@@ -143,11 +145,6 @@ fn array_list(entries: &[&PlanEntry]) -> String {
     texts.join(",")
 }
 
-/// `text` in single quotes for bash.
-fn quote(text: &str) -> String {
-    format!("'{}'", text.replace('\'', r"'\''"))
-}
-
 /// A bash array of `words`.
 fn bash_array(words: &[String]) -> String {
     let quoted: Vec<String> = words.iter().map(|w| quote(w)).collect();
@@ -213,9 +210,26 @@ fn time_limit_seconds(text: &str) -> Option<u64> {
 
 /// The sbatch script over `entries` (the plan's runs to submit).
 fn script(dir: &Path, entries: &[&PlanEntry], options: &SlurmOptions) -> anyhow::Result<String> {
-    let dir_text = dir
-        .to_str()
-        .context("the sweep folder's path is not UTF-8")?;
+    check_limits(options)?;
+    let mut out = header(dir, entries, options)?;
+    for line in directives(options)? {
+        out += &format!("#SBATCH {line}\n");
+    }
+    out += "set -u\ncase \"${SLURM_ARRAY_TASK_ID:?submit this script with sbatch}\" in\n";
+    for entry in entries {
+        out += &task_case(entry)?;
+    }
+    out += &TASK_BODY
+        .replace("@CHECKPOINT@", run_dir::CHECKPOINT)
+        .replace("@LOGS@", &run_dir::LOGS.join(" "))
+        .replace("@ABORTED@", run_dir::ABORTED)
+        .replace("@LOG@", run_dir::FIT_LOG)
+        .replace("@EXIT@", run_dir::FIT_EXIT);
+    Ok(out)
+}
+
+/// Refuses a throttle of 0 and a time limit within the signal grace.
+fn check_limits(options: &SlurmOptions) -> anyhow::Result<()> {
     if options.max_running == Some(0) {
         bail!("--max-running must be at least 1");
     }
@@ -227,24 +241,31 @@ fn script(dir: &Path, entries: &[&PlanEntry], options: &SlurmOptions) -> anyhow:
             options.signal_grace
         );
     }
-    let name: String = dir
+    Ok(())
+}
+
+/// The sweep folder's name as a job name: anything but letters, digits, `-`, `_` and `.` is `_`.
+fn job_name(dir: &Path) -> String {
+    let name = dir
         .file_name()
         .map(|n| n.to_string_lossy().into_owned())
-        .unwrap_or_default()
-        .chars()
-        .map(|c| {
-            if c.is_ascii_alphanumeric() || c == '-' || c == '_' || c == '.' {
-                c
-            } else {
-                '_'
-            }
-        })
-        .collect();
+        .unwrap_or_default();
+    let keep = |c: char| c.is_ascii_alphanumeric() || c == '-' || c == '_' || c == '.';
+    name.chars()
+        .map(|c| if keep(c) { c } else { '_' })
+        .collect()
+}
+
+/// The script's comment and its fixed `#SBATCH` lines.
+fn header(dir: &Path, entries: &[&PlanEntry], options: &SlurmOptions) -> anyhow::Result<String> {
+    let dir_text = dir
+        .to_str()
+        .context("the sweep folder's path is not UTF-8")?;
     let throttle = options
         .max_running
         .map(|n| format!("%{n}"))
         .unwrap_or_default();
-    let mut out = format!(
+    Ok(format!(
         "#!/bin/bash\n\
          # Written by `trainer sweep --slurm`: {count} runs of {plan} as a Slurm job array (task = plan\n\
          # index). Each task runs `trainer fit` fresh, or with --resume when its run folder holds a\n\
@@ -259,40 +280,27 @@ fn script(dir: &Path, entries: &[&PlanEntry], options: &SlurmOptions) -> anyhow:
          #SBATCH --signal=B:USR1@{grace}\n",
         count = entries.len(),
         plan = plan::path(dir).display(),
+        name = job_name(dir),
         grace = options.signal_grace,
         array = array_list(entries),
         output = Path::new(dir_text).join("slurm/%A_%a.out").display(),
-    );
-    for line in directives(options)? {
-        out += &format!("#SBATCH {line}\n");
-    }
-    out += "set -u\ncase \"${SLURM_ARRAY_TASK_ID:?submit this script with sbatch}\" in\n";
-    for entry in entries {
-        let run_dir = entry
-            .run_dir
-            .to_str()
-            .context("a run folder's path is not UTF-8")?;
-        out += &format!(
-            "{index})  # {name}\n    run_dir={dir}\n    fresh={fresh}\n    resume={resume}\n    ;;\n",
-            index = entry.index,
-            name = entry.name.replace('\n', " "),
-            dir = quote(run_dir),
-            fresh = bash_array(&entry.command),
-            resume = bash_array(&entry.resume_command),
-        );
-    }
-    out += &TASK_BODY
-        .replace(
-            "@CHECKPOINT@",
-            &crate::fit::checkpoint_path(Path::new(""))
-                .display()
-                .to_string(),
-        )
-        .replace("@LOGS@", &RUN_LOGS.join(" "))
-        .replace("@ABORTED@", ABORTED_DIR)
-        .replace("@LOG@", LOG_FILE)
-        .replace("@EXIT@", EXIT_FILE);
-    Ok(out)
+    ))
+}
+
+/// The `case` branch of one run: its folder and its fresh and resumed commands.
+fn task_case(entry: &PlanEntry) -> anyhow::Result<String> {
+    let run_dir = entry
+        .run_dir
+        .to_str()
+        .context("a run folder's path is not UTF-8")?;
+    Ok(format!(
+        "{index})  # {name}\n    run_dir={dir}\n    fresh={fresh}\n    resume={resume}\n    ;;\n",
+        index = entry.index,
+        name = entry.name.replace('\n', " "),
+        dir = quote(run_dir),
+        fresh = bash_array(&entry.command),
+        resume = bash_array(&entry.resume_command),
+    ))
 }
 
 /// What every task does once it knows its run.
@@ -378,7 +386,6 @@ mod tests {
 
     #[test]
     fn words_are_quoted_for_bash() {
-        assert_eq!(quote("it's"), r"'it'\''s'");
         assert_eq!(bash_array(&["a b".into(), "$x".into()]), "('a b' '$x')");
     }
 

@@ -11,7 +11,8 @@
 //! ```
 
 use crate::csv_log::read_columns;
-use std::path::Path;
+use crate::run_dir::RunDir;
+use crate::stats::mean_std;
 
 /// One finished run's learning curve and final evaluation.
 #[derive(Clone, Debug)]
@@ -28,20 +29,15 @@ pub struct RunCurve {
 
 impl RunCurve {
     /// Reads episodes.csv and evals.csv of a `trainer fit` run folder.
-    pub fn read(run_dir: &Path) -> anyhow::Result<RunCurve> {
-        let columns = read_columns(
-            &run_dir.join("episodes.csv"),
-            &["step", "return", "running_mean_30"],
-        )?;
+    pub fn read(run_dir: &RunDir) -> anyhow::Result<RunCurve> {
+        let episodes = run_dir.episodes();
+        let columns = read_columns(&episodes, &["step", "return", "running_mean_30"])?;
         let [steps, returns, running_mean]: [Vec<f64>; 3] =
             columns.try_into().expect("three columns asked");
         if steps.is_empty() {
-            anyhow::bail!(
-                "{}: no episode finished",
-                run_dir.join("episodes.csv").display()
-            );
+            anyhow::bail!("{}: no episode finished", episodes.display());
         }
-        let evals_path = run_dir.join("evals.csv");
+        let evals_path = run_dir.evals();
         let final_evaluation = if evals_path.exists() {
             read_columns(&evals_path, &["mean_return"])?[0]
                 .last()
@@ -77,16 +73,6 @@ impl RunCurve {
             .sum::<f64>()
             / span
     }
-}
-
-/// Mean and standard deviation (ddof = 0) of `values`; NaN for none.
-pub fn mean_std(values: &[f64]) -> (f64, f64) {
-    let n = values.len() as f64;
-    let mean = values.iter().sum::<f64>() / n;
-    (
-        mean,
-        (values.iter().map(|v| (v - mean) * (v - mean)).sum::<f64>() / n).sqrt(),
-    )
 }
 
 /// A grid point's runs: the ones that finished, and why the others did not.
@@ -192,7 +178,6 @@ mod tests {
             curve(&[1.0, 2.0], &[1.0, 3.0], None).final_return(),
             (3.0, false)
         );
-        assert_eq!(mean_std(&[1.0, 3.0]), (2.0, 1.0));
     }
 
     #[test]

@@ -8,6 +8,15 @@ use crate::network::Network;
 use rand::Rng;
 use serde::{Deserialize, Serialize};
 
+/// Whether the critics keep target copies Q̄_k.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum TargetCopies {
+    /// Polyak-averaged copies Q̄_k, for targets that bootstrap from the critics (SAC 2018b).
+    Averaged,
+    /// None: the targets bootstrap from a value network instead (SAC 2018a).
+    Absent,
+}
+
 /// The critics, their target copies (empty when the algorithm bootstraps from a value network
 /// instead) and reusable buffers.
 #[derive(Clone, Debug, Serialize, Deserialize)]
@@ -26,6 +35,13 @@ struct Work {
     lanes: Vec<Lane>,
 }
 
+/// Which parameters a forward pass uses.
+#[derive(Clone, Copy)]
+enum Params {
+    Online,
+    Target,
+}
+
 /// One critic's buffers, so that the critics can run at once (`matmul::for_each_at_once`).
 #[derive(Clone, Debug, Default)]
 struct Lane {
@@ -36,14 +52,14 @@ struct Lane {
 }
 
 impl Critics {
-    /// `count` critics `[obs ‖ action] -> hidden.. -> 1`, with target copies if `with_targets`.
+    /// `count` critics `[obs ‖ action] -> hidden.. -> 1`, with or without target copies.
     pub fn new(
         count: usize,
         obs_dim: usize,
         action_dim: usize,
         hidden: &[usize],
         lr: f32,
-        with_targets: bool,
+        targets: TargetCopies,
         rng: &mut impl Rng,
     ) -> Critics {
         let sizes: Vec<usize> = std::iter::once(obs_dim + action_dim)
@@ -51,10 +67,9 @@ impl Critics {
             .chain([1])
             .collect();
         let nets: Vec<Network> = (0..count).map(|_| Network::new(&sizes, lr, rng)).collect();
-        let targets = if with_targets {
-            nets.iter().map(|n| n.params.clone()).collect()
-        } else {
-            vec![]
+        let targets = match targets {
+            TargetCopies::Averaged => nets.iter().map(|n| n.params.clone()).collect(),
+            TargetCopies::Absent => vec![],
         };
         Critics {
             nets,
@@ -71,8 +86,7 @@ impl Critics {
     }
 
     /// The target copies' parameters (empty without targets).
-    #[cfg(test)]
-    pub(crate) fn target_params(&self) -> &[Vec<f32>] {
+    pub fn target_params(&self) -> &[Vec<f32>] {
         &self.targets
     }
 
@@ -93,15 +107,15 @@ impl Critics {
         self.work.lanes.resize_with(self.nets.len(), Lane::default);
     }
 
-    /// Runs every critic (online, or target copies with `target`) on the packed input.
-    fn forward_all(&mut self, batch: usize, target: bool) {
+    /// Runs every critic, with the online or the target parameters, on the packed input.
+    fn forward_all(&mut self, batch: usize, params: Params) {
         let Work { input, lanes } = &mut self.work;
         let (nets, targets, input) = (&self.nets, &self.targets, &*input);
-        for_each_at_once(lanes, |k, lane| match target {
-            true => nets[k]
+        for_each_at_once(lanes, |k, lane| match params {
+            Params::Target => nets[k]
                 .mlp
                 .forward(&targets[k], input, batch, &mut lane.acts),
-            false => nets[k].forward(input, batch, &mut lane.acts),
+            Params::Online => nets[k].forward(input, batch, &mut lane.acts),
         });
     }
 
@@ -123,14 +137,14 @@ impl Critics {
             "these critics have no target copies"
         );
         self.pack(obs, actions, batch);
-        self.forward_all(batch, true);
+        self.forward_all(batch, Params::Target);
         self.min_into(out);
     }
 
     /// min_k Q_k(s, a) over the online critics, one value per row.
     pub fn online_min(&mut self, obs: &[f32], actions: &[f32], batch: usize, out: &mut Vec<f32>) {
         self.pack(obs, actions, batch);
-        self.forward_all(batch, false);
+        self.forward_all(batch, Params::Online);
         self.min_into(out);
     }
 
@@ -189,7 +203,7 @@ impl Critics {
     /// One Adam step on each critic for J_Q = Σ_k ½ mean_b (Q_k(s_b, a_b) - y_b)²; returns J_Q.
     pub fn regress(&mut self, obs: &[f32], actions: &[f32], y: &[f32], batch: usize) -> f32 {
         self.pack(obs, actions, batch);
-        self.forward_all(batch, false);
+        self.forward_all(batch, Params::Online);
         let Work { input, lanes } = &mut self.work;
         let input = &*input;
         let mut pairs: Vec<_> = self.nets.iter_mut().zip(lanes.iter_mut()).collect();

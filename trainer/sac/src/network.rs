@@ -56,8 +56,7 @@ impl Network {
     }
 
     /// The gradient the last `backward_and_step` fed to Adam.
-    #[cfg(test)]
-    pub(crate) fn gradient(&self) -> &[f32] {
+    pub fn gradient(&self) -> &[f32] {
         &self.grads
     }
 

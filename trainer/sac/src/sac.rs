@@ -4,7 +4,7 @@
 use crate::actor::Actor;
 use crate::agent::Losses;
 use crate::config::Config;
-use crate::critics::Critics;
+use crate::critics::{Critics, TargetCopies};
 use crate::replay::Batch;
 use crate::temperature::Temperature;
 use rand::Rng;
@@ -48,7 +48,7 @@ impl Sac {
                 action_dim,
                 &config.hidden,
                 lr,
-                true,
+                TargetCopies::Averaged,
                 rng,
             ),
             temperature: Temperature::new(config.alpha, config.initial_alpha, action_dim, lr),
@@ -58,6 +58,16 @@ impl Sac {
             updates: 0,
             work: Work::default(),
         }
+    }
+
+    /// Q_k and their target copies Q̄_k.
+    pub fn critics(&self) -> &Critics {
+        &self.critics
+    }
+
+    /// α.
+    pub fn temperature(&self) -> &Temperature {
+        &self.temperature
     }
 
     /// Floating-point operations of one update with minibatch `batch` (see `update`).

@@ -6,7 +6,7 @@ use crate::actor::Actor;
 use crate::adam::polyak;
 use crate::agent::Losses;
 use crate::config::{Alpha, Config};
-use crate::critics::Critics;
+use crate::critics::{Critics, TargetCopies};
 use crate::mlp::Activations;
 use crate::network::Network;
 use crate::replay::Batch;
@@ -60,7 +60,7 @@ impl Sac2018 {
                 action_dim,
                 &config.hidden,
                 lr,
-                false,
+                TargetCopies::Absent,
                 rng,
             ),
             value_target: value.params.clone(),
@@ -72,6 +72,16 @@ impl Sac2018 {
             updates: 0,
             work: Work::default(),
         }
+    }
+
+    /// Q_k (no target copies).
+    pub fn critics(&self) -> &Critics {
+        &self.critics
+    }
+
+    /// V_ψ (its target V_ψ̄ starts as a copy of it).
+    pub fn value(&self) -> &Network {
+        &self.value
     }
 
     /// One gradient step on every network from a minibatch.

@@ -127,11 +127,9 @@ pub fn loading(fmu: &Path, binding: Option<&Path>) -> String {
     }
 }
 
-/// A policy checked against an environment's spec, turning observations into env actions.
+/// A policy checked against an environment's spec, turning observations into FMU input values.
 pub struct Controller<'a> {
     policy: Policy<'a>,
-    low: Vec<f64>,
-    high: Vec<f64>,
     action: Vec<f32>,
 }
 
@@ -180,8 +178,6 @@ impl<'a> Controller<'a> {
         }
         Ok(Controller {
             policy,
-            low: spec.action_low.clone(),
-            high: spec.action_high.clone(),
             action: vec![0.0; actions],
         })
     }
@@ -191,27 +187,12 @@ impl<'a> Controller<'a> {
         self.policy.observation_size()
     }
 
-    /// The env action for `observation`.
-    ///
-    /// `Policy::act` applies the file's affine scale and returns FMU input values u in [low, high];
-    /// `FmuEnv::step` takes a in [-1, 1] and applies u = low + (a + 1) / 2 (high - low) itself. So
-    /// this inverts that map, a = 2 (u - low) / (high - low) - 1, with the ranges checked equal in
-    /// `new`. For ranges whose width is a power of two (both shipped FMUs) the round trip is exact:
-    /// the FMU receives the runtime's u bit for bit.
-    pub fn act(&mut self, observation: &[f32]) -> anyhow::Result<Vec<f32>> {
+    /// The FMU input values for `observation`: `Policy::act`'s u in [low, high] (the ranges
+    /// checked equal to the FMU's in `new`), for [`FmuEnv::step_inputs`], so the FMU receives
+    /// the runtime's u bit for bit.
+    pub fn act(&mut self, observation: &[f32]) -> anyhow::Result<Vec<f64>> {
         self.policy.act(observation, &mut self.action)?;
-        let normalised =
-            self.action
-                .iter()
-                .zip(self.low.iter().zip(&self.high))
-                .map(|(&u, (&low, &high))| {
-                    if high > low {
-                        (2.0 * (f64::from(u) - low) / (high - low) - 1.0) as f32
-                    } else {
-                        0.0
-                    }
-                });
-        Ok(normalised.collect())
+        Ok(self.action.iter().map(|&u| f64::from(u)).collect())
     }
 }
 
@@ -219,8 +200,8 @@ impl<'a> Controller<'a> {
 pub struct Moment<'a> {
     /// The full env observation (the policy reads its first `observation_size()` values).
     pub observation: &'a [f32],
-    /// The step that led here: the action given to the env and the reward; None after the reset.
-    pub step: Option<(&'a [f32], f64)>,
+    /// The step that led here: the FMU input values set and the reward; None after the reset.
+    pub step: Option<(&'a [f64], f64)>,
     /// The return so far.
     pub ret: f64,
 }
@@ -245,7 +226,7 @@ pub fn run_episode(
     while length < max_steps {
         let action = controller.act(&observation[..controller.observation_size()])?;
         let step = env
-            .step(&action)
+            .step_inputs(&action)
             .with_context(|| format!("seed {seed}, step {length}"))?;
         ret += step.reward;
         length += 1;

@@ -1,9 +1,9 @@
 //! The controller FMU (`trainer export-fmu`, `trainer export RUN --fmu`): closed loops in which
-//! our own Rust stack is the master (the plant through fmu-env exactly as `trainer eval` steps
-//! it, the controller FMU through the fmi crate that fmu-env is built on) give `trainer eval`'s
-//! returns bit for bit; the library links only libc/libm; a C master runs it valgrind-clean and
-//! gets `policy_act`'s bits; a mismatched, corrupt or missing policy is refused with a logged
-//! reason; bad requests are refused by name.
+//! our own Rust stack is the master (plant and controller FMU through fmu-env, both stepped in
+//! FMU units as `trainer eval` steps the plant) give `trainer eval`'s returns bit for bit; the
+//! library links only libc/libm; a C master runs it valgrind-clean and gets `policy_act`'s bits;
+//! a mismatched, corrupt or missing policy is refused with a logged reason; bad requests are
+//! refused by name.
 
 mod c_policy;
 mod common;
@@ -12,10 +12,8 @@ mod fixtures;
 use c_policy::{episode, CPolicy};
 use common::{failure, fit, scratch, trainer};
 use fixtures::{fmu, policy_bytes, write, PENDULUM};
-use fmi::fmi2::import::Fmi2Import;
-use fmi::fmi2::instance::{CoSimulation as _, Common as _, InstanceCS};
-use fmi::traits::FmiImport as _;
-use fmu_env::model::{Causality, ModelInfo};
+use fmu_env::model::ModelInfo;
+use fmu_env::{ActionBinding, Binding, FmuEnv};
 use std::path::{Path, PathBuf};
 use std::process::Command;
 
@@ -51,62 +49,26 @@ fn hopper_controller(dir: &Path) -> PathBuf {
     )
 }
 
-/// The controller FMU through the fmi crate, by the names in its modelDescription.xml.
-struct Controller {
-    instance: InstanceCS,
-    inputs: Vec<u32>,
-    outputs: Vec<u32>,
-    sample_period: f64,
-    fresh: bool,
-    // dropped after the instance
-    _import: Fmi2Import,
-}
-
-impl Controller {
-    fn load(path: &Path) -> Controller {
-        let import: Fmi2Import = fmi::import::from_path(path).expect("the fmi crate imports it");
-        let xml = std::fs::read_to_string(import.archive_path().join("modelDescription.xml"));
-        let model = ModelInfo::parse(&xml.unwrap()).unwrap();
-        let with = |causality| {
-            let vars = model
-                .variables
-                .iter()
-                .filter(move |v| v.causality == causality);
-            vars.map(|v| v.value_reference).collect::<Vec<_>>()
-        };
-        let instance = import.instantiate_cs("controller", false, true).unwrap();
-        Controller {
-            instance,
-            inputs: with(Causality::Input),
-            outputs: with(Causality::Output),
-            sample_period: model.default_experiment.step_size.unwrap(),
-            fresh: true,
-            _import: import,
-        }
-    }
-
-    /// fmi2Reset (after the first episode), setup, initialisation.
-    fn start(&mut self) {
-        if !self.fresh {
-            self.instance.reset().unwrap();
-        }
-        self.fresh = false;
-        self.instance.setup_experiment(None, 0.0, None).unwrap();
-        self.instance.enter_initialization_mode().unwrap();
-        self.instance.exit_initialization_mode().unwrap();
-    }
-
-    /// Step `k`: the observation in, one sample period, the actions out (plant units; f32
-    /// values, as the policy computes them).
-    fn step(&mut self, k: usize, observation: &[f32]) -> Vec<f32> {
-        let inputs: Vec<f64> = observation.iter().map(|&o| f64::from(o)).collect();
-        let h = self.sample_period;
-        self.instance.set_real(&self.inputs, &inputs).unwrap();
-        self.instance.do_step(k as f64 * h, h, true).unwrap();
-        let mut actions = vec![0.0; self.outputs.len()];
-        self.instance.get_real(&self.outputs, &mut actions).unwrap();
-        actions.iter().map(|&a| a as f32).collect()
-    }
+/// The controller FMU as an fmu-env environment: its inputs (the plant's observations, in FMU
+/// units through `step_inputs`) are the actions, its outputs (the plant's actions) the
+/// observations. Its inputs declare no range and `step_inputs` needs none: the binding gives
+/// them f32's (the values the policy computes in); the reward is a constant.
+fn controller_env(controller: &Path, plant: &fmu_env::EnvSpec) -> FmuEnv {
+    let nominal = f64::from(f32::MAX);
+    let inputs = plant
+        .observation_names
+        .iter()
+        .map(|name| ActionBinding::Range {
+            name: name.clone(),
+            min: Some(-nominal),
+            max: Some(nominal),
+        });
+    let binding = Binding {
+        actions: Some(inputs.collect()),
+        reward: Some("0".into()),
+        ..Binding::default()
+    };
+    FmuEnv::load(controller, Some(&binding)).unwrap()
 }
 
 /// (seed, return as JSON text, length) of an evaluation JSON: equal text, equal bits.
@@ -119,12 +81,18 @@ fn episodes(evaluation: &serde_json::Value) -> Vec<(u64, String, u64)> {
     episodes.iter().map(episode).collect()
 }
 
+/// Plant and controller FMU both through fmu-env, the controller stepped first (a sequential
+/// master): the plant's observation in, the controller's outputs, one sample period later, the
+/// plant's inputs.
 fn closed_loop_episodes(plant: &Path, controller: &Path, seeds: u64) -> Vec<(u64, String, u64)> {
-    let mut plant = fmu_env::FmuEnv::load(plant, None).unwrap();
-    let mut controller = Controller::load(controller);
+    let mut plant = FmuEnv::load(plant, None).unwrap();
+    let mut controller = controller_env(controller, plant.spec());
     let run = |seed| {
-        controller.start();
-        let (ret, length) = episode(&mut plant, seed, MAX_STEPS, |k, o| controller.step(k, o));
+        controller.reset(0).unwrap();
+        let (ret, length) = episode(&mut plant, seed, MAX_STEPS, |observation| {
+            let inputs: Vec<f64> = observation.iter().map(|&o| f64::from(o)).collect();
+            controller.step_inputs(&inputs).unwrap().observation
+        });
         (
             seed,
             serde_json::Value::from(ret).to_string(),
@@ -366,87 +334,28 @@ fn bad_requests_are_refused_by_name_and_nothing_is_overwritten() {
     let garbage = write(dir.path(), "garbage.fpol", b"FPOL but not really");
     let out = dir.path().join("new.fmu");
     let p = |path: &Path| path.to_str().unwrap().to_string();
-    let cases: Vec<(Vec<String>, &str)> = vec![
+    let period = |value: &str| vec!["--sample-period".to_string(), value.to_string()];
+    let library = [period("0.05"), vec!["--library".into(), p(&garbage)]].concat();
+    // (policy, --out, the other arguments, what the error names)
+    let cases = [
+        (&pendulum_policy, &existing, period("0.05"), "exists"),
+        (&pendulum_policy, &out, vec![], "--plant"),
         (
-            vec![
-                p(&pendulum_policy),
-                "--out".into(),
-                p(&existing),
-                "--sample-period".into(),
-                "0.05".into(),
-            ],
-            "exists",
-        ),
-        (
-            vec![p(&pendulum_policy), "--out".into(), p(&out)],
-            "--plant",
-        ),
-        (
-            vec![
-                p(&hopper_policy),
-                "--out".into(),
-                p(&out),
-                "--plant".into(),
-                p(&pendulum),
-            ],
+            &hopper_policy,
+            &out,
+            vec!["--plant".into(), p(&pendulum)],
             "does not fit the plant",
         ),
-        (
-            vec![
-                p(&pendulum_policy),
-                "--out".into(),
-                p(&out),
-                "--sample-period".into(),
-                "0".into(),
-            ],
-            "--sample-period",
-        ),
-        (
-            vec![
-                p(&pendulum_policy),
-                "--out".into(),
-                p(&out),
-                "--sample-period".into(),
-                "NaN".into(),
-            ],
-            "--sample-period",
-        ),
-        (
-            vec![
-                p(&garbage),
-                "--out".into(),
-                p(&out),
-                "--sample-period".into(),
-                "0.05".into(),
-            ],
-            "not a valid policy file",
-        ),
-        (
-            vec![
-                p(&no_names),
-                "--out".into(),
-                p(&out),
-                "--sample-period".into(),
-                "0.05".into(),
-            ],
-            "no variable names",
-        ),
-        (
-            vec![
-                p(&pendulum_policy),
-                "--out".into(),
-                p(&out),
-                "--sample-period".into(),
-                "0.05".into(),
-                "--library".into(),
-                p(&garbage),
-            ],
-            "controller library",
-        ),
+        (&pendulum_policy, &out, period("0"), "--sample-period"),
+        (&pendulum_policy, &out, period("NaN"), "--sample-period"),
+        (&garbage, &out, period("0.05"), "not a valid policy file"),
+        (&no_names, &out, period("0.05"), "no variable names"),
+        (&pendulum_policy, &out, library, "controller library"),
     ];
-    for (args, expected) in cases {
-        let mut all = vec!["export-fmu"];
-        all.extend(args.iter().map(String::as_str));
+    for (policy, target, extra, expected) in cases {
+        let (policy, target) = (p(policy), p(target));
+        let mut all = vec!["export-fmu", &policy, "--out", &target];
+        all.extend(extra.iter().map(String::as_str));
         let stderr = failure(&all);
         assert!(
             stderr.contains(expected),

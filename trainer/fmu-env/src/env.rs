@@ -12,6 +12,7 @@ use crate::cosim::{CallError, Import, Instance};
 use crate::model::ModelInfo;
 use crate::roles::{seed_value, Inputs, Roles};
 use crate::EnvError;
+use policy_runtime::ActionRange;
 
 /// Path, inside an FMU, of the binding it carries for itself.
 pub const FMU_BINDING_PATH: &str = "resources/rl_binding.toml";
@@ -252,8 +253,34 @@ impl FmuEnv {
         observation
     }
 
-    /// One step: scale `action` from [-1, 1] to the input ranges, set them, advance by h, read.
+    /// One step: scale `action` from [-1, 1] onto the input ranges ([`ActionRange`]'s f64 map,
+    /// `a` clipped to [-1, 1] first), set them, advance by h, read.
     pub fn step(&mut self, action: &[f32]) -> Result<Step, EnvError> {
+        self.check_step(action.iter().map(|&a| f64::from(a)))?;
+        let targets = self.inputs.targets.iter();
+        for ((&(group, position), &a), variable) in targets.zip(action).zip(&self.roles.actions) {
+            let range = ActionRange {
+                low: variable.low,
+                high: variable.high,
+            };
+            self.inputs.groups[group].values[position] = range.to_input(f64::from(a));
+        }
+        self.advance()
+    }
+
+    /// One step in FMU units, for hosts that compute input values (an exported policy, a
+    /// controller FMU): `inputs` set as given (not scaled, not clipped; an FMU warns about a value
+    /// outside its declared range itself), advance by h, read.
+    pub fn step_inputs(&mut self, inputs: &[f64]) -> Result<Step, EnvError> {
+        self.check_step(inputs.iter().copied())?;
+        for (&(group, position), &u) in self.inputs.targets.iter().zip(inputs) {
+            self.inputs.groups[group].values[position] = u;
+        }
+        self.advance()
+    }
+
+    /// A step may be taken now, with these values: an episode running, one finite value per action.
+    fn check_step(&self, values: impl ExactSizeIterator<Item = f64>) -> Result<(), EnvError> {
         match self.state {
             EpisodeState::Running => {}
             EpisodeState::Fresh => return Err(usage("step before reset: call reset first")),
@@ -266,20 +293,26 @@ impl FmuEnv {
                 return Err(usage("the last FMU call failed: call reset or recover"))
             }
         }
-        if action.len() != self.roles.actions.len() {
+        if values.len() != self.roles.actions.len() {
             return Err(usage(&format!(
                 "action has {} values, the environment has {} actions",
-                action.len(),
+                values.len(),
                 self.roles.actions.len()
             )));
         }
-        if let Some(bad) = action.iter().position(|a| !a.is_finite()) {
-            return Err(usage(&format!(
+        let mut values = values.enumerate();
+        match values.find(|(_, v)| !v.is_finite()) {
+            Some((bad, value)) => Err(usage(&format!(
                 "action {} (`{}`) is {}",
-                bad, self.roles.actions[bad].name, action[bad]
-            )));
+                bad, self.roles.actions[bad].name, value
+            ))),
+            None => Ok(()),
         }
-        let step = self.try_step(action);
+    }
+
+    /// Sets the inputs, advances by h and reads; the episode's state follows the outcome.
+    fn advance(&mut self) -> Result<Step, EnvError> {
+        let step = self.try_step();
         self.state = match &step {
             Ok(s) if s.terminated || s.truncated => EpisodeState::Over,
             Ok(_) => EpisodeState::Running,
@@ -347,14 +380,7 @@ impl FmuEnv {
         Ok(self.observation.clone())
     }
 
-    fn try_step(&mut self, action: &[f32]) -> Result<Step, EnvError> {
-        // Scale [-1, 1] to [low, high]: u = low + (a + 1) / 2 * (high - low).
-        let targets = self.inputs.targets.iter();
-        for ((&(group, position), &a), variable) in targets.zip(action).zip(&self.roles.actions) {
-            let a = f64::from(a).clamp(-1.0, 1.0);
-            self.inputs.groups[group].values[position] =
-                variable.low + (a + 1.0) * 0.5 * (variable.high - variable.low);
-        }
+    fn try_step(&mut self) -> Result<Step, EnvError> {
         let time = self.time();
         let step_size = self.roles.step_size;
         let instance = live(&mut self.instance)?;

@@ -81,7 +81,7 @@ impl Drop for CPolicy {
 }
 
 /// One episode as a C controller would run it: observation -> policy_act (FMU input values) ->
-/// back to fmu-env's [-1, 1] convention -> step; returns (return, length).
+/// step in FMU units; returns (return, length).
 pub fn c_episode(policy: &CPolicy, fmu_path: &Path, seed: u64, max_steps: usize) -> (f64, usize) {
     let mut env = fmu_env::FmuEnv::load(fmu_path, None).expect("load the FMU");
     let spec = env.spec().clone();
@@ -91,35 +91,29 @@ pub fn c_episode(policy: &CPolicy, fmu_path: &Path, seed: u64, max_steps: usize)
         (spec.observation_names.len(), spec.action_names.len())
     );
     let mut action = vec![0.0f32; actions];
-    episode(&mut env, seed, max_steps, |_, observation| {
+    episode(&mut env, seed, max_steps, |observation| {
         policy.act(observation, &mut action);
         action.clone()
     })
 }
 
-/// One episode of `env` from `reset(seed)` whose step k applies `controller(k, observation)`, FMU
-/// input values mapped back to fmu-env's [-1, 1] as `trainer eval` maps `policy_act`'s; returns
-/// (return, length).
+/// One episode of `env` from `reset(seed)` whose every step sets the FMU input values
+/// `controller(observation)` (f32, as a policy computes them), as `trainer eval` sets
+/// `policy_act`'s; returns (return, length).
 pub fn episode(
     env: &mut fmu_env::FmuEnv,
     seed: u64,
     max_steps: usize,
-    mut controller: impl FnMut(usize, &[f32]) -> Vec<f32>,
+    mut controller: impl FnMut(&[f32]) -> Vec<f32>,
 ) -> (f64, usize) {
-    let spec = env.spec().clone();
     let mut observation = env.reset(seed).unwrap();
     let (mut ret, mut length) = (0.0f64, 0);
     while length < max_steps {
-        let normalised: Vec<f32> = controller(length, &observation)
+        let inputs: Vec<f64> = controller(&observation)
             .iter()
-            .enumerate()
-            .map(|(i, &u)| {
-                (2.0 * (f64::from(u) - spec.action_low[i])
-                    / (spec.action_high[i] - spec.action_low[i])
-                    - 1.0) as f32
-            })
+            .map(|&u| f64::from(u))
             .collect();
-        let step = env.step(&normalised).unwrap();
+        let step = env.step_inputs(&inputs).unwrap();
         ret += step.reward;
         length += 1;
         observation = step.observation;

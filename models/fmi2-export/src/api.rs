@@ -4,7 +4,7 @@
 //! boundary, so that no misuse by the host and no bug in a model unwinds into C.
 
 use crate::description::VariableKind;
-use crate::instance::{CallResult, Failure, Instance, Logger, Snapshot};
+use crate::instance::{CallResult, Failure, Instance, Logger, Snapshot, Verbosity};
 use crate::state::{Call, State};
 use crate::types::*;
 use crate::Model;
@@ -100,8 +100,7 @@ pub unsafe fn instantiate<M: Model>(
     guid: Fmi2String,
     resource_location: Fmi2String,
     functions: *const Fmi2CallbackFunctions,
-    _visible: Fmi2Boolean,
-    logging_on: Fmi2Boolean,
+    verbosity: Verbosity,
 ) -> Fmi2Component {
     let outcome = catch_unwind(AssertUnwindSafe(|| {
         let (callback, environment) = match functions.as_ref() {
@@ -109,46 +108,8 @@ pub unsafe fn instantiate<M: Model>(
             None => (None, std::ptr::null_mut()),
         };
         let name = c_str(instance_name, "instanceName").unwrap_or("?");
-        let logger = Logger::new(callback, environment, name, logging_on != 0);
-        let fail = |message: String| {
-            logger.log(
-                Fmi2Status::Error,
-                "logStatusError",
-                &format!("fmi2Instantiate: {message}"),
-            );
-            std::ptr::null_mut()
-        };
-        if name == "?" || name.is_empty() {
-            return fail("instanceName must be a non-empty string".into());
-        }
-        let resources = match resource_location.is_null() {
-            true => None,
-            false => match c_str(resource_location, "fmuResourceLocation").map(resource_path) {
-                Ok(Some(path)) => Some(path),
-                Ok(None) | Err(_) => return fail("fmuResourceLocation is not a file: URI".into()),
-            },
-        };
-        if let Err(message) = M::prepare(resources.as_deref()) {
-            return fail(message);
-        }
-        let description = M::description();
-        if fmu_type != FMI2_CO_SIMULATION {
-            return fail(format!(
-                "{} supports co-simulation only (fmuType {fmu_type} asked)",
-                description.model_identifier
-            ));
-        }
-        let expected = description.guid();
-        match c_str(guid, "fmuGUID") {
-            Ok(given) if given == expected => {}
-            Ok(given) => {
-                return fail(format!(
-                    "GUID mismatch: modelDescription.xml says {given}, this binary is {expected}"
-                ))
-            }
-            Err(message) => return fail(message),
-        }
-        match M::instantiate(resources.as_deref()) {
+        let logger = Logger::new(callback, environment, name, verbosity);
+        match create::<M>(name, fmu_type, guid, resource_location) {
             Ok(model) => {
                 let instance = Box::new(Instance::new(model, logger));
                 instance
@@ -156,10 +117,53 @@ pub unsafe fn instantiate<M: Model>(
                     .log(Fmi2Status::Ok, "logEvents", "instantiated");
                 Box::into_raw(instance) as Fmi2Component
             }
-            Err(message) => fail(message),
+            Err(message) => {
+                let message = format!("fmi2Instantiate: {message}");
+                logger.log(Fmi2Status::Error, "logStatusError", &message);
+                std::ptr::null_mut()
+            }
         }
     }));
     outcome.unwrap_or(std::ptr::null_mut())
+}
+
+/// fmi2Instantiate's checks in order (name, resources, the model's preparation, type, GUID),
+/// then the model; `Err` is the reason to log.
+///
+/// # Safety
+/// As [`instantiate`].
+unsafe fn create<M: Model>(
+    name: &str,
+    fmu_type: c_int,
+    guid: Fmi2String,
+    resource_location: Fmi2String,
+) -> Result<M, String> {
+    if name == "?" || name.is_empty() {
+        return Err("instanceName must be a non-empty string".into());
+    }
+    let resources = match resource_location.is_null() {
+        true => None,
+        false => match c_str(resource_location, "fmuResourceLocation").map(resource_path) {
+            Ok(Some(path)) => Some(path),
+            Ok(None) | Err(_) => return Err("fmuResourceLocation is not a file: URI".into()),
+        },
+    };
+    M::prepare(resources.as_deref())?;
+    let description = M::description();
+    if fmu_type != FMI2_CO_SIMULATION {
+        return Err(format!(
+            "{} supports co-simulation only (fmuType {fmu_type} asked)",
+            description.model_identifier
+        ));
+    }
+    let expected = description.guid();
+    let given = c_str(guid, "fmuGUID")?;
+    if given != expected {
+        return Err(format!(
+            "GUID mismatch: modelDescription.xml says {given}, this binary is {expected}"
+        ));
+    }
+    M::instantiate(resources.as_deref())
 }
 
 /// The folder a `file:` resource URI names (tools write `file:///p`, `file:/p` or a bare path).
@@ -189,7 +193,7 @@ pub unsafe fn free_instance<M: Model>(c: Fmi2Component) {
 /// As [`with_instance`]; `categories` holds `n` C strings when `n > 0`.
 pub unsafe fn set_debug_logging<M: Model>(
     c: Fmi2Component,
-    on: Fmi2Boolean,
+    verbosity: Verbosity,
     n: usize,
     categories: *const Fmi2String,
 ) -> Fmi2Status {
@@ -203,7 +207,7 @@ pub unsafe fn set_debug_logging<M: Model>(
                 return Err(Failure::Refused(format!("unknown log category '{name}'")));
             }
         }
-        instance.logger.debug = on != 0;
+        instance.logger.verbosity = verbosity;
         Ok(Fmi2Status::Ok)
     })
 }

@@ -198,14 +198,6 @@ impl ModelDescription {
     pub fn variable(&self, vr: u32) -> Option<&Variable> {
         self.variables.get(vr as usize)
     }
-
-    /// The value reference of the variable named `name`.
-    pub fn value_reference(&self, name: &str) -> Option<u32> {
-        self.variables
-            .iter()
-            .position(|v| v.name == name)
-            .map(|i| i as u32)
-    }
 }
 
 /// FNV-1a, 64 bit: a stable, dependency-free content hash for the GUID.

@@ -2,7 +2,7 @@
 
 use crate::description::{Causality, ModelDescription, VariableKind};
 use crate::state::{Call, State};
-use crate::types::{Fmi2CallbackLogger, Fmi2ComponentEnvironment, Fmi2Status};
+use crate::types::{Fmi2Boolean, Fmi2CallbackLogger, Fmi2ComponentEnvironment, Fmi2Status};
 use crate::Model;
 use std::ffi::CString;
 
@@ -92,13 +92,32 @@ pub enum Failure {
 /// The result of one FMI call before it becomes an fmi2Status.
 pub type CallResult = Result<Fmi2Status, Failure>;
 
-/// The host's logger and whether debug logging is on.
+/// Which messages the logger sends to the host (FMI's `loggingOn`).
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Verbosity {
+    /// Errors, discards and warnings only (`loggingOn` false).
+    Problems,
+    /// Informational messages too (`loggingOn` true).
+    Debug,
+}
+
+impl Verbosity {
+    /// The verbosity an fmi2Boolean `loggingOn` asks for.
+    pub fn from_logging_on(logging_on: Fmi2Boolean) -> Self {
+        match logging_on {
+            0 => Self::Problems,
+            _ => Self::Debug,
+        }
+    }
+}
+
+/// The host's logger and which messages it gets.
 pub struct Logger {
     callback: Fmi2CallbackLogger,
     environment: Fmi2ComponentEnvironment,
     instance_name: CString,
     /// Whether informational messages are sent (errors and warnings always are).
-    pub debug: bool,
+    pub verbosity: Verbosity,
 }
 
 impl Logger {
@@ -107,20 +126,20 @@ impl Logger {
         callback: Fmi2CallbackLogger,
         environment: Fmi2ComponentEnvironment,
         instance_name: &str,
-        debug: bool,
+        verbosity: Verbosity,
     ) -> Self {
         let instance_name = CString::new(instance_name.replace('\0', "")).unwrap_or_default();
         Self {
             callback,
             environment,
             instance_name,
-            debug,
+            verbosity,
         }
     }
 
     /// Sends `message` with `status` under `category` to the host.
     pub fn log(&self, status: Fmi2Status, category: &str, message: &str) {
-        if status == Fmi2Status::Ok && !self.debug {
+        if status == Fmi2Status::Ok && self.verbosity == Verbosity::Problems {
             return;
         }
         let Some(callback) = self.callback else {

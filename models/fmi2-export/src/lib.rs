@@ -66,6 +66,7 @@ macro_rules! export_fmu {
             use super::*;
             use std::ffi::{c_char, c_int};
             use $crate::api;
+            use $crate::instance::Verbosity;
             use $crate::state::Call;
             use $crate::types::*;
             type M = $model;
@@ -95,7 +96,7 @@ macro_rules! export_fmu {
                 n: usize,
                 categories: *const Fmi2String,
             ) -> Fmi2Status {
-                api::set_debug_logging::<M>(c, on, n, categories)
+                api::set_debug_logging::<M>(c, Verbosity::from_logging_on(on), n, categories)
             }
             #[no_mangle]
             pub unsafe extern "C" fn fmi2Instantiate(
@@ -104,12 +105,11 @@ macro_rules! export_fmu {
                 guid: Fmi2String,
                 resources: Fmi2String,
                 functions: *const Fmi2CallbackFunctions,
-                visible: Fmi2Boolean,
+                _visible: Fmi2Boolean,
                 logging_on: Fmi2Boolean,
             ) -> Fmi2Component {
-                api::instantiate::<M>(
-                    name, fmu_type, guid, resources, functions, visible, logging_on,
-                )
+                let verbosity = Verbosity::from_logging_on(logging_on);
+                api::instantiate::<M>(name, fmu_type, guid, resources, functions, verbosity)
             }
             #[no_mangle]
             pub unsafe extern "C" fn fmi2FreeInstance(c: Fmi2Component) {

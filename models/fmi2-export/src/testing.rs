@@ -4,6 +4,7 @@
 //! every message the instance logs.
 
 use crate::api;
+use crate::instance::Verbosity;
 use crate::types::{
     Fmi2CallbackFunctions, Fmi2Component, Fmi2LoggerFunction, Fmi2Status, FMI2_CO_SIMULATION,
 };
@@ -81,8 +82,7 @@ impl<M: Model> TestInstance<M> {
                 guid.as_ptr(),
                 uri_ptr,
                 &functions,
-                0,
-                0,
+                Verbosity::Problems,
             )
         };
         if component.is_null() {

@@ -1,6 +1,6 @@
 //! Renders `modelDescription.xml` from a [`ModelDescription`].
 
-use crate::description::{Causality, ModelDescription, Variability, VariableKind};
+use crate::description::{Causality, ModelDescription, Variability, Variable, VariableKind};
 use crate::types::LOG_CATEGORIES;
 use std::fmt::Write;
 
@@ -26,8 +26,30 @@ fn real(x: f64) -> String {
     format!("{x:?}")
 }
 
+/// The document, section by section in the schema's order.
 fn render_with_guid(model: &ModelDescription, guid: &str) -> String {
     let mut out = String::new();
+    header(&mut out, model, guid);
+    unit_definitions(&mut out, model);
+    log_categories(&mut out);
+    let _ = writeln!(
+        out,
+        r#"  <DefaultExperiment startTime="0.0" stopTime="{}" stepSize="{}"/>"#,
+        real(model.default_stop_time),
+        real(model.control_step)
+    );
+    let _ = writeln!(out, "  <ModelVariables>");
+    for (vr, var) in model.variables.iter().enumerate() {
+        scalar_variable(&mut out, vr, var);
+    }
+    let _ = writeln!(out, "  </ModelVariables>");
+    model_structure(&mut out, model);
+    let _ = writeln!(out, "</fmiModelDescription>");
+    out
+}
+
+/// The XML declaration, the root element's attributes and the CoSimulation capabilities.
+fn header(out: &mut String, model: &ModelDescription, guid: &str) {
     let id = model.model_identifier;
     let state = model.can_get_and_set_state;
     let _ = writeln!(out, r#"<?xml version="1.0" encoding="UTF-8"?>"#);
@@ -43,6 +65,10 @@ fn render_with_guid(model: &ModelDescription, guid: &str) -> String {
         out,
         r#"  <CoSimulation modelIdentifier="{id}" needsExecutionTool="false" canHandleVariableCommunicationStepSize="true" canInterpolateInputs="false" maxOutputDerivativeOrder="0" canRunAsynchronuously="false" canBeInstantiatedOnlyOncePerProcess="false" canNotUseMemoryManagementFunctions="true" canGetAndSetFMUstate="{state}" canSerializeFMUstate="false" providesDirectionalDerivative="false"/>"#
     );
+}
+
+/// UnitDefinitions: every unit the real variables name, sorted, once (omitted when none).
+fn unit_definitions(out: &mut String, model: &ModelDescription) {
     let mut units: Vec<&str> = model
         .variables
         .iter()
@@ -53,14 +79,18 @@ fn render_with_guid(model: &ModelDescription, guid: &str) -> String {
         .collect();
     units.sort_unstable();
     units.dedup();
-    if !units.is_empty() {
-        let _ = writeln!(out, "  <UnitDefinitions>");
-        for unit in units {
-            let _ = writeln!(out, r#"    <Unit name="{}"/>"#, escape(unit));
-        }
-        let _ = writeln!(out, "  </UnitDefinitions>");
+    if units.is_empty() {
+        return;
     }
-    // Schema order: UnitDefinitions, LogCategories, DefaultExperiment.
+    let _ = writeln!(out, "  <UnitDefinitions>");
+    for unit in units {
+        let _ = writeln!(out, r#"    <Unit name="{}"/>"#, escape(unit));
+    }
+    let _ = writeln!(out, "  </UnitDefinitions>");
+}
+
+/// LogCategories: the categories the layer logs under.
+fn log_categories(out: &mut String) {
     let _ = writeln!(out, "  <LogCategories>");
     for (name, description) in LOG_CATEGORIES {
         let _ = writeln!(
@@ -69,69 +99,71 @@ fn render_with_guid(model: &ModelDescription, guid: &str) -> String {
         );
     }
     let _ = writeln!(out, "  </LogCategories>");
+}
+
+/// One ScalarVariable with value reference `vr`.
+fn scalar_variable(out: &mut String, vr: usize, var: &Variable) {
+    let causality = match var.causality {
+        Causality::Parameter => "parameter",
+        Causality::Input => "input",
+        Causality::Output => "output",
+        Causality::Local => "local",
+    };
+    let variability = match var.variability {
+        Variability::Fixed => "fixed",
+        Variability::Discrete => "discrete",
+        Variability::Continuous => "continuous",
+    };
+    // Parameters are exact; inputs carry a start value; outputs and locals are calculated.
+    let initial = match var.causality {
+        Causality::Parameter => r#" initial="exact""#,
+        Causality::Input => "",
+        Causality::Output | Causality::Local => r#" initial="calculated""#,
+    };
     let _ = writeln!(
         out,
-        r#"  <DefaultExperiment startTime="0.0" stopTime="{}" stepSize="{}"/>"#,
-        real(model.default_stop_time),
-        real(model.control_step)
+        r#"    <ScalarVariable name="{}" valueReference="{vr}" description="{}" causality="{causality}" variability="{variability}"{initial}>"#,
+        escape(var.name),
+        escape(var.description)
     );
-    let _ = writeln!(out, "  <ModelVariables>");
-    for (vr, var) in model.variables.iter().enumerate() {
-        let causality = match var.causality {
-            Causality::Parameter => "parameter",
-            Causality::Input => "input",
-            Causality::Output => "output",
-            Causality::Local => "local",
-        };
-        let variability = match var.variability {
-            Variability::Fixed => "fixed",
-            Variability::Discrete => "discrete",
-            Variability::Continuous => "continuous",
-        };
-        // Parameters are exact; inputs carry a start value; outputs and locals are calculated.
-        let initial = match var.causality {
-            Causality::Parameter => r#" initial="exact""#,
-            Causality::Input => "",
-            Causality::Output | Causality::Local => r#" initial="calculated""#,
-        };
-        let _ = writeln!(
-            out,
-            r#"    <ScalarVariable name="{}" valueReference="{vr}" description="{}" causality="{causality}" variability="{variability}"{initial}>"#,
-            escape(var.name),
-            escape(var.description)
-        );
-        let start = var.is_settable();
-        let element = match &var.kind {
-            VariableKind::Real {
-                start: s,
-                min,
-                max,
-                unit,
-            } => {
-                let mut attrs = String::new();
-                if let Some(u) = unit {
-                    let _ = write!(attrs, r#" unit="{}""#, escape(u));
-                }
-                if let Some(m) = min {
-                    let _ = write!(attrs, r#" min="{}""#, real(*m));
-                }
-                if let Some(m) = max {
-                    let _ = write!(attrs, r#" max="{}""#, real(*m));
-                }
-                if start {
-                    let _ = write!(attrs, r#" start="{}""#, real(*s));
-                }
-                format!("<Real{attrs}/>")
+    let _ = writeln!(out, "      {}", type_element(var));
+    let _ = writeln!(out, "    </ScalarVariable>");
+}
+
+/// The variable's type element; only settable variables (parameters, inputs) carry a start value.
+fn type_element(var: &Variable) -> String {
+    let start = var.is_settable();
+    match &var.kind {
+        VariableKind::Real {
+            start: s,
+            min,
+            max,
+            unit,
+        } => {
+            let mut attrs = String::new();
+            if let Some(u) = unit {
+                let _ = write!(attrs, r#" unit="{}""#, escape(u));
             }
-            VariableKind::Integer { start: s } if start => format!(r#"<Integer start="{s}"/>"#),
-            VariableKind::Integer { .. } => "<Integer/>".to_string(),
-            VariableKind::Boolean { start: s } if start => format!(r#"<Boolean start="{s}"/>"#),
-            VariableKind::Boolean { .. } => "<Boolean/>".to_string(),
-        };
-        let _ = writeln!(out, "      {element}");
-        let _ = writeln!(out, "    </ScalarVariable>");
+            if let Some(m) = min {
+                let _ = write!(attrs, r#" min="{}""#, real(*m));
+            }
+            if let Some(m) = max {
+                let _ = write!(attrs, r#" max="{}""#, real(*m));
+            }
+            if start {
+                let _ = write!(attrs, r#" start="{}""#, real(*s));
+            }
+            format!("<Real{attrs}/>")
+        }
+        VariableKind::Integer { start: s } if start => format!(r#"<Integer start="{s}"/>"#),
+        VariableKind::Integer { .. } => "<Integer/>".to_string(),
+        VariableKind::Boolean { start: s } if start => format!(r#"<Boolean start="{s}"/>"#),
+        VariableKind::Boolean { .. } => "<Boolean/>".to_string(),
     }
-    let _ = writeln!(out, "  </ModelVariables>");
+}
+
+/// ModelStructure: the outputs (1-based indices into ModelVariables), which are also the initial unknowns.
+fn model_structure(out: &mut String, model: &ModelDescription) {
     let _ = writeln!(out, "  <ModelStructure>");
     let outputs: Vec<usize> = model
         .variables
@@ -148,6 +180,4 @@ fn render_with_guid(model: &ModelDescription, guid: &str) -> String {
         let _ = writeln!(out, "    </{section}>");
     }
     let _ = writeln!(out, "  </ModelStructure>");
-    let _ = writeln!(out, "</fmiModelDescription>");
-    out
 }

@@ -19,7 +19,7 @@ use std::f64::consts::PI;
 use std::path::Path;
 use std::rc::Rc;
 use std::sync::OnceLock;
-use task::{Observation, Reward, JOINTS};
+use task::{Episode, Observation, Reward, JOINTS};
 
 fmi2_export::variables! {
     /// Value references of [`Hopper::description`]'s variables, numbered in declaration order.
@@ -99,9 +99,7 @@ pub struct Hopper {
     motors: [JointInfo; JOINTS],
     motor_indices: [i32; JOINTS],
     start_state: i32,
-    initial_z: f64,
-    potential: f64,
-    foot_contact: bool,
+    episode: Episode,
     /// Bullet states of snapshots the host freed, removed at the next save.
     released_states: Rc<RefCell<Vec<i32>>>,
 }
@@ -109,9 +107,7 @@ pub struct Hopper {
 /// Everything an fmi2GetFMUstate snapshot holds: a Bullet saved state and the episode bookkeeping.
 pub struct Snapshot {
     state: i32,
-    initial_z: f64,
-    potential: f64,
-    foot_contact: bool,
+    episode: Episode,
     /// Where the state id goes when the host frees the snapshot, for the model to remove it.
     released_states: Rc<RefCell<Vec<i32>>>,
 }
@@ -123,22 +119,17 @@ impl Drop for Snapshot {
 }
 
 impl Hopper {
-    fn find_joint(joints: &[JointInfo], name: &str, by_link: bool) -> Result<usize, String> {
+    /// The index of the joint whose `field` ("joint" or "link" name, read by `name_of`) is `name`.
+    fn find_joint(
+        joints: &[JointInfo],
+        field: &str,
+        name_of: fn(&JointInfo) -> &str,
+        name: &str,
+    ) -> Result<usize, String> {
         joints
             .iter()
-            .position(|j| {
-                if by_link {
-                    j.link_name == name
-                } else {
-                    j.name == name
-                }
-            })
-            .ok_or_else(|| {
-                format!(
-                    "hopper.xml has no {} named '{name}'",
-                    if by_link { "link" } else { "joint" }
-                )
-            })
+            .position(|j| name_of(j) == name)
+            .ok_or_else(|| format!("hopper.xml has no {field} named '{name}'"))
     }
 
     /// Reads the links' and the motor joints' states from the world.
@@ -156,14 +147,7 @@ impl Hopper {
     /// The task's observation of the state last read.
     fn observe(&self, joints: &[JointState; JOINTS]) -> Observation {
         let limits = self.motors.each_ref().map(|m| (m.lower, m.upper));
-        task::observe(
-            &self.links,
-            self.torso_link,
-            joints,
-            &limits,
-            self.initial_z,
-            self.foot_contact,
-        )
+        task::observe(&self.links, self.torso_link, joints, &limits, &self.episode)
     }
 
     /// Frees the Bullet states of snapshots the host has freed since.
@@ -255,11 +239,11 @@ impl Model for Hopper {
         }
         let mut motor_indices = [0i32; JOINTS];
         for (slot, name) in motor_indices.iter_mut().zip(MOTOR_JOINTS) {
-            *slot = Self::find_joint(&joints, name, false)? as i32;
+            *slot = Self::find_joint(&joints, "joint", |j| &j.name, name)? as i32;
         }
         let motors = motor_indices.map(|i| joints[i as usize].clone());
-        let torso_link = Self::find_joint(&joints, "torso", true)?;
-        let foot_link = Self::find_joint(&joints, "foot", true)? as i32;
+        let torso_link = Self::find_joint(&joints, "link", |j| &j.link_name, "torso")?;
+        let foot_link = Self::find_joint(&joints, "link", |j| &j.link_name, "foot")? as i32;
         let start_state = physics.save_state()?;
         Ok(Self {
             links: vec![LinkState::default(); joints.len()],
@@ -271,9 +255,7 @@ impl Model for Hopper {
             motors,
             motor_indices,
             start_state,
-            initial_z: 0.0,
-            potential: 0.0,
-            foot_contact: false,
+            episode: Episode::default(),
             released_states: Rc::default(),
         })
     }
@@ -295,12 +277,15 @@ impl Model for Hopper {
             self.physics.reset_joint(self.robot, index, angle, 0.0)?;
             self.physics.disable_motor(self.robot, joint)?;
         }
-        self.foot_contact = false;
         let joints = self.read()?;
         // The first observation defines the reference height.
-        self.initial_z = self.links[self.torso_link].position[2];
+        self.episode = Episode {
+            initial_z: self.links[self.torso_link].position[2],
+            potential: 0.0,
+            foot_contact: false,
+        };
         let obs = self.observe(&joints);
-        self.potential = task::potential(&obs);
+        self.episode.potential = task::potential(&obs);
         self.write_outputs(values, &obs, &joints, &Reward::default(), false);
         Ok(())
     }
@@ -313,10 +298,10 @@ impl Model for Hopper {
         self.physics.step()?;
         let joints = self.read()?;
         let obs = self.observe(&joints);
-        let reward = task::reward(&action, &obs, self.initial_z, self.potential);
-        self.potential = task::potential(&obs);
+        let reward = task::reward(&action, &obs, &self.episode);
+        self.episode.potential = task::potential(&obs);
         let terminated = task::terminated(&reward, &obs);
-        self.foot_contact = self
+        self.episode.foot_contact = self
             .physics
             .touches(self.robot, self.foot_link, self.floor)?;
         self.write_outputs(values, &obs, &joints, &reward, terminated);
@@ -331,9 +316,7 @@ impl Model for Hopper {
         self.remove_released_states()?;
         Ok(Snapshot {
             state: self.physics.save_state()?,
-            initial_z: self.initial_z,
-            potential: self.potential,
-            foot_contact: self.foot_contact,
+            episode: self.episode,
             released_states: Rc::clone(&self.released_states),
         })
     }
@@ -343,9 +326,7 @@ impl Model for Hopper {
             return Err("the FMU state was taken from another instance".into());
         }
         self.physics.restore_state(snapshot.state)?;
-        self.initial_z = snapshot.initial_z;
-        self.potential = snapshot.potential;
-        self.foot_contact = snapshot.foot_contact;
+        self.episode = snapshot.episode;
         Ok(())
     }
 }

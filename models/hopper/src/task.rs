@@ -72,6 +72,17 @@ pub fn euler_from_quaternion(q: [f64; 4]) -> [f64; 3] {
     }
 }
 
+/// What the task carries from one step to the next besides the world's state.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct Episode {
+    /// Torso height at reset [m]; the height observation is relative to it.
+    pub initial_z: f64,
+    /// The potential after the last step, for the next progress reward.
+    pub potential: f64,
+    /// Whether the foot touched the floor at the last step.
+    pub foot_contact: bool,
+}
+
 /// `calc_state`: the observation from the link states, the torso link, the joints and their limits.
 ///
 /// The mean position averages the links' centres of mass and the floor at the origin.
@@ -80,32 +91,16 @@ pub fn observe(
     torso: usize,
     joints: &[JointState; JOINTS],
     limits: &[(f64, f64); JOINTS],
-    initial_z: f64,
-    foot_contact: bool,
+    episode: &Episode,
 ) -> Observation {
-    let mut joint_relative = [0f32; JOINTS];
-    let mut joint_speed = [0f32; JOINTS];
-    for i in 0..JOINTS {
-        let (lo, hi) = limits[i];
-        let mid = 0.5 * (lo + hi);
-        joint_relative[i] = (2.0 * (joints[i].position - mid) / (hi - lo)) as f32;
-        joint_speed[i] = (0.1 * joints[i].velocity) as f32;
-    }
-    let parts = (links.len() + 1) as f64;
-    let mean_x = links.iter().fold(0.0, |s, l| s + l.position[0]) / parts;
-    let mean_y = links.iter().fold(0.0, |s, l| s + l.position[1]) / parts;
+    let (joint_relative, joint_speed) = joint_observations(joints, limits);
     let torso_link = &links[torso];
     let [roll, pitch, yaw] = euler_from_quaternion(torso_link.orientation);
-    let z = torso_link.position[2];
-    let (dy, dx) = (0.0 - mean_y, TARGET_X - mean_x);
+    let (dy, dx) = offset_to_target(links);
     let angle_to_target = dy.atan2(dx) - yaw;
-    let (c, s) = ((-yaw).cos(), (-yaw).sin());
-    let v = torso_link.velocity;
-    let vx = c * v[0] + -s * v[1] + 0.0 * v[2];
-    let vy = s * v[0] + c * v[1] + 0.0 * v[2];
-    let vz = 0.0 * v[0] + 0.0 * v[1] + v[2];
+    let [vx, vy, vz] = heading_frame_velocity(torso_link.velocity, yaw);
     let more = [
-        z - initial_z,
+        torso_link.position[2] - episode.initial_z,
         angle_to_target.sin(),
         angle_to_target.cos(),
         0.3 * vx,
@@ -122,7 +117,7 @@ pub fn observe(
         values[8 + 2 * i] = joint_relative[i];
         values[9 + 2 * i] = joint_speed[i];
     }
-    values[14] = if foot_contact { 1.0 } else { 0.0 };
+    values[14] = if episode.foot_contact { 1.0 } else { 0.0 };
     for v in &mut values {
         // NaN stays NaN, as np.clip lets it.
         *v = v.clamp(-OBSERVATION_LIMIT, OBSERVATION_LIMIT);
@@ -137,19 +132,48 @@ pub fn observe(
     }
 }
 
+/// Each joint's position relative to its range and its speed times 0.1, rounded to float32.
+fn joint_observations(
+    joints: &[JointState; JOINTS],
+    limits: &[(f64, f64); JOINTS],
+) -> ([f32; JOINTS], [f32; JOINTS]) {
+    let mut relative = [0f32; JOINTS];
+    let mut speed = [0f32; JOINTS];
+    for i in 0..JOINTS {
+        let (lo, hi) = limits[i];
+        let mid = 0.5 * (lo + hi);
+        relative[i] = (2.0 * (joints[i].position - mid) / (hi - lo)) as f32;
+        speed[i] = (0.1 * joints[i].velocity) as f32;
+    }
+    (relative, speed)
+}
+
+/// (dy, dx) from the mean position of the links and the floor to the walk target.
+fn offset_to_target(links: &[LinkState]) -> (f64, f64) {
+    let parts = (links.len() + 1) as f64;
+    let mean_x = links.iter().fold(0.0, |s, l| s + l.position[0]) / parts;
+    let mean_y = links.iter().fold(0.0, |s, l| s + l.position[1]) / parts;
+    (0.0 - mean_y, TARGET_X - mean_x)
+}
+
+/// A velocity in the frame turned by -yaw, as pybullet_envs' rotation matrix product.
+fn heading_frame_velocity(v: [f64; 3], yaw: f64) -> [f64; 3] {
+    let (c, s) = ((-yaw).cos(), (-yaw).sin());
+    [
+        c * v[0] + -s * v[1] + 0.0 * v[2],
+        s * v[0] + c * v[1] + 0.0 * v[2],
+        0.0 * v[0] + 0.0 * v[1] + v[2],
+    ]
+}
+
 /// The potential whose change is the progress reward: -distance / dt.
 pub fn potential(observation: &Observation) -> f64 {
     -observation.target_distance / CONTROL_STEP
 }
 
-/// The reward of a step with commands `action`, from the potential before and the observation after.
-pub fn reward(
-    action: &[f64; JOINTS],
-    observation: &Observation,
-    initial_z: f64,
-    potential_before: f64,
-) -> Reward {
-    let z = f64::from(observation.values[0]) + initial_z;
+/// The reward of a step with commands `action`, from the episode before and the observation after.
+pub fn reward(action: &[f64; JOINTS], observation: &Observation, before: &Episode) -> Reward {
+    let z = f64::from(observation.values[0]) + before.initial_z;
     let alive = if z > 0.8 && observation.torso_rpy[1].abs() < 1.0 {
         1.0
     } else {
@@ -169,7 +193,7 @@ pub fn reward(
         .count();
     Reward {
         alive,
-        progress: potential(observation) - potential_before,
+        progress: potential(observation) - before.potential,
         electricity: -2.0 * motion + -0.1 * stall,
         joints_at_limit: -0.1 * at_limit as f64,
     }
@@ -200,7 +224,12 @@ mod tests {
             joint_relative: [0.995, 0.0, -1.2],
             ..Default::default()
         };
-        let r = reward(&[1.0, 2.0, 0.0], &obs, 1.25, potential(&obs));
+        let before = Episode {
+            initial_z: 1.25,
+            potential: potential(&obs),
+            foot_contact: false,
+        };
+        let r = reward(&[1.0, 2.0, 0.0], &obs, &before);
         let expected = -2.0 * (0.5 + 0.5 + 0.0) / 3.0 - 0.1 * (1.0 + 4.0) / 3.0;
         assert!((r.electricity - expected).abs() < 1e-12);
         assert_eq!(r.joints_at_limit, -0.2);

@@ -6,6 +6,7 @@ mod fixtures;
 
 use common::{failure, scratch, trainer};
 use fixtures::{fmu, policy_bytes, write, HOPPER, PENDULUM};
+use std::path::Path;
 
 /// `trainer eval --json` of `policy` on `fmu_name`: the stdout text.
 fn eval_json(policy: &std::path::Path, fmu_name: &str, extra: &[&str]) -> String {
@@ -205,22 +206,119 @@ fn eval_names_what_does_not_fit() {
     assert!(error.contains("absent.policy"), "{error}");
 }
 
-#[test]
-fn render_writes_an_animated_gif_of_the_hopper() {
-    let dir = scratch();
-    let policy = write(dir.path(), "hopper.policy", &policy_bytes(&HOPPER, 2));
-    let (hopper, gif_path) = (fmu("hopper.fmu"), dir.path().join("episode.gif"));
-    let args = [
+/// `trainer render` of `policy` on `fmu` with `extra` flags, the charts at `out`: what it prints.
+fn render(policy: &Path, fmu: &Path, out: &Path, extra: &[&str]) -> String {
+    let mut args = vec![
         "render",
         policy.to_str().unwrap(),
-        hopper.to_str().unwrap(),
-        "--seed",
-        "1",
+        fmu.to_str().unwrap(),
         "--out",
-        gif_path.to_str().unwrap(),
+        out.to_str().unwrap(),
     ];
-    let printed = String::from_utf8(trainer(&args).stdout).unwrap();
+    args.extend_from_slice(extra);
+    String::from_utf8(trainer(&args).stdout).unwrap()
+}
 
+/// The PNG at `path`, decoded: its width, height and how many different pixels it has.
+fn decode_png(path: &Path) -> (u32, u32, usize) {
+    let file = std::io::BufReader::new(std::fs::File::open(path).unwrap());
+    let mut reader = png::Decoder::new(file).read_info().expect("a PNG");
+    let mut pixels = vec![0; reader.output_buffer_size()];
+    let frame = reader
+        .next_frame(&mut pixels)
+        .expect("PNG pixels that decode");
+    let pixel_size = frame.line_size / frame.width as usize;
+    let distinct: std::collections::HashSet<&[u8]> = pixels[..frame.buffer_size()]
+        .chunks_exact(pixel_size)
+        .collect();
+    (frame.width, frame.height, distinct.len())
+}
+
+/// The CSV at `path`: its header and rows.
+fn read_csv(path: &Path) -> (Vec<String>, Vec<Vec<String>>) {
+    let mut reader = csv::Reader::from_path(path).expect("the series CSV");
+    let header = reader.headers().unwrap().iter().map(String::from).collect();
+    let rows = reader
+        .records()
+        .map(|r| r.unwrap().iter().map(String::from).collect());
+    (header, rows.collect())
+}
+
+/// The charted series are the episode `trainer eval` scores: the rewards sum to its return bit
+/// for bit over its length, the first observation is the FMU's after `reset(seed)`, and every
+/// FMU input is the policy file's action for the observation in the same row.
+#[test]
+fn render_charts_the_pendulum_episode_that_eval_scores() {
+    let dir = scratch();
+    let bytes = policy_bytes(&PENDULUM, 1);
+    let policy = write(dir.path(), "pendulum.policy", &bytes);
+    let (pendulum, png) = (fmu("pendulum.fmu"), dir.path().join("charts.png"));
+    let size = ["--width", "800", "--height", "600", "--seed", "4"];
+    let printed = render(&policy, &pendulum, &png, &size);
+    let (width, height, colours) = decode_png(&png);
+    assert_eq!((width, height), (800, 600), "the size asked");
+    assert!(colours > 3, "the charts have lines: {colours} colours");
+    assert!(
+        !dir.path().join("charts.gif").exists(),
+        "the Pendulum has no drawing"
+    );
+
+    let (header, rows) = read_csv(&dir.path().join("charts.csv"));
+    let columns = "step time cos_theta sin_theta angular_velocity torque reward return";
+    assert_eq!(header.join(" "), columns);
+    let evaluation = eval_json(&policy, "pendulum.fmu", &["--episodes", "1", "--seed", "4"]);
+    let (_, ret, length) = check_shape(&evaluation, 4, 1)[0];
+    assert_eq!(
+        rows.len() as u64,
+        length + 1,
+        "a row per moment: the reset, every step"
+    );
+    let number = |field: &str| field.parse::<f64>().expect("a number");
+    let mut sum = 0.0;
+    for row in &rows[..rows.len() - 1] {
+        sum += number(&row[6]);
+    }
+    assert_eq!(
+        sum.to_bits(),
+        ret.to_bits(),
+        "the rewards charted sum to eval's {ret}"
+    );
+    assert_eq!(number(&rows[rows.len() - 2][7]), ret);
+    assert!(rows.last().unwrap()[5..].iter().all(String::is_empty));
+    assert!(printed.contains(&format!("return {ret:.3}")), "{printed}");
+
+    let observation =
+        |row: &[String]| -> Vec<f32> { row[2..5].iter().map(|v| v.parse().unwrap()).collect() };
+    let mut env = fmu_env::FmuEnv::load(&pendulum, None).unwrap();
+    assert_eq!(
+        observation(&rows[0]),
+        env.reset(4).unwrap(),
+        "o_0 is reset(4)'s"
+    );
+    let runtime = policy_runtime::Policy::parse(&bytes).unwrap();
+    let mut torque = [0f32];
+    for row in &rows[..rows.len() - 1] {
+        runtime.act(&observation(row), &mut torque).unwrap();
+        assert_eq!(number(&row[5]), f64::from(torque[0]), "row {}", row[0]);
+    }
+}
+
+/// The Hopper, known by its modelIdentifier, also gets its drawing: a GIF beside the charts,
+/// one frame every `--frame-every` steps of the episode `trainer eval` scores.
+#[test]
+fn render_draws_the_hopper_as_an_animated_gif_beside_its_charts() {
+    let dir = scratch();
+    let policy = write(dir.path(), "hopper.policy", &policy_bytes(&HOPPER, 2));
+    let (hopper, png) = (fmu("hopper.fmu"), dir.path().join("episode.png"));
+    let printed = render(&policy, &hopper, &png, &["--seed", "1"]);
+    let (width, height, _) = decode_png(&png);
+    assert_eq!(
+        (width, height),
+        (960, 1200),
+        "240 pixels for each of 3 observation panels, the inputs and the rewards"
+    );
+
+    let gif_path = dir.path().join("episode.gif");
     let mut decoder = gif::DecodeOptions::new()
         .read_info(std::fs::File::open(&gif_path).unwrap())
         .expect("a GIF");
@@ -232,14 +330,8 @@ fn render_writes_an_animated_gif_of_the_hopper() {
         first_and_last.truncate(1);
         first_and_last.push(frame.buffer.to_vec());
     }
-    assert!(
-        frames > 1,
-        "an animation has more than one frame, found {frames}"
-    );
     assert!(printed.contains(&format!("{frames} frames")), "{printed}");
     assert_ne!(first_and_last[0], first_and_last[1], "the hopper moved");
-
-    // the episode drawn is the one `trainer eval` scores
     let evaluation = eval_json(&policy, "hopper.fmu", &["--episodes", "1", "--seed", "1"]);
     let length = check_shape(&evaluation, 1, 1)[0].2 as usize;
     assert_eq!(
@@ -247,17 +339,38 @@ fn render_writes_an_animated_gif_of_the_hopper() {
         length / 2 + 1,
         "one frame every 2 steps of the {length} steps, and the initial state"
     );
+    let (header, rows) = read_csv(&dir.path().join("episode.csv"));
+    assert_eq!(
+        header.len(),
+        2 + 15 + 3 + 2,
+        "the policy's observations, not the drawing's"
+    );
+    assert_eq!(rows.len(), length + 1);
+}
 
-    let pendulum = fmu("pendulum.fmu");
-    let pendulum_policy = write(dir.path(), "pendulum.policy", &policy_bytes(&PENDULUM, 1));
-    let error = failure(&[
+#[test]
+fn render_names_what_it_cannot_do() {
+    let dir = scratch();
+    let policy = write(dir.path(), "pendulum.policy", &policy_bytes(&PENDULUM, 1));
+    let (pendulum, gif) = (fmu("pendulum.fmu"), dir.path().join("episode.gif"));
+    let args = [
         "render",
-        pendulum_policy.to_str().unwrap(),
+        policy.to_str().unwrap(),
         pendulum.to_str().unwrap(),
-        "--out",
-        gif_path.to_str().unwrap(),
-    ]);
-    assert!(error.contains("has no output `torso.x`"), "{error}");
+    ];
+    let with = |extra: &[&str]| failure(&[&args[..], extra].concat());
+    let error = with(&["--out", gif.to_str().unwrap()]);
+    assert!(
+        error.contains("episode.gif must name a .png file"),
+        "{error}"
+    );
+    let error = with(&["--frame-every", "0"]);
+    assert!(
+        error.contains("--frame-every must be at least 1"),
+        "{error}"
+    );
+    let error = with(&["--width", "100"]);
+    assert!(error.contains("100 is not in 400..=8192"), "{error}");
 }
 
 #[test]

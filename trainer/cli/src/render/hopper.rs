@@ -1,217 +1,236 @@
-//! The Hopper's pose (the FMU's position outputs) as four capsules in world coordinates, x forward
-//! and z up, from the body geometry of models/hopper/resources/hopper.xml.
-//!
-//! Every body frame of the MJCF sits at the origin, so the model's points are in one frame. With the
-//! torso's centre of mass c = (0, 1.25) at world position p and torso pitch θ (about +y):
-//!
-//! ```text
-//! world(q)  = p + R(θ) (q - c)                     R(θ)(x, z) = (x cos θ + z sin θ, -x sin θ + z cos θ)
-//! joint j   : q ↦ h_j + R(-q_j) (q - h_j)          hinge at h_j, axis -y, angle q_j
-//! foot point = world(thigh(leg(foot(q))))          each joint turns everything below it
-//! ```
+//! The Hopper's own drawing (modelIdentifier `hopper`): the episode as an animated GIF drawn from
+//! its position outputs ([`POSITION_OUTPUTS`]), the camera following the torso.
 
-/// The FMU outputs a pose is read from, in [`Pose::from_outputs`] order.
-pub const POSITION_OUTPUTS: [&str; 6] = [
-    "torso.x",
-    "torso.z",
-    "torso.pitch",
-    "joint.thigh_angle",
-    "joint.leg_angle",
-    "joint.foot_angle",
+mod pose;
+
+use super::episode::Recording;
+use crate::plot::register_font;
+use anyhow::Context;
+use plotters::prelude::*;
+pub use pose::POSITION_OUTPUTS;
+use pose::{Capsule, Pose};
+use std::collections::HashMap;
+use std::path::Path;
+
+/// The Hopper FMU's modelIdentifier.
+pub const MODEL_IDENTIFIER: &str = "hopper";
+
+/// Frame size in pixels.
+const WIDTH: u32 = 480;
+const HEIGHT: u32 = 270;
+/// Metres shown left and right of the torso, and the height range (the floor is z = 0).
+const HALF_VIEW: f64 = 2.0;
+const Z_RANGE: (f64, f64) = (-0.25, 2.0);
+/// Spacing of the floor marks that show the camera moving [m].
+const MARK_SPACING: f64 = 0.5;
+
+/// The GIF palette; every pixel is mapped to its nearest entry.
+const BACKGROUND: RGBColor = RGBColor(255, 255, 255);
+const FLOOR: RGBColor = RGBColor(215, 215, 215);
+const MARK: RGBColor = RGBColor(110, 110, 110);
+const PARTS: [RGBColor; 4] = [
+    RGBColor(200, 60, 50),
+    RGBColor(60, 110, 200),
+    RGBColor(50, 150, 80),
+    RGBColor(230, 150, 40),
 ];
+const TEXT: RGBColor = RGBColor(0, 0, 0);
 
-/// The torso's centre of mass in the model frame (the middle of its capsule).
-const TORSO_CENTRE: Point = (0.0, 1.25);
-/// Hinge points of the thigh, leg and foot joints in the model frame.
-const HINGES: [Point; 3] = [(0.0, 1.05), (0.0, 0.6), (0.0, 0.1)];
-
-/// A point (x, z) in metres.
-pub type Point = (f64, f64);
-
-/// One body part: a segment and its radius.
-#[derive(Clone, Copy, Debug, PartialEq)]
-pub struct Capsule {
-    /// One end.
-    pub from: Point,
-    /// The other end.
-    pub to: Point,
-    /// Radius in metres.
-    pub radius: f64,
+/// One frame to draw.
+struct Frame {
+    pose: Pose,
+    time: f64,
+    ret: f64,
 }
 
-/// The capsules of the MJCF (torso, thigh, leg, foot), in the model frame.
-const BODY: [Capsule; 4] = [
-    Capsule {
-        from: (0.0, 1.45),
-        to: (0.0, 1.05),
-        radius: 0.05,
-    },
-    Capsule {
-        from: (0.0, 1.05),
-        to: (0.0, 0.6),
-        radius: 0.05,
-    },
-    Capsule {
-        from: (0.0, 0.6),
-        to: (0.0, 0.1),
-        radius: 0.04,
-    },
-    Capsule {
-        from: (-0.13, 0.1),
-        to: (0.26, 0.1),
-        radius: 0.06,
-    },
-];
-
-/// Where the Hopper is: torso centre of mass, torso pitch and the three joint angles.
-#[derive(Clone, Copy, Debug, PartialEq)]
-pub struct Pose {
-    /// Torso centre of mass (x, z).
-    pub torso: Point,
-    /// Torso pitch [rad].
-    pub pitch: f64,
-    /// Thigh, leg and foot joint angles [rad].
-    pub joints: [f64; 3],
+/// Writes every `frame_every`-th moment of `recording` (its extra outputs are
+/// [`POSITION_OUTPUTS`]) as a looping GIF at `out` that plays in real time; returns the frames.
+pub fn write_gif(out: &Path, recording: &Recording, frame_every: usize) -> anyhow::Result<usize> {
+    let frames: Vec<Frame> = (0..recording.observations.len())
+        .step_by(frame_every)
+        .map(|t| Frame {
+            pose: Pose::from_outputs(recording.extra_outputs(t)),
+            time: recording.time(t),
+            ret: recording.returns[t],
+        })
+        .collect();
+    let delay = (frame_every as f64 * recording.step_size * 100.0)
+        .round()
+        .max(2.0) as u16;
+    encode(out, &frames, delay).with_context(|| format!("write {}", out.display()))?;
+    Ok(frames.len())
 }
 
-/// A planar rigid motion q ↦ R(angle) q + shift.
-#[derive(Clone, Copy, Debug)]
-struct Rigid {
-    cos: f64,
-    sin: f64,
-    shift: Point,
-}
-
-impl Rigid {
-    /// R(angle) about `centre`, then a shift: q ↦ centre + R (q - centre) + shift.
-    fn rotation(angle: f64, centre: Point, shift: Point) -> Rigid {
-        let (sin, cos) = angle.sin_cos();
-        let turned = rotate(cos, sin, centre);
-        Rigid {
-            cos,
-            sin,
-            shift: (centre.0 - turned.0 + shift.0, centre.1 - turned.1 + shift.1),
-        }
+/// Encodes the frames as a looping GIF with `delay` hundredths of a second per frame.
+fn encode(out: &Path, frames: &[Frame], delay: u16) -> anyhow::Result<()> {
+    let palette: Vec<RGBColor> = [BACKGROUND, FLOOR, MARK, TEXT]
+        .into_iter()
+        .chain(PARTS)
+        .collect();
+    let flat: Vec<u8> = palette.iter().flat_map(|c| [c.0, c.1, c.2]).collect();
+    let file = std::fs::File::create(out)?;
+    let (width, height) = (WIDTH as u16, HEIGHT as u16);
+    let mut encoder = gif::Encoder::new(std::io::BufWriter::new(file), width, height, &flat)?;
+    encoder.set_repeat(gif::Repeat::Infinite)?;
+    let with_text = register_font();
+    let mut rgb = vec![0u8; (WIDTH * HEIGHT * 3) as usize];
+    let mut nearest: HashMap<[u8; 3], u8> = HashMap::new();
+    for frame in frames {
+        draw(&mut rgb, frame, with_text)?;
+        let indices: Vec<u8> = rgb
+            .chunks_exact(3)
+            .map(|p| {
+                *nearest
+                    .entry([p[0], p[1], p[2]])
+                    .or_insert_with(|| nearest_entry(&palette, p))
+            })
+            .collect();
+        let mut gif_frame = gif::Frame::from_indexed_pixels(width, height, indices, None);
+        gif_frame.delay = delay;
+        encoder.write_frame(&gif_frame)?;
     }
+    Ok(())
+}
 
-    fn apply(&self, q: Point) -> Point {
-        let r = rotate(self.cos, self.sin, q);
-        (r.0 + self.shift.0, r.1 + self.shift.1)
+/// Index of the palette colour nearest to the pixel `p` (squared RGB distance).
+fn nearest_entry(palette: &[RGBColor], p: &[u8]) -> u8 {
+    let distance = |c: &RGBColor| {
+        [c.0, c.1, c.2]
+            .iter()
+            .zip(p)
+            .map(|(&a, &b)| (i32::from(a) - i32::from(b)).pow(2))
+            .sum::<i32>()
+    };
+    palette
+        .iter()
+        .enumerate()
+        .min_by_key(|(_, c)| distance(c))
+        .map_or(0, |(i, _)| i as u8)
+}
+
+/// Draws one frame into the RGB buffer: floor with marks, the four capsules, the time and return
+/// (when a font is available).
+fn draw(rgb: &mut [u8], frame: &Frame, with_text: bool) -> anyhow::Result<()> {
+    let root = BitMapBackend::with_buffer(rgb, (WIDTH, HEIGHT)).into_drawing_area();
+    root.fill(&BACKGROUND)?;
+    let centre = frame.pose.torso.0;
+    let (left, right) = (centre - HALF_VIEW, centre + HALF_VIEW);
+    let mut chart =
+        ChartBuilder::on(&root).build_cartesian_2d(left..right, Z_RANGE.0..Z_RANGE.1)?;
+    chart.draw_series([Rectangle::new(
+        [(left, Z_RANGE.0), (right, 0.0)],
+        FLOOR.filled(),
+    )])?;
+    let first_mark = (left / MARK_SPACING).ceil() as i64;
+    let marks = (first_mark..)
+        .map(|k| k as f64 * MARK_SPACING)
+        .take_while(|&x| x <= right);
+    chart.draw_series(
+        marks.map(|x| PathElement::new([(x, 0.0), (x, -0.08)], MARK.stroke_width(2))),
+    )?;
+    let pixels_per_metre = f64::from(WIDTH) / (2.0 * HALF_VIEW);
+    for (capsule, colour) in frame.pose.capsules().iter().zip(PARTS) {
+        let Capsule { from, to, radius } = *capsule;
+        let width = (2.0 * radius * pixels_per_metre).round() as u32;
+        chart.draw_series([PathElement::new([from, to], colour.stroke_width(width))])?;
+        let cap = (radius * pixels_per_metre).round() as i32;
+        chart.draw_series([from, to].map(|end| Circle::new(end, cap, colour.filled())))?;
     }
-
-    /// `self` after `inner`: q ↦ self(inner(q)).
-    fn after(&self, inner: &Rigid) -> Rigid {
-        let (cos, sin) = (
-            self.cos * inner.cos - self.sin * inner.sin,
-            self.sin * inner.cos + self.cos * inner.sin,
+    if with_text {
+        let label = format!(
+            "t {:.2} s   x {:.2} m   return {:.1}",
+            frame.time, centre, frame.ret
         );
-        Rigid {
-            cos,
-            sin,
-            shift: self.apply(inner.shift),
-        }
+        let font = ("sans-serif", 15).into_font().color(&TEXT);
+        root.draw(&Text::new(label, (8, 8), font))?;
     }
-}
-
-/// R(θ)(x, z) with cos θ, sin θ given.
-fn rotate(cos: f64, sin: f64, (x, z): Point) -> Point {
-    (x * cos + z * sin, -x * sin + z * cos)
-}
-
-impl Pose {
-    /// The pose from the values of [`POSITION_OUTPUTS`].
-    pub fn from_outputs(values: &[f32]) -> Pose {
-        let v = |i: usize| f64::from(values[i]);
-        Pose {
-            torso: (v(0), v(1)),
-            pitch: v(2),
-            joints: [v(3), v(4), v(5)],
-        }
-    }
-
-    /// The four capsules (torso, thigh, leg, foot) in world coordinates.
-    pub fn capsules(&self) -> [Capsule; 4] {
-        // world(q) = p + R(θ)(q - c): a rotation about c, then a shift by p - c
-        let world = Rigid::rotation(
-            self.pitch,
-            TORSO_CENTRE,
-            (self.torso.0 - TORSO_CENTRE.0, self.torso.1 - TORSO_CENTRE.1),
-        );
-        let mut frame = world;
-        let mut out = BODY;
-        for (part, capsule) in out.iter_mut().enumerate() {
-            if part > 0 {
-                frame = frame.after(&Rigid::rotation(
-                    -self.joints[part - 1],
-                    HINGES[part - 1],
-                    (0.0, 0.0),
-                ));
-            }
-            *capsule = Capsule {
-                from: frame.apply(capsule.from),
-                to: frame.apply(capsule.to),
-                radius: capsule.radius,
-            };
-        }
-        out
-    }
+    root.present()?;
+    Ok(())
 }
 
 #[cfg(test)]
 mod tests {
     use super::*;
+    use fmu_env::{Binding, FmuEnv, ParameterValue};
+    use rand::{Rng, SeedableRng};
+    use rand_chacha::ChaCha8Rng;
 
-    fn close(a: Point, b: Point) -> bool {
-        (a.0 - b.0).abs() < 1e-12 && (a.1 - b.1).abs() < 1e-12
+    /// Bent starting poses: the FMU's initial thigh, leg and foot angles [rad].
+    const STARTS: [[f64; 3]; 4] = [
+        [0.0, 0.0, 0.0],
+        [-0.4, -0.8, 0.4],
+        [-0.8, -0.3, -0.5],
+        [-0.2, -1.2, 0.6],
+    ];
+
+    /// The Hopper from the joint angles `start`, observing its foot contact and then the
+    /// position outputs.
+    fn hopper_from(start: &[f64; 3]) -> FmuEnv {
+        let fmu = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../target/fmu/hopper.fmu");
+        assert!(
+            fmu.is_file(),
+            "{} is missing: run `cargo xtask fmu`",
+            fmu.display()
+        );
+        let observed = ["obs.foot_contact"].into_iter().chain(POSITION_OUTPUTS);
+        let names = [
+            "initial.thigh_angle",
+            "initial.leg_angle",
+            "initial.foot_angle",
+        ];
+        let parameters = names.iter().zip(start);
+        let binding = Binding {
+            observations: Some(observed.map(String::from).collect()),
+            parameters: (parameters.map(|(n, &q)| (n.to_string(), ParameterValue::Float(q))))
+                .collect(),
+            ..Binding::default()
+        };
+        FmuEnv::load(&fmu, Some(&binding)).unwrap()
     }
 
-    #[test]
-    fn upright_pose_is_the_model_shifted_to_the_torso() {
-        let pose = Pose {
-            torso: (2.0, 1.0),
-            pitch: 0.0,
-            joints: [0.0; 3],
-        };
-        for (drawn, model) in pose.capsules().iter().zip(&BODY) {
-            assert!(
-                close(drawn.from, (model.from.0 + 2.0, model.from.1 - 0.25)),
-                "{drawn:?}"
-            );
-            assert!(
-                close(drawn.to, (model.to.0 + 2.0, model.to.1 - 0.25)),
-                "{drawn:?}"
-            );
+    /// (foot contact, height of the lowest drawn point) at every moment of the episode of `seed`
+    /// under small pseudo-random torques.
+    fn lowest_points(env: &mut FmuEnv, seed: u64, rng: &mut ChaCha8Rng) -> Vec<(bool, f64)> {
+        let mut observation = env.reset(seed).unwrap();
+        let mut points = Vec::new();
+        loop {
+            let lowest = Pose::from_outputs(&observation[1..])
+                .capsules()
+                .iter()
+                .map(|c| c.from.1.min(c.to.1) - c.radius)
+                .fold(f64::INFINITY, f64::min);
+            points.push((observation[0] == 1.0, lowest));
+            let action: Vec<f32> = (0..3).map(|_| rng.random_range(-0.3..0.3)).collect();
+            let step = env.step(&action).unwrap();
+            observation = step.observation;
+            if step.terminated || step.truncated {
+                return points;
+            }
         }
     }
 
+    /// The drawing follows the physics: from bent starting poses (the FMU's initial-angle
+    /// parameters) under small pseudo-random torques, no drawn capsule sinks into the floor, and
+    /// the lowest drawn point is on the floor whenever the FMU reports foot contact (Bullet's contact
+    /// margin allows a few cm). A sign error in the pitch or any joint breaks one or the other.
     #[test]
-    fn joints_turn_everything_below_them_about_their_hinge() {
-        let half_pi = std::f64::consts::FRAC_PI_2;
-        // knee at -90 degrees: axis -y, so R(+90°) sends the shin (0, -0.5) from the knee to (-0.5, 0)
-        let pose = Pose {
-            torso: (0.0, 1.25),
-            pitch: 0.0,
-            joints: [0.0, -half_pi, 0.0],
-        };
-        let [torso, thigh, leg, foot] = pose.capsules();
-        assert!(close(torso.from, BODY[0].from) && close(thigh.to, (0.0, 0.6)));
+    fn the_drawn_hopper_stands_on_the_floor_where_the_fmu_says_it_does() {
+        let mut rng = ChaCha8Rng::seed_from_u64(0);
+        let points: Vec<(bool, f64)> = (STARTS.iter().enumerate())
+            .flat_map(|(seed, start)| lowest_points(&mut hopper_from(start), seed as u64, &mut rng))
+            .collect();
+        let deepest = points.iter().map(|p| p.1).fold(f64::INFINITY, f64::min);
+        let in_contact: Vec<f64> = points.iter().filter(|p| p.0).map(|p| p.1).collect();
+        let highest_contact = in_contact.iter().copied().fold(f64::NEG_INFINITY, f64::max);
+        let contacts = in_contact.len();
+        assert!(contacts > 10, "the foot touched the floor {contacts} times");
         assert!(
-            close(leg.from, (0.0, 0.6)) && close(leg.to, (-0.5, 0.6)),
-            "{leg:?}"
+            deepest > -0.01,
+            "a drawn capsule sinks {deepest} m into the floor"
         );
         assert!(
-            close(foot.from, (-0.5, 0.6 + 0.13)) && close(foot.to, (-0.5, 0.6 - 0.26)),
-            "{foot:?}"
-        );
-        // pitch turns the whole body about the torso's centre of mass
-        let pitched = Pose {
-            pitch: half_pi,
-            ..pose
-        }
-        .capsules();
-        assert!(
-            close(pitched[0].from, (0.2, 1.25)) && close(pitched[1].to, (-0.65, 1.25)),
-            "{pitched:?}"
+            highest_contact < 0.05,
+            "in contact, the drawn hopper floats {highest_contact} m above the floor"
         );
     }
 }

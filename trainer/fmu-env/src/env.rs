@@ -162,21 +162,7 @@ impl FmuEnv {
             model,
         } = extracted;
         let fmu = fmu.as_path();
-        let fmu_binding_path = dir.path().join(FMU_BINDING_PATH);
-        let (binding, binding_source) = match binding {
-            Some(binding) => (binding.clone(), BindingSource::Caller),
-            None if fmu_binding_path.is_file() => {
-                let text =
-                    std::fs::read_to_string(&fmu_binding_path).map_err(|source| EnvError::Io {
-                        path: fmu_binding_path.clone(),
-                        source,
-                    })?;
-                let binding = toml::from_str(&text)
-                    .map_err(|e| EnvError::Binding(format!("the FMU's {FMU_BINDING_PATH}: {e}")))?;
-                (binding, BindingSource::Fmu)
-            }
-            None => (Binding::default(), BindingSource::Defaults),
-        };
+        let (binding, binding_source) = choose_binding(binding, dir.path())?;
         let roles = Roles::resolve(&model, &binding)?;
         let import = Import::open(dir, &xml, &model, &roles.typed_functions())?;
         let instance_name = instance_name(fmu, &model);
@@ -457,6 +443,28 @@ impl FmuEnv {
     pub(crate) fn roles(&self) -> &Roles {
         &self.roles
     }
+}
+
+/// The caller's binding, else the FMU's own (in the extracted folder `dir`), else the defaults.
+fn choose_binding(
+    binding: Option<&Binding>,
+    dir: &Path,
+) -> Result<(Binding, BindingSource), EnvError> {
+    let fmu_binding_path = dir.join(FMU_BINDING_PATH);
+    Ok(match binding {
+        Some(binding) => (binding.clone(), BindingSource::Caller),
+        None if fmu_binding_path.is_file() => {
+            let text =
+                std::fs::read_to_string(&fmu_binding_path).map_err(|source| EnvError::Io {
+                    path: fmu_binding_path.clone(),
+                    source,
+                })?;
+            let binding = toml::from_str(&text)
+                .map_err(|e| EnvError::Binding(format!("the FMU's {FMU_BINDING_PATH}: {e}")))?;
+            (binding, BindingSource::Fmu)
+        }
+        None => (Binding::default(), BindingSource::Defaults),
+    })
 }
 
 fn instance_name(fmu: &Path, model: &ModelInfo) -> String {

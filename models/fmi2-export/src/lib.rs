@@ -1,11 +1,12 @@
 //! FMI 2.0 co-simulation export layer shared by our FMUs.
 //!
-//! A model describes its variables once ([`ModelDescription`]) and implements [`Model`]
-//! (initialise, one control step); [`export_fmu!`] then exports all 34 FMI 2.0 functions
-//! for it. The layer owns the variable values, the standard's state machine, argument
-//! checks, logging and time keeping; the model owns only its physics. The same
-//! description renders `modelDescription.xml` ([`xml::render`]) and yields the GUID
-//! checked in `fmi2Instantiate`, so the XML and the code cannot disagree.
+//! A model declares its variables once ([`variables!`]: the value references and the list of
+//! [`ModelDescription::variables`]), implements [`Model`] (initialise, one control step), and
+//! [`export_fmu!`] exports all 34 FMI 2.0 functions for it. The layer owns the variable
+//! values, the standard's state machine, argument checks, logging and time keeping; the model
+//! owns only its physics. The same description renders `modelDescription.xml`
+//! ([`xml::render`]) and yields the GUID checked in `fmi2Instantiate`, and the value references
+//! the code uses are numbered from the same declaration, so the XML and the code cannot disagree.
 
 pub mod api;
 pub mod description;

@@ -59,6 +59,8 @@ pub struct PolicyDef {
 
 /// Why a [`PolicyDef`] cannot be encoded.
 #[derive(Clone, Debug, PartialEq, thiserror::Error)]
+// The fields are named for what they hold; the display message says how it is wrong.
+#[allow(missing_docs)]
 pub enum EncodeError {
     /// The policy has no layers.
     #[error("a policy needs at least one layer")]

@@ -64,19 +64,18 @@ pub struct Evaluation {
 }
 
 impl Evaluation {
-    /// The statistics of `episodes`.
+    /// The statistics of `episodes` (`stats::mean_std`; 0 and 0 for no episodes, where
+    /// `trainer fit`'s evals.csv has NaN).
     pub fn of(episodes: Vec<Episode>) -> Evaluation {
-        let n = episodes.len().max(1) as f64;
-        let mean = episodes.iter().map(|e| e.ret).sum::<f64>() / n;
-        let var = episodes
-            .iter()
-            .map(|e| (e.ret - mean) * (e.ret - mean))
-            .sum::<f64>()
-            / n;
+        let returns: Vec<f64> = episodes.iter().map(|e| e.ret).collect();
+        let (mean, std) = match returns.is_empty() {
+            true => (0.0, 0.0),
+            false => crate::stats::mean_std(&returns),
+        };
         Evaluation {
             episodes,
             mean,
-            std: var.sqrt(),
+            std,
         }
     }
 
@@ -116,7 +115,7 @@ pub fn policy_binding(policy: &Path, binding: Option<&Path>) -> Option<PathBuf> 
     let run_dir = policy.parent().unwrap_or(Path::new("."));
     binding
         .map(Path::to_path_buf)
-        .or_else(|| crate::fit::recorded_binding(run_dir))
+        .or_else(|| crate::run_dir::RunDir::new(run_dir).recorded_binding())
 }
 
 /// "load FMU" or "load FMU with binding FILE": the context of an error loading `fmu`.

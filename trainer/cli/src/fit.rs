@@ -300,11 +300,6 @@ impl RunLogs {
     }
 }
 
-/// The copy of the binding file `run_dir`'s run was started with, if it was started with one.
-pub fn recorded_binding(run_dir: &Path) -> Option<PathBuf> {
-    RunDir::new(run_dir).recorded_binding()
-}
-
 /// The binding file of this session: --binding, or on --resume the run's copy (a --binding that
 /// differs from it is refused).
 fn session_binding(args: &FitArgs) -> anyhow::Result<Option<PathBuf>> {
@@ -607,11 +602,7 @@ impl Training {
 
     /// Draws learning_curve.png from the logs.
     fn draw_learning_curve(&self) -> anyhow::Result<()> {
-        learning_curve(
-            self.dir.path(),
-            &self.dir.learning_curve(),
-            &fmu_stem(&self.fmu),
-        )
+        learning_curve(&self.dir, &fmu_stem(&self.fmu))
     }
 
     /// Ends a session that trained to its total steps: checkpoint, curve, and the summary lines.

@@ -2,6 +2,7 @@
 //! their running mean and the deterministic evaluations), the sweep's curves and `render`'s series.
 
 use crate::csv_log::read_columns;
+use crate::run_dir::RunDir;
 use plotters::coord::Shift;
 use plotters::prelude::*;
 use std::ops::Range;
@@ -30,14 +31,11 @@ pub fn register_font() -> bool {
     })
 }
 
-/// Draws `out` (PNG) from the run's episodes.csv and evals.csv.
-pub fn learning_curve(run_dir: &Path, out: &Path, title: &str) -> anyhow::Result<()> {
-    let episodes = read_columns(
-        &run_dir.join("episodes.csv"),
-        &["step", "return", "running_mean_30"],
-    )?;
-    let evals =
-        read_columns(&run_dir.join("evals.csv"), &["step", "mean_return"]).unwrap_or_default();
+/// Draws the run's learning_curve.png from its episodes.csv and evals.csv.
+pub fn learning_curve(run_dir: &RunDir, title: &str) -> anyhow::Result<()> {
+    let out = &run_dir.learning_curve();
+    let episodes = read_columns(&run_dir.episodes(), &["step", "return", "running_mean_30"])?;
+    let evals = read_columns(&run_dir.evals(), &["step", "mean_return"]).unwrap_or_default();
     let (steps, returns, means) = (&episodes[0], &episodes[1], &episodes[2]);
     let eval_points: Vec<(f64, f64)> = match evals.as_slice() {
         [s, r] => s.iter().copied().zip(r.iter().copied()).collect(),

@@ -6,7 +6,7 @@ mod support;
 
 use std::hint::black_box;
 
-use criterion::{criterion_group, criterion_main, Criterion};
+use criterion::{criterion_main, Criterion};
 use policy_runtime::Policy;
 use support::candle_actor::CandleActor;
 
@@ -31,5 +31,8 @@ fn act_latency(c: &mut Criterion) {
     group.finish();
 }
 
-criterion_group!(benches, act_latency);
-criterion_main!(benches);
+/// criterion's group, in a private module (its generated `pub fn` has no doc).
+mod group {
+    criterion::criterion_group!(benches, super::act_latency);
+}
+criterion_main!(group::benches);

@@ -18,6 +18,17 @@ extern "C" {
 #define POLICY_ABI_VERSION 2
 
 /**
+ * What C holds a pointer to (opaque; the pointer's value is an id, never dereferenced).
+ */
+typedef struct PolicyHandle PolicyHandle;
+
+/**
+ * What every function returns: `POLICY_OK` or the reason it failed (`policy_status_message`
+ * describes each). The C name, in the style of rustls-ffi's `rustls_result`.
+ */
+typedef uint32_t policy_status;
+
+/**
  * Success.
  */
 #define POLICY_OK 0
@@ -33,7 +44,7 @@ extern "C" {
 #define POLICY_ERR_BAD_MAGIC 2
 
 /**
- * The file's format version is not the one this library reads.
+ * The file's format version is not the one this runtime reads.
  */
 #define POLICY_ERR_UNSUPPORTED_VERSION 3
 
@@ -48,12 +59,12 @@ extern "C" {
 #define POLICY_ERR_UNKNOWN_FLAGS 5
 
 /**
- * The layer count is 0 or above the runtime's maximum.
+ * The layer count is 0 or above the runtime's maximum (`format::MAX_LAYERS`).
  */
 #define POLICY_ERR_BAD_LAYER_COUNT 6
 
 /**
- * A layer width is 0 or above the runtime's maximum.
+ * A layer width is 0 or above the runtime's maximum (`format::MAX_WIDTH`).
  */
 #define POLICY_ERR_BAD_LAYER_WIDTH 7
 
@@ -68,17 +79,17 @@ extern "C" {
 #define POLICY_ERR_NON_FINITE_PARAMETER 9
 
 /**
- * An observation mean or std is invalid.
+ * An observation mean is not finite, or a std is not finite and positive.
  */
 #define POLICY_ERR_BAD_NORMALISATION 10
 
 /**
- * An action range is invalid.
+ * An action range is not finite or has low > high.
  */
 #define POLICY_ERR_BAD_ACTION_RANGE 11
 
 /**
- * A name is not UTF-8 or contains a NUL byte.
+ * A name is not valid UTF-8, or contains a NUL byte (C would see a shorter string).
  */
 #define POLICY_ERR_BAD_NAME 12
 
@@ -103,14 +114,15 @@ extern "C" {
 #define POLICY_ERR_NON_FINITE_OBSERVATION 22
 
 /**
- * An action came out infinite or NaN: the map of an unsquashed (identity) head onto the action
- * range overflowed.
+ * An action came out infinite or NaN: the map of an unsquashed (identity) head onto the
+ * action range overflowed.
  */
 #define POLICY_ERR_NON_FINITE_ACTION 23
 
 /**
- * A value inside the network (the normalised observation, or any layer's `W x + b`) is infinite
- * or NaN: finite observations so large that the arithmetic overflows, e.g. all `FLT_MAX`.
+ * A value inside the network (`stage` 0: the normalised observation, stage `l` in
+ * 1..=L: layer `l`'s `W x + b`) is infinite or NaN: finite observations so large that
+ * the arithmetic overflows, e.g. all `FLT_MAX` (`f32::MAX`).
  */
 #define POLICY_ERR_OVERFLOW 24
 
@@ -161,10 +173,6 @@ extern "C" {
  */
 #define POLICY_ERR_OUT_OF_MEMORY 38
 
-/**
- * What C holds a pointer to (opaque; the pointer's value is an id, never dereferenced).
- */
-typedef struct PolicyHandle PolicyHandle;
 
 /**
  * Returns `POLICY_ABI_VERSION` as compiled into the library (compare it with the header's).
@@ -179,7 +187,7 @@ const char *policy_version(void);
 /**
  * A static NUL-terminated English description of a status code (never NULL).
  */
-const char *policy_status_message(uint32_t status);
+const char *policy_status_message(policy_status status);
 
 /**
  * Loads a policy from a copy of `len` bytes at `data`; on success `*out` is a new handle
@@ -190,7 +198,7 @@ const char *policy_status_message(uint32_t status);
  * # Safety
  * `data` must point to `len` readable bytes and `out` to a writable `PolicyHandle *`.
  */
-uint32_t policy_load_bytes(const uint8_t *data, size_t len, struct PolicyHandle **out);
+policy_status policy_load_bytes(const uint8_t *data, size_t len, struct PolicyHandle **out);
 
 /**
  * Loads a policy file; on success `*out` is a new handle (free it with `policy_free`), on
@@ -200,7 +208,7 @@ uint32_t policy_load_bytes(const uint8_t *data, size_t len, struct PolicyHandle 
  * # Safety
  * `path` must be a NUL-terminated string and `out` point to a writable `PolicyHandle *`.
  */
-uint32_t policy_load_file(const char *path, struct PolicyHandle **out);
+policy_status policy_load_file(const char *path, struct PolicyHandle **out);
 
 /**
  * Frees a handle. NULL gives `POLICY_ERR_NULL_HANDLE`; a handle already freed gives
@@ -209,7 +217,7 @@ uint32_t policy_load_file(const char *path, struct PolicyHandle **out);
  * # Safety
  * No other requirement: every pointer value is checked against the live handles.
  */
-uint32_t policy_free(struct PolicyHandle *handle);
+policy_status policy_free(struct PolicyHandle *handle);
 
 /**
  * Writes the number of values in an observation to `*size`.
@@ -217,7 +225,7 @@ uint32_t policy_free(struct PolicyHandle *handle);
  * # Safety
  * `size` must point to a writable `size_t`.
  */
-uint32_t policy_observation_size(const struct PolicyHandle *handle, size_t *size);
+policy_status policy_observation_size(const struct PolicyHandle *handle, size_t *size);
 
 /**
  * Writes the number of values in an action to `*size`.
@@ -225,7 +233,7 @@ uint32_t policy_observation_size(const struct PolicyHandle *handle, size_t *size
  * # Safety
  * `size` must point to a writable `size_t`.
  */
-uint32_t policy_action_size(const struct PolicyHandle *handle, size_t *size);
+policy_status policy_action_size(const struct PolicyHandle *handle, size_t *size);
 
 /**
  * Computes the action for an observation: `observation_len` must equal the observation size
@@ -235,11 +243,11 @@ uint32_t policy_action_size(const struct PolicyHandle *handle, size_t *size);
  * `observation` must point to `observation_len` readable floats, `action` to `action_len`
  * writable floats.
  */
-uint32_t policy_act(const struct PolicyHandle *handle,
-                    const float *observation,
-                    size_t observation_len,
-                    float *action,
-                    size_t action_len);
+policy_status policy_act(const struct PolicyHandle *handle,
+                         const float *observation,
+                         size_t observation_len,
+                         float *action,
+                         size_t action_len);
 
 /**
  * Copies the name of observation `index` (its FMU variable) into `buffer` as a NUL-terminated
@@ -251,11 +259,11 @@ uint32_t policy_act(const struct PolicyHandle *handle,
  * `buffer` must point to `buffer_len` writable bytes (or be NULL with `buffer_len` 0) and
  * `name_len` to a writable `size_t`.
  */
-uint32_t policy_observation_name(const struct PolicyHandle *handle,
-                                 size_t index,
-                                 char *buffer,
-                                 size_t buffer_len,
-                                 size_t *name_len);
+policy_status policy_observation_name(const struct PolicyHandle *handle,
+                                      size_t index,
+                                      char *buffer,
+                                      size_t buffer_len,
+                                      size_t *name_len);
 
 /**
  * Copies the name of action `index` (its FMU variable), as `policy_observation_name` does.
@@ -263,11 +271,11 @@ uint32_t policy_observation_name(const struct PolicyHandle *handle,
  * # Safety
  * As for `policy_observation_name`.
  */
-uint32_t policy_action_name(const struct PolicyHandle *handle,
-                            size_t index,
-                            char *buffer,
-                            size_t buffer_len,
-                            size_t *name_len);
+policy_status policy_action_name(const struct PolicyHandle *handle,
+                                 size_t index,
+                                 char *buffer,
+                                 size_t buffer_len,
+                                 size_t *name_len);
 
 #ifdef __cplusplus
 } /* extern "C" */

@@ -8,7 +8,7 @@ use std::panic::{catch_unwind, AssertUnwindSafe, PanicHookInfo};
 use std::sync::OnceLock;
 
 use crate::fpenv;
-use crate::status::POLICY_ERR_PANIC;
+use crate::status::{policy_status, POLICY_ERR_PANIC};
 
 /// A panic hook, as `std::panic::take_hook` returns it.
 type Hook = Box<dyn Fn(&PanicHookInfo<'_>) + Sync + Send + 'static>;
@@ -22,7 +22,7 @@ thread_local! {
 static PREVIOUS_HOOK: OnceLock<Hook> = OnceLock::new();
 
 /// Runs `f`, turning a panic into `POLICY_ERR_PANIC`.
-pub fn guarded(f: impl FnOnce() -> u32) -> u32 {
+pub fn guarded(f: impl FnOnce() -> policy_status) -> policy_status {
     catch(f).unwrap_or(POLICY_ERR_PANIC)
 }
 

@@ -16,7 +16,8 @@ use std::sync::RwLock;
 use policy_runtime::Policy;
 
 use crate::status::{
-    POLICY_ERR_INVALID_HANDLE, POLICY_ERR_NULL_HANDLE, POLICY_ERR_OUT_OF_MEMORY, POLICY_OK,
+    policy_status, POLICY_ERR_INVALID_HANDLE, POLICY_ERR_NULL_HANDLE, POLICY_ERR_OUT_OF_MEMORY,
+    POLICY_OK,
 };
 
 /// What C holds a pointer to (opaque; the pointer's value is an id, never dereferenced).
@@ -56,7 +57,7 @@ static REGISTRY: RwLock<Registry> = RwLock::new(Registry {
 });
 
 /// Validates `bytes[start..]` (the handle then owns `bytes`) and registers it under a new id.
-pub fn register(bytes: Vec<u8>, start: usize) -> Result<*mut PolicyHandle, u32> {
+pub fn register(bytes: Vec<u8>, start: usize) -> Result<*mut PolicyHandle, policy_status> {
     let mut bytes = std::mem::ManuallyDrop::new(bytes);
     let parts = (bytes.as_mut_ptr(), bytes.len(), bytes.capacity());
     let start = start.min(parts.1);
@@ -89,7 +90,10 @@ pub fn register(bytes: Vec<u8>, start: usize) -> Result<*mut PolicyHandle, u32> 
 
 /// Runs `f` on the handle's policy if it is live (holding it live until `f` returns), else an
 /// error status.
-pub fn with_live(handle: *const PolicyHandle, f: impl FnOnce(&Policy) -> u32) -> u32 {
+pub fn with_live(
+    handle: *const PolicyHandle,
+    f: impl FnOnce(&Policy) -> policy_status,
+) -> policy_status {
     if handle.is_null() {
         return POLICY_ERR_NULL_HANDLE;
     }
@@ -101,7 +105,7 @@ pub fn with_live(handle: *const PolicyHandle, f: impl FnOnce(&Policy) -> u32) ->
 }
 
 /// Frees a live handle; a second free of the same handle is `POLICY_ERR_INVALID_HANDLE`.
-pub fn release(handle: *mut PolicyHandle) -> u32 {
+pub fn release(handle: *mut PolicyHandle) -> policy_status {
     if handle.is_null() {
         return POLICY_ERR_NULL_HANDLE;
     }

@@ -11,7 +11,7 @@ use policy_runtime::format::{MAX_FILE_LEN, MAX_HEADER_LEN};
 use policy_runtime::Policy;
 
 use crate::handle::{self, PolicyHandle};
-use crate::status::{POLICY_ERR_IO, POLICY_ERR_OUT_OF_MEMORY, POLICY_OK};
+use crate::status::{policy_status, POLICY_ERR_IO, POLICY_ERR_OUT_OF_MEMORY, POLICY_OK};
 
 /// Bytes read from a file per `read` call (on the stack of the caller's thread).
 const READ_CHUNK: usize = 8192;
@@ -28,7 +28,7 @@ pub unsafe fn caller_bytes<'a>(data: *const u8, len: usize) -> &'a [u8] {
 }
 
 /// Validates `bytes` where they are, then copies them into a new handle in `*out`.
-pub fn from_bytes(bytes: &[u8], out: &mut *mut PolicyHandle) -> u32 {
+pub fn from_bytes(bytes: &[u8], out: &mut *mut PolicyHandle) -> policy_status {
     // Nothing is allocated for bytes that are not a policy. The copy is parsed again by
     // `register`, since the caller's memory may change between the two.
     let policy = match Policy::parse(bytes) {
@@ -48,7 +48,7 @@ pub fn from_bytes(bytes: &[u8], out: &mut *mut PolicyHandle) -> u32 {
 /// A copy of `bytes` placed so that byte `aligned_at` of it lies on a cache line (the AVX
 /// kernel streams the largest layer's weights about 15 % faster so, with no 32-byte load split
 /// across two lines), and where in the buffer it starts.
-fn aligned_copy(bytes: &[u8], aligned_at: usize) -> Result<(Vec<u8>, usize), u32> {
+fn aligned_copy(bytes: &[u8], aligned_at: usize) -> Result<(Vec<u8>, usize), policy_status> {
     const LINE: usize = 64;
     let mut copy: Vec<u8> = Vec::new();
     if copy.try_reserve_exact(bytes.len() + LINE - 1).is_err() {
@@ -61,7 +61,7 @@ fn aligned_copy(bytes: &[u8], aligned_at: usize) -> Result<(Vec<u8>, usize), u32
 }
 
 /// Reads the file at `path` (bounded) into a new handle in `*out`.
-pub fn from_file(path: &CStr, out: &mut *mut PolicyHandle) -> u32 {
+pub fn from_file(path: &CStr, out: &mut *mut PolicyHandle) -> policy_status {
     match File::open(path_of(path))
         .map_err(|_| POLICY_ERR_IO)
         .and_then(read_bounded)
@@ -72,7 +72,10 @@ pub fn from_file(path: &CStr, out: &mut *mut PolicyHandle) -> u32 {
 }
 
 /// `POLICY_OK` with the handle in `*out`, or the error status.
-fn finish(handle: Result<*mut PolicyHandle, u32>, out: &mut *mut PolicyHandle) -> u32 {
+fn finish(
+    handle: Result<*mut PolicyHandle, policy_status>,
+    out: &mut *mut PolicyHandle,
+) -> policy_status {
     match handle {
         Ok(handle) => {
             *out = handle;
@@ -84,7 +87,7 @@ fn finish(handle: Result<*mut PolicyHandle, u32>, out: &mut *mut PolicyHandle) -
 
 /// The file's bytes: its header first, which bounds the rest (`/dev/zero` stops there as
 /// `BadMagic`), then at most one byte more than the longest file that header allows.
-fn read_bounded(mut file: File) -> Result<Vec<u8>, u32> {
+fn read_bounded(mut file: File) -> Result<Vec<u8>, policy_status> {
     let mut header = [0u8; MAX_HEADER_LEN];
     let header_len = read_some(&mut file, &mut header)?;
     let header = header.get(..header_len).unwrap_or(&[]);
@@ -114,7 +117,7 @@ fn read_bounded(mut file: File) -> Result<Vec<u8>, u32> {
 }
 
 /// Fills `buffer` from `file` as far as it goes (fewer bytes only at the end of the file).
-fn read_some(file: &mut File, buffer: &mut [u8]) -> Result<usize, u32> {
+fn read_some(file: &mut File, buffer: &mut [u8]) -> Result<usize, policy_status> {
     let mut filled = 0;
     while filled < buffer.len() {
         match file.read(&mut buffer[filled..]) {

@@ -1,10 +1,11 @@
-//! The C ABI called from Rust: status codes are the runtime's, the bits are the runtime's, and a
-//! handle is shared by threads.
+//! The C ABI called from Rust: every status has its own value and message, the bits are the
+//! runtime's, and a handle is shared by threads.
 
+use std::collections::BTreeSet;
 use std::ptr::null_mut;
 
 use policy_ffi::*;
-use policy_runtime::{ActError, Activation, LayerDef, LoadError, Policy, PolicyDef};
+use policy_runtime::{Activation, LayerDef, Policy, PolicyDef};
 
 fn small_def() -> PolicyDef {
     PolicyDef {
@@ -40,109 +41,34 @@ fn load(bytes: &[u8]) -> *mut PolicyHandle {
     handle
 }
 
+/// What `policy_status_message` says for `status`, without the NUL.
+fn message_of(status: policy_status) -> &'static str {
+    let message = unsafe { std::ffi::CStr::from_ptr(policy_status_message(status)) };
+    message.to_str().unwrap()
+}
+
+/// The one table (the runtime's errors and the ABI's own): every status has a value and a name
+/// of its own, and `policy_status_message` returns its message; others are "unknown".
 #[test]
-fn status_codes_are_the_runtime_error_codes() {
-    let pairs = [
-        (
-            LoadError::Truncated {
-                needed: 0,
-                available: 0,
-            }
-            .code(),
-            POLICY_ERR_TRUNCATED,
-        ),
-        (
-            LoadError::BadMagic { found: [0; 4] }.code(),
-            POLICY_ERR_BAD_MAGIC,
-        ),
-        (
-            LoadError::UnsupportedVersion {
-                found: 0,
-                supported: 1,
-            }
-            .code(),
-            POLICY_ERR_UNSUPPORTED_VERSION,
-        ),
-        (
-            LoadError::ChecksumMismatch {
-                stored: 0,
-                computed: 0,
-            }
-            .code(),
-            POLICY_ERR_CHECKSUM_MISMATCH,
-        ),
-        (
-            LoadError::UnknownFlags { flags: 0 }.code(),
-            POLICY_ERR_UNKNOWN_FLAGS,
-        ),
-        (
-            LoadError::BadLayerCount { count: 0, max: 0 }.code(),
-            POLICY_ERR_BAD_LAYER_COUNT,
-        ),
-        (
-            LoadError::BadLayerWidth {
-                index: 0,
-                width: 0,
-                max: 0,
-            }
-            .code(),
-            POLICY_ERR_BAD_LAYER_WIDTH,
-        ),
-        (
-            LoadError::UnknownActivation { layer: 0, code: 0 }.code(),
-            POLICY_ERR_UNKNOWN_ACTIVATION,
-        ),
-        (
-            LoadError::NonFiniteParameter { layer: 0, index: 0 }.code(),
-            POLICY_ERR_NON_FINITE_PARAMETER,
-        ),
-        (
-            LoadError::BadNormalisation { index: 0 }.code(),
-            POLICY_ERR_BAD_NORMALISATION,
-        ),
-        (
-            LoadError::BadActionRange { index: 0 }.code(),
-            POLICY_ERR_BAD_ACTION_RANGE,
-        ),
-        (LoadError::BadName { index: 0 }.code(), POLICY_ERR_BAD_NAME),
-        (
-            LoadError::TrailingBytes { extra: 0 }.code(),
-            POLICY_ERR_TRAILING_BYTES,
-        ),
-        (
-            ActError::ObservationLength {
-                expected: 0,
-                found: 0,
-            }
-            .code(),
-            POLICY_ERR_OBSERVATION_LENGTH,
-        ),
-        (
-            ActError::ActionLength {
-                expected: 0,
-                found: 0,
-            }
-            .code(),
-            POLICY_ERR_ACTION_LENGTH,
-        ),
-        (
-            ActError::NonFiniteObservation { index: 0 }.code(),
-            POLICY_ERR_NON_FINITE_OBSERVATION,
-        ),
-        (
-            ActError::NonFiniteAction { index: 0 }.code(),
-            POLICY_ERR_NON_FINITE_ACTION,
-        ),
-        (
-            ActError::Overflow { stage: 0, index: 0 }.code(),
-            POLICY_ERR_OVERFLOW,
-        ),
-    ];
-    for (runtime, abi) in pairs {
-        assert_eq!(runtime, abi);
-        let message = unsafe { std::ffi::CStr::from_ptr(policy_status_message(abi)) };
-        assert_ne!(message.to_str().unwrap(), "unknown status code");
+fn every_status_has_its_own_value_name_and_message() {
+    let mut values = BTreeSet::new();
+    let mut names = BTreeSet::new();
+    for status in STATUSES {
+        assert!(
+            values.insert(status.code),
+            "{} repeats {}",
+            status.name,
+            status.code
+        );
+        assert!(names.insert(status.name), "{} is listed twice", status.name);
+        assert_eq!(message_of(status.code), status.message, "{}", status.name);
     }
+    assert_eq!(message_of(39), "unknown status code");
+    assert_eq!(message_of(policy_status::MAX), "unknown status code");
+}
+
+#[test]
+fn the_versions_are_the_compiled_ones() {
     assert_eq!(policy_abi_version(), POLICY_ABI_VERSION);
     let version = unsafe { std::ffi::CStr::from_ptr(policy_version()) };
     assert_eq!(version.to_str().unwrap(), env!("CARGO_PKG_VERSION"));

@@ -14,7 +14,7 @@
 
 #define CHECK(call)                                                                  \
     do {                                                                             \
-        uint32_t status_ = (call);                                                   \
+        policy_status status_ = (call);                                              \
         if (status_ != POLICY_OK) {                                                  \
             fprintf(stderr, "%s: status %" PRIu32 " (%s)\n", #call, status_,         \
                     policy_status_message(status_));                                 \
@@ -54,8 +54,8 @@ static void print_names(const PolicyHandle *policy, size_t count, int actions) {
     for (size_t i = 0; i < count; i++) {
         char name[256];
         size_t len = 0;
-        uint32_t status = actions ? policy_action_name(policy, i, name, sizeof name, &len)
-                                  : policy_observation_name(policy, i, name, sizeof name, &len);
+        policy_status status = actions ? policy_action_name(policy, i, name, sizeof name, &len)
+                                       : policy_observation_name(policy, i, name, sizeof name, &len);
         if (status == POLICY_ERR_NO_NAMES) {
             return;
         }

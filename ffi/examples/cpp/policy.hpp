@@ -16,14 +16,14 @@ namespace policy {
 // A non-OK status from the C ABI.
 class Error : public std::runtime_error {
   public:
-    explicit Error(uint32_t status) : std::runtime_error(policy_status_message(status)), status_(status) {}
-    uint32_t status() const noexcept { return status_; }
+    explicit Error(policy_status status) : std::runtime_error(policy_status_message(status)), status_(status) {}
+    policy_status status() const noexcept { return status_; }
 
   private:
-    uint32_t status_;
+    policy_status status_;
 };
 
-inline void check(uint32_t status) {
+inline void check(policy_status status) {
     if (status != POLICY_OK) {
         throw Error(status);
     }
@@ -77,11 +77,11 @@ class Policy {
 
     explicit Policy(PolicyHandle *handle) : handle_(handle) {}
 
-    using NameFn = uint32_t (*)(const PolicyHandle *, std::size_t, char *, std::size_t, std::size_t *);
+    using NameFn = policy_status (*)(const PolicyHandle *, std::size_t, char *, std::size_t, std::size_t *);
 
     std::string name(NameFn get, std::size_t index) const {
         std::size_t len = 0;
-        uint32_t status = get(handle_.get(), index, nullptr, 0, &len);
+        policy_status status = get(handle_.get(), index, nullptr, 0, &len);
         if (status != POLICY_ERR_BUFFER_TOO_SMALL) {
             check(status);
         }

@@ -30,8 +30,8 @@ static int failures = 0;
 
 #define EXPECT(call, expected)                                                                 \
     do {                                                                                       \
-        uint32_t got_ = (call);                                                                \
-        if (got_ != (uint32_t)(expected)) {                                                    \
+        policy_status got_ = (call);                                                           \
+        if (got_ != (policy_status)(expected)) {                                               \
             fprintf(stderr, "FAIL line %d: %s: got %" PRIu32 " (%s), expected %s\n", __LINE__, \
                     #call, got_, policy_status_message(got_), #expected);                      \
             failures++;                                                                        \
@@ -194,9 +194,9 @@ static uint32_t bits_of(float value) {
 }
 
 /* The golden policy's action for `observation`, as bits (3 actions). */
-static uint32_t act_bits(PolicyHandle *policy, const float *observation, uint32_t bits[3]) {
+static policy_status act_bits(PolicyHandle *policy, const float *observation, uint32_t bits[3]) {
     float action[3];
-    uint32_t status = policy_act(policy, observation, 7, action, 3);
+    policy_status status = policy_act(policy, observation, 7, action, 3);
     int i;
     for (i = 0; i < 3; i++) {
         bits[i] = bits_of(action[i]);

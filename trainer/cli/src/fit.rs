@@ -359,10 +359,12 @@ fn new_trainer(
     std::fs::create_dir_all(dir.path())
         .with_context(|| format!("create {}", dir.path().display()))?;
     dir.record_binding(binding_file)?;
-    best::refuse_foreign(&dir, &config)?;
     let spec = env.spec();
     let (observations, actions) = (spec.observation_names.len(), spec.action_names.len());
-    Ok((Trainer::new(config, observations, actions), dir))
+    let trainer = Trainer::new(config, observations, actions);
+    // after Trainer::new: the config as the run records it (matmul = "auto" resolved)
+    best::refuse_foreign(&dir, &trainer.config)?;
+    Ok((trainer, dir))
 }
 
 /// The FMU's file name without its extension: the run's name in titles and default folders.

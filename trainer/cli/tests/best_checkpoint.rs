@@ -3,7 +3,7 @@
 //! `trainer export --checkpoint best` writes the policy of that step, bit for bit.
 
 mod common;
-use common::{failure, fit, scratch, trainer};
+use common::{failure, fit, scratch, trainer, SHORT_RUN};
 use std::path::Path;
 
 const RUN: &[&str] = &[
@@ -109,17 +109,7 @@ fn the_best_is_the_argmax_of_the_validation_means_across_resumes_and_exports_as_
 fn a_run_without_evaluations_has_no_best_to_export() {
     let dir = scratch();
     let run = dir.path().join("run");
-    fit(
-        &run,
-        &[
-            "--total-steps",
-            "200",
-            "--warmup-steps",
-            "200",
-            "--eval-interval",
-            "0",
-        ],
-    );
+    fit(&run, &[SHORT_RUN, &["--total-steps", "200"]].concat());
     let error = failure(&["export", run.to_str().unwrap(), "--checkpoint", "best"]);
     assert!(
         error.contains("best.bin not found") && error.contains("eval_interval"),

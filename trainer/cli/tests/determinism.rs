@@ -2,19 +2,15 @@
 //! buffer, RNG) compared byte for byte, on the real Pendulum FMU.
 
 mod common;
-use common::{checkpoint, fit, scratch};
+use common::{checkpoint, fit, scratch, SHORT_RUN};
+use std::path::Path;
 
-/// Short but past warm-up: 300 random steps, then 300 steps with one Table 1 update each.
-const SHORT: &[&str] = &[
-    "--total-steps",
-    "600",
-    "--warmup-steps",
-    "300",
-    "--eval-interval",
-    "0",
-    "--seed",
-    "7",
-];
+/// A short run past warm-up with `seed` and `extra` flags: 300 random steps, then 300 steps with
+/// one Table 1 update each.
+fn short(run_dir: &Path, seed: &str, extra: &[&str]) {
+    let steps = ["--total-steps", "600", "--seed", seed];
+    fit(run_dir, &[SHORT_RUN, &steps, extra].concat());
+}
 
 #[test]
 fn same_seed_gives_the_same_bits_and_another_seed_does_not() {
@@ -24,17 +20,13 @@ fn same_seed_gives_the_same_bits_and_another_seed_does_not() {
         dir.path().join("b"),
         dir.path().join("c"),
     );
-    fit(&a, SHORT);
-    fit(&b, SHORT);
+    short(&a, "7", &[]);
+    short(&b, "7", &[]);
     assert!(
         checkpoint(&a) == checkpoint(&b),
         "two runs with seed 7 differ"
     );
-    let other: Vec<&str> = SHORT
-        .iter()
-        .map(|s| if *s == "7" { "8" } else { s })
-        .collect();
-    fit(&c, &other);
+    short(&c, "8", &[]);
     assert!(
         checkpoint(&a) != checkpoint(&c),
         "seeds 7 and 8 gave the same run"
@@ -45,17 +37,11 @@ fn same_seed_gives_the_same_bits_and_another_seed_does_not() {
 fn thread_count_does_not_change_the_bits() {
     let dir = scratch();
     let (one, two) = (dir.path().join("one"), dir.path().join("two"));
-    fit(
-        &one,
-        &[SHORT, &["--threads", "1", "--log-interval", "1"]].concat(),
-    );
-    fit(
-        &two,
-        &[SHORT, &["--threads", "2", "--log-interval", "1"]].concat(),
-    );
+    short(&one, "7", &["--threads", "1", "--log-interval", "1"]);
+    short(&two, "7", &["--threads", "2", "--log-interval", "1"]);
     // the checkpoint records the thread count, so compare every update's losses (logged with
     // round-trip precision) and every episode's return
-    let strip = |dir: &std::path::Path| {
+    let strip = |dir: &Path| {
         let text = std::fs::read_to_string(dir.join("episodes.csv")).unwrap();
         (
             text,

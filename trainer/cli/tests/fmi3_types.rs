@@ -5,13 +5,13 @@ mod common;
 #[path = "../../fmu-env/tests/common/mod.rs"]
 mod test_fmus;
 
-use common::{scratch, trainer};
+use common::{fit_command, scratch, succeeds, trainer, SHORT_RUN};
 
 #[test]
 fn inspect_fit_export_and_eval_an_fmi3_fmu_of_every_type() {
     let dir = scratch();
-    let fmu = test_fmus::types3(dir.path(), None);
-    let fmu = fmu.to_str().unwrap();
+    let fmu_path = test_fmus::types3(dir.path(), None);
+    let fmu = fmu_path.to_str().unwrap();
     let inspect = String::from_utf8(trainer(&["inspect", fmu]).stdout).unwrap();
     for expected in [
         "Float64[2]",
@@ -30,18 +30,9 @@ fn inspect_fit_export_and_eval_an_fmi3_fmu_of_every_type() {
 
     let run = dir.path().join("run");
     let run_str = run.to_str().unwrap();
-    trainer(&[
-        "fit",
-        fmu,
-        "--run-dir",
-        run_str,
-        "--total-steps",
-        "150",
-        "--warmup-steps",
-        "100",
-        "--eval-interval",
-        "0",
-    ]);
+    // 50 updates after the warm-up
+    let steps = [SHORT_RUN, &["--total-steps", "350"]].concat();
+    succeeds(&mut fit_command(&fmu_path, &run, &steps));
     let record = std::fs::read_to_string(run.join("environment.toml")).unwrap();
     for expected in [
         r#"observation_names = ["x", "x32", "i8", "i16", "i32", "i64", "u8", "u16", "u32", "u64", "xs[0]", "xs[1]", "xs[2]"]"#,

@@ -4,21 +4,16 @@
 //! overridden explicitly. `SAC_AMX=off` stands in for a machine without AMX.
 
 mod common;
-use common::{checkpoint, fit, pendulum_fmu, scratch};
+use common::{checkpoint, fit, fit_command, pendulum_fmu, scratch, SHORT_RUN};
 use std::path::Path;
-use std::process::Command;
 
-/// Past warm-up, without --total-steps (each run gives its own).
-const SHORT: &[&str] = &[
-    "--warmup-steps",
-    "300",
-    "--eval-interval",
-    "0",
-    "--seed",
-    "5",
-    "--log-interval",
-    "1",
-];
+/// Seed 5 and every update's losses logged, without --total-steps (each run gives its own).
+const LOGGED: &[&str] = &["--seed", "5", "--log-interval", "1"];
+
+/// A short run into `run` with `extra` flags.
+fn short(run: &Path, extra: &[&str]) {
+    fit(run, &[SHORT_RUN, LOGGED, extra].concat());
+}
 
 /// Whether this machine runs the AMX modes (else they are skipped, saying why).
 fn amx() -> bool {
@@ -34,18 +29,9 @@ fn logs(dir: &Path) -> (String, String) {
     (read("episodes.csv"), read("losses.csv"))
 }
 
+/// `trainer fit --resume` on a machine without AMX (`SAC_AMX=off`).
 fn resume(run: &Path, extra: &[&str]) -> std::process::Output {
-    let fmu = pendulum_fmu();
-    let args = [
-        "fit",
-        fmu.to_str().unwrap(),
-        "--run-dir",
-        run.to_str().unwrap(),
-        "--resume",
-    ];
-    Command::new(env!("CARGO_BIN_EXE_trainer"))
-        .args(args)
-        .args(extra)
+    fit_command(&pendulum_fmu(), run, &[&["--resume"][..], extra].concat())
         .env("SAC_AMX", "off")
         .output()
         .expect("run trainer")
@@ -69,7 +55,7 @@ fn each_mode_is_the_same_bits_across_runs_threads_and_resume() {
             } else {
                 &["--total-steps", "500"][..]
             };
-            fit(&path, &[SHORT, &set, steps, extra].concat());
+            short(&path, &[&set, steps, extra].concat());
             path
         };
         let (a, b) = (run("a", &[]), run("b", &[]));
@@ -80,17 +66,7 @@ fn each_mode_is_the_same_bits_across_runs_threads_and_resume() {
         assert_eq!(logs(&a), logs(&two), "{mode}: 2 threads changed the bits");
         // 400 is inside an episode (200 steps each): the resume replays its actions
         let split = run("split", &["--total-steps", "400"]);
-        let fmu = pendulum_fmu();
-        let split_dir = split.to_str().unwrap();
-        common::trainer(&[
-            "fit",
-            fmu.to_str().unwrap(),
-            "--run-dir",
-            split_dir,
-            "--resume",
-            "--total-steps",
-            "500",
-        ]);
+        fit(&split, &["--resume", "--total-steps", "500"]);
         assert!(
             checkpoint(&a) == checkpoint(&split),
             "{mode}: resuming changed the bits"
@@ -109,10 +85,7 @@ fn each_mode_is_the_same_bits_across_runs_threads_and_resume() {
 fn auto_is_recorded_as_f32_for_now() {
     let dir = scratch();
     let run = dir.path().join("auto");
-    fit(
-        &run,
-        &[SHORT, &["--total-steps", "310", "--set", "matmul=auto"]].concat(),
-    );
+    short(&run, &["--total-steps", "310", "--set", "matmul=auto"]);
     let config = std::fs::read_to_string(run.join("config.toml")).unwrap();
     assert!(config.contains("matmul = \"f32\""), "{config}");
 }
@@ -120,17 +93,8 @@ fn auto_is_recorded_as_f32_for_now() {
 #[test]
 fn a_mode_the_machine_cannot_run_is_refused_and_named() {
     let dir = scratch();
-    let fmu = pendulum_fmu();
     let run = dir.path().join("no-amx");
-    let output = Command::new(env!("CARGO_BIN_EXE_trainer"))
-        .args([
-            "fit",
-            fmu.to_str().unwrap(),
-            "--run-dir",
-            run.to_str().unwrap(),
-            "--set",
-            "matmul=bf16",
-        ])
+    let output = fit_command(&pendulum_fmu(), &run, &["--set", "matmul=bf16"])
         .env("SAC_AMX", "off")
         .output()
         .expect("run trainer");
@@ -149,10 +113,7 @@ fn a_run_trained_with_amx_resumes_without_it_only_when_told() {
     }
     let dir = scratch();
     let run = dir.path().join("bf16");
-    fit(
-        &run,
-        &[SHORT, &["--total-steps", "350", "--set", "matmul=bf16"]].concat(),
-    );
+    short(&run, &["--total-steps", "350", "--set", "matmul=bf16"]);
     let before = checkpoint(&run);
     let refused = resume(&run, &["--total-steps", "400"]);
     let stderr = String::from_utf8_lossy(&refused.stderr);

@@ -3,38 +3,24 @@
 //! that of a run stopped by Ctrl-C, SIGTERM or SIGHUP and resumed.
 
 mod common;
-use common::{checkpoint, fit, pendulum_fmu, scratch};
+use common::{checkpoint, fit, fit_command, pendulum_fmu, scratch, SHORT_RUN};
 use std::path::Path;
 use std::process::{Command, Stdio};
 use std::time::{Duration, Instant};
 
-const RUN: &[&str] = &[
-    "--warmup-steps",
-    "300",
-    "--eval-interval",
-    "0",
-    "--seed",
-    "3",
-];
+/// The runs of these tests: short, seed 3, each with its own --total-steps.
+fn run(total_steps: &str) -> Vec<&str> {
+    [SHORT_RUN, &["--seed", "3", "--total-steps", total_steps]].concat()
+}
 
 #[test]
 fn resume_mid_episode_is_bit_identical_to_an_uninterrupted_run() {
     let dir = scratch();
     let (whole, split) = (dir.path().join("whole"), dir.path().join("split"));
-    fit(&whole, &[RUN, &["--total-steps", "900"]].concat());
+    fit(&whole, &run("900"));
     // 550 is inside an episode (pendulum episodes are 200 steps): resume replays its actions.
-    fit(&split, &[RUN, &["--total-steps", "550"]].concat());
-    let split_str = split.to_str().unwrap();
-    let fmu = pendulum_fmu();
-    common::trainer(&[
-        "fit",
-        fmu.to_str().unwrap(),
-        "--run-dir",
-        split_str,
-        "--resume",
-        "--total-steps",
-        "900",
-    ]);
+    fit(&split, &run("550"));
+    fit(&split, &["--resume", "--total-steps", "900"]);
     assert!(
         checkpoint(&whole) == checkpoint(&split),
         "resumed run differs from the uninterrupted one"
@@ -46,38 +32,52 @@ fn resume_mid_episode_is_bit_identical_to_an_uninterrupted_run() {
 }
 
 #[test]
+fn command_txt_records_the_command_of_every_session() {
+    let dir = scratch();
+    let split = dir.path().join("split");
+    fit(&split, &run("310"));
+    let refused = common::fit_failure(&split, &["--resume", "--seed", "4"]);
+    assert!(refused.contains("--seed cannot change"), "{refused}");
+    fit(&split, &["--resume", "--total-steps", "320"]);
+    let text = std::fs::read_to_string(split.join("command.txt")).unwrap();
+    let lines: Vec<&str> = text.lines().collect();
+    let (fmu, folder) = (pendulum_fmu(), split.to_str().unwrap().to_string());
+    let fit = format!("fit {} --run-dir {folder}", fmu.to_str().unwrap());
+    assert_eq!(lines.len(), 2, "one line per session that ran: {text}");
+    assert!(
+        lines[0].ends_with(&format!("{fit} {}", run("310").join(" "))),
+        "{text}"
+    );
+    assert!(
+        lines[1].ends_with(&format!("{fit} --resume --total-steps 320")),
+        "{text}"
+    );
+    assert!(lines[0].contains("trainer"), "the program first: {text}");
+}
+
+#[test]
 fn resume_changes_the_schedule_only() {
     let dir = scratch();
-    let run = dir.path().join("run");
-    fit(&run, &[RUN, &["--total-steps", "350"]].concat());
+    let folder = dir.path().join("run");
+    fit(&folder, &run("350"));
     for (extra, named) in [
         (&["--set", "gamma=0.5"][..], "`gamma` cannot change"),
         (&["--seed", "9"][..], "--seed cannot change"),
         (&["--set", "eval_episodes=two"][..], "eval_episodes=two"),
     ] {
-        let stderr = common::fit_failure(&run, &[&["--resume"][..], extra].concat());
+        let stderr = common::fit_failure(&folder, &[&["--resume"][..], extra].concat());
         assert!(stderr.contains(named), "{extra:?}: {stderr}");
     }
     let schedule = ["--total-steps", "400", "--set", "checkpoint_interval=50"];
-    common::fit(&run, &[&["--resume"][..], &schedule[..]].concat());
-    let config = std::fs::read_to_string(run.join("config.toml")).unwrap();
+    common::fit(&folder, &[&["--resume"][..], &schedule[..]].concat());
+    let config = std::fs::read_to_string(folder.join("config.toml")).unwrap();
     assert!(config.contains("checkpoint_interval = 50"), "{config}");
 }
 
 /// Starts `trainer fit` on the pendulum into `run_dir` for 1500 steps, sends `signal` (a `kill`
 /// name) once learning has started, and returns its stdout after asserting the exit status.
 fn fit_stopped_by(signal: &str, run_dir: &Path, exit_code: i32) -> String {
-    let fmu = pendulum_fmu();
-    let child = Command::new(env!("CARGO_BIN_EXE_trainer"))
-        .args([
-            "fit",
-            fmu.to_str().unwrap(),
-            "--run-dir",
-            run_dir.to_str().unwrap(),
-            "--total-steps",
-            "1500",
-        ])
-        .args(RUN)
+    let child = fit_command(&pendulum_fmu(), run_dir, &run("1500"))
         .stdout(Stdio::piped())
         .spawn()
         .expect("start trainer");
@@ -109,7 +109,7 @@ fn fit_stopped_by(signal: &str, run_dir: &Path, exit_code: i32) -> String {
 fn stop_and_resume_is_bit_identical(signal: &str, exit_code: i32) {
     let dir = scratch();
     let (whole, interrupted) = (dir.path().join("whole"), dir.path().join("interrupted"));
-    fit(&whole, &[RUN, &["--total-steps", "1500"]].concat());
+    fit(&whole, &run("1500"));
     let stdout = fit_stopped_by(signal, &interrupted, exit_code);
     let checkpoint_file = interrupted.join("checkpoint.bin");
     let expected = format!(
@@ -125,14 +125,7 @@ fn stop_and_resume_is_bit_identical(signal: &str, exit_code: i32) {
         .unwrap_or_else(|| panic!("no interruption message: {stdout:?}"));
     assert_eq!(stdout.trim(), expected.replace("{}", &step.to_string()));
     assert!(step > 300 && step < 1500, "stopped at step {step}");
-    let fmu = pendulum_fmu();
-    common::trainer(&[
-        "fit",
-        fmu.to_str().unwrap(),
-        "--run-dir",
-        interrupted.to_str().unwrap(),
-        "--resume",
-    ]);
+    fit(&interrupted, &["--resume"]);
     assert!(
         checkpoint(&whole) == checkpoint(&interrupted),
         "interrupted and resumed run differs"

@@ -84,10 +84,23 @@ fn plan_lists_every_run_and_collect_says_which_are_missing_or_failed() {
         stderr.contains("warning: run tau-7/seed0 will fail") && stderr.contains("tau"),
         "{stderr}"
     );
-    let plan = read_plan(&out);
+    assert_eq!(String::from_utf8_lossy(&planned.stdout).lines().count(), 3);
+    let fresh = check_plan(&out);
+    same_sweep_same_plan_another_refused(&out, fmu_s);
+    collect_before_and_after_one_run(&out, &fresh);
+    the_dry_run_writes_the_script(&out);
+    let error = failure(&["sweep", "--collect", dir.path().to_str().unwrap()]);
+    assert!(
+        error.contains("plan.jsonl") && error.contains("--plan"),
+        "{error}"
+    );
+}
+
+/// Checks the plan of `plan_args` in `out`; returns the gamma run's fresh command.
+fn check_plan(out: &Path) -> Vec<String> {
+    let plan = read_plan(out);
     let names: Vec<&str> = plan.iter().map(|e| e["name"].as_str().unwrap()).collect();
     assert_eq!(names, ["defaults/seed0", "gamma-0.9/seed0", "tau-7/seed0"]);
-    assert_eq!(String::from_utf8_lossy(&planned.stdout).lines().count(), 3);
     let gamma = &plan[1];
     assert_eq!(gamma["index"], 1);
     assert_eq!(gamma["config"]["gamma"].as_f64(), Some(0.9));
@@ -117,30 +130,36 @@ fn plan_lists_every_run_and_collect_says_which_are_missing_or_failed() {
     );
     let resume = command(gamma, "resume_command");
     assert!(resume.contains(&"--resume".to_string()) && !resume.contains(&"--set".to_string()));
+    fresh
+}
 
-    // the same sweep again is the same plan; another one is refused and leaves the plan alone
+/// The same sweep again is the same plan; another one is refused and leaves the plan alone.
+fn same_sweep_same_plan_another_refused(out: &Path, fmu: &str) {
+    let out_s = out.to_str().unwrap();
     let before = std::fs::read(out.join("plan.jsonl")).unwrap();
-    trainer(&[plan_args(out_s, fmu_s, "400"), vec!["--plan"]].concat());
+    trainer(&[plan_args(out_s, fmu, "400"), vec!["--plan"]].concat());
     assert_eq!(std::fs::read(out.join("plan.jsonl")).unwrap(), before);
-    let error = failure(&[plan_args(out_s, fmu_s, "500"), vec!["--plan"]].concat());
+    let error = failure(&[plan_args(out_s, fmu, "500"), vec!["--plan"]].concat());
     assert!(
         error.contains("holds another sweep's plan (run defaults/seed0 differs)"),
         "{error}"
     );
     assert_eq!(std::fs::read(out.join("plan.jsonl")).unwrap(), before);
+}
 
-    // nothing ran yet
-    let collected = collect(&out);
+/// Collect says that nothing ran, then, after one entry's `fresh` command ran by hand (any engine
+/// may run a plan entry), that one of three finished.
+fn collect_before_and_after_one_run(out: &Path, fresh: &[String]) {
+    let collected = collect(out);
     assert!(!collected.status.success());
     let table = std::fs::read_to_string(out.join("table.md")).unwrap();
     assert!(table.contains("| gamma=0.9 | 0/1 | — | — |"), "{table}");
     assert!(table.contains("- gamma=0.9 seed 0: not started"), "{table}");
     assert!(String::from_utf8_lossy(&collected.stderr).contains("no run of"));
 
-    // any engine may run a plan entry: here, by hand, its command as written
     let ran = Command::new(&fresh[0]).args(&fresh[1..]).output().unwrap();
     assert!(ran.status.success(), "{ran:?}");
-    let collected = collect(&out);
+    let collected = collect(out);
     assert!(collected.status.success(), "{collected:?}");
     let stdout = String::from_utf8_lossy(&collected.stdout);
     assert!(
@@ -156,8 +175,12 @@ fn plan_lists_every_run_and_collect_says_which_are_missing_or_failed() {
         &std::fs::read(out.join("curves.png")).unwrap()[..4],
         b"\x89PNG"
     );
+}
 
-    // the Slurm script, without Slurm
+/// The Slurm script, without Slurm: over the unfinished runs, with the options, valid bash; an
+/// option that would inject a line is refused.
+fn the_dry_run_writes_the_script(out: &Path) {
+    let out_s = out.to_str().unwrap();
     let printed = trainer(&[
         "sweep",
         "--slurm",
@@ -202,11 +225,6 @@ fn plan_lists_every_run_and_collect_says_which_are_missing_or_failed() {
     ]);
     assert!(
         error.contains("white space and control characters"),
-        "{error}"
-    );
-    let error = failure(&["sweep", "--collect", dir.path().to_str().unwrap()]);
-    assert!(
-        error.contains("plan.jsonl") && error.contains("--plan"),
         "{error}"
     );
 }
@@ -381,57 +399,12 @@ fn slurm_array_runs_the_plan_and_interrupted_tasks_end_with_the_same_bits() {
     let (fmu_s, out_s) = (fmu.to_str().unwrap(), out.to_str().unwrap());
     trainer(&[plan_args(out_s, fmu_s, "3000"), vec!["--plan"]].concat());
     let plan = read_plan(&out);
-    let submitted = slurm
-        .command(env!("CARGO_BIN_EXE_trainer"))
-        .args(["sweep", "--slurm", out_s, "--partition", "debug"])
-        .args(["--cpus-per-task", "1", "--time", "10"])
-        .output()
-        .unwrap();
-    assert!(submitted.status.success(), "{submitted:?}");
-    let stdout = String::from_utf8_lossy(&submitted.stdout);
-    let job = stdout
-        .strip_prefix("submitted Slurm job ")
-        .and_then(|rest| rest.split(':').next())
-        .unwrap_or_else(|| panic!("{stdout}"))
-        .to_string();
-    assert!(
-        stdout.contains("3 of 3 runs as array tasks 0-2"),
-        "{stdout}"
-    );
-
-    // Once tasks 0 and 1 learn (two 200-step episodes are past the 300 warm-up steps): requeue
-    // task 0 as preemption does, and give task 1 the USR1 that Slurm sends before the time limit
-    // (`--signal=B:USR1@300`: to the batch shell only), which must checkpoint and requeue itself.
+    let job = submit(&slurm, &out);
     let run_dirs: Vec<PathBuf> = plan[..2]
         .iter()
         .map(|e| PathBuf::from(e["run_dir"].as_str().unwrap()))
         .collect();
-    wait_for(
-        &slurm,
-        Duration::from_secs(300),
-        "tasks 0 and 1 to learn",
-        || {
-            run_dirs
-                .iter()
-                .all(|d| line_count(&d.join("episodes.csv")) >= 3)
-        },
-    );
-    eprintln!("{:.1} s: tasks 0 and 1 learn; interrupt them", elapsed());
-    let tasks = [format!("{job}_0"), format!("{job}_1")];
-    slurm.run("scontrol", &["requeue", &tasks[0]]);
-    slurm.run("scancel", &["--signal=USR1", "--batch", &tasks[1]]);
-    // Slurm holds a requeued job back for the credential lifetime (cred_expire=10 in local-slurm.sh)
-    wait_for(
-        &slurm,
-        Duration::from_secs(120),
-        "both to start again",
-        || {
-            run_dirs.iter().all(|run_dir| {
-                let log = std::fs::read_to_string(run_dir.join("fit.log")).unwrap_or_default();
-                log.contains(", restart 1)")
-            })
-        },
-    );
+    interrupt_two_tasks(&slurm, &job, &run_dirs);
     eprintln!("{:.1} s: both run again", elapsed());
     wait_for(
         &slurm,
@@ -448,8 +421,79 @@ fn slurm_array_runs_the_plan_and_interrupted_tasks_end_with_the_same_bits() {
         &run_dirs[1],
         Some("time limit near, checkpoint written; requeueing"),
     );
+    collect_two_finished_one_failed(&out);
+    // the same commands, uninterrupted, in other folders
+    for (entry, run_dir) in plan.iter().zip(&run_dirs) {
+        let whole = dir.path().join(format!("whole{}", entry["index"]));
+        run_uninterrupted(entry, &whole);
+        assert_same_run(&whole, run_dir);
+    }
+    eprintln!("{:.1} s: same bits as the uninterrupted runs", elapsed());
+}
 
-    let collected = collect(&out);
+/// Submits the plan in `out` as one array over its three runs; returns the job id.
+fn submit(slurm: &LocalSlurm, out: &Path) -> String {
+    let submitted = slurm
+        .command(env!("CARGO_BIN_EXE_trainer"))
+        .args([
+            "sweep",
+            "--slurm",
+            out.to_str().unwrap(),
+            "--partition",
+            "debug",
+        ])
+        .args(["--cpus-per-task", "1", "--time", "10"])
+        .output()
+        .unwrap();
+    assert!(submitted.status.success(), "{submitted:?}");
+    let stdout = String::from_utf8_lossy(&submitted.stdout);
+    let job = stdout
+        .strip_prefix("submitted Slurm job ")
+        .and_then(|rest| rest.split(':').next())
+        .unwrap_or_else(|| panic!("{stdout}"))
+        .to_string();
+    assert!(
+        stdout.contains("3 of 3 runs as array tasks 0-2"),
+        "{stdout}"
+    );
+    job
+}
+
+/// Once tasks 0 and 1 learn (two 200-step episodes are past the 300 warm-up steps): requeues
+/// task 0 as preemption does, and gives task 1 the USR1 that Slurm sends before the time limit
+/// (`--signal=B:USR1@300`: to the batch shell only), which must checkpoint and requeue itself;
+/// returns when both run again.
+fn interrupt_two_tasks(slurm: &LocalSlurm, job: &str, run_dirs: &[PathBuf]) {
+    wait_for(
+        slurm,
+        Duration::from_secs(300),
+        "tasks 0 and 1 to learn",
+        || {
+            run_dirs
+                .iter()
+                .all(|d| line_count(&d.join("episodes.csv")) >= 3)
+        },
+    );
+    let tasks = [format!("{job}_0"), format!("{job}_1")];
+    slurm.run("scontrol", &["requeue", &tasks[0]]);
+    slurm.run("scancel", &["--signal=USR1", "--batch", &tasks[1]]);
+    // Slurm holds a requeued job back for the credential lifetime (cred_expire=10 in local-slurm.sh)
+    wait_for(
+        slurm,
+        Duration::from_secs(120),
+        "both to start again",
+        || {
+            run_dirs.iter().all(|run_dir| {
+                let log = std::fs::read_to_string(run_dir.join("fit.log")).unwrap_or_default();
+                log.contains(", restart 1)")
+            })
+        },
+    );
+}
+
+/// `trainer sweep --collect`: the two good runs finished, tau = 7 failed.
+fn collect_two_finished_one_failed(out: &Path) {
+    let collected = collect(out);
     let stdout = String::from_utf8_lossy(&collected.stdout);
     assert!(collected.status.success(), "{collected:?}");
     assert!(
@@ -467,12 +511,4 @@ fn slurm_array_runs_the_plan_and_interrupted_tasks_end_with_the_same_bits() {
         let row = row.unwrap_or_else(|| panic!("{point}: {stdout}"));
         assert!(row.contains("| 1/1 |") && !row.contains('—'), "{row}");
     }
-
-    // the same commands, uninterrupted, in other folders
-    for (entry, run_dir) in plan.iter().zip(&run_dirs) {
-        let whole = dir.path().join(format!("whole{}", entry["index"]));
-        run_uninterrupted(entry, &whole);
-        assert_same_run(&whole, run_dir);
-    }
-    eprintln!("{:.1} s: same bits as the uninterrupted runs", elapsed());
 }

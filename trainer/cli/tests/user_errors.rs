@@ -6,7 +6,8 @@ mod common;
 #[path = "../../fmu-env/tests/common/mod.rs"]
 mod test_fmus;
 
-use common::{failure, pendulum_fmu, scratch, trainer};
+use common::SHORT_RUN;
+use common::{fails, failure, fit, fit_command, fit_failure, pendulum_fmu, scratch, trainer};
 use std::path::{Path, PathBuf};
 use std::process::Command;
 use test_fmus::{description2, first_order2_with, GUID2};
@@ -27,13 +28,7 @@ const NO_INPUTS: &str = "binding: no actions: the FMU (model `FirstOrder`) has n
 fn fit_on_an_fmu_without_inputs_says_a_controller_needs_one() {
     let dir = scratch();
     let fmu = fmu_without_inputs(dir.path());
-    let run = dir.path().join("run");
-    let stderr = failure(&[
-        "fit",
-        fmu.to_str().unwrap(),
-        "--run-dir",
-        run.to_str().unwrap(),
-    ]);
+    let stderr = fails(&mut fit_command(&fmu, &dir.path().join("run"), &[]));
     assert_eq!(
         stderr,
         format!("error: load {}: {NO_INPUTS}\n", fmu.display())
@@ -68,19 +63,10 @@ fn inspect_prints_the_variables_before_the_reason_the_binding_failed() {
 #[test]
 fn errors_are_printed_once_without_internals() {
     let dir = scratch();
-    let fmu = pendulum_fmu();
     let missing = dir.path().join("missing.toml");
     let run = dir.path().join("run");
-    let run = run.to_str().unwrap();
     // An I/O error whose cause is also its message's end: said once.
-    let stderr = failure(&[
-        "fit",
-        fmu.to_str().unwrap(),
-        "--run-dir",
-        run,
-        "--binding",
-        missing.to_str().unwrap(),
-    ]);
+    let stderr = fit_failure(&run, &["--binding", missing.to_str().unwrap()]);
     assert_eq!(
         stderr,
         format!(
@@ -91,7 +77,7 @@ fn errors_are_printed_once_without_internals() {
     // A refusal inside the FMU's worker thread: no "instance 0", no "Caused by".
     let description = description2("2.0", "{another-guid}", true);
     let wrong_guid = first_order2_with(dir.path(), "wrong_guid", &[], &description, &[]);
-    let stderr = failure(&["fit", wrong_guid.to_str().unwrap(), "--run-dir", run]);
+    let stderr = fails(&mut fit_command(&wrong_guid, &run, &[]));
     assert_eq!(
         stderr,
         format!(
@@ -106,57 +92,42 @@ fn errors_are_printed_once_without_internals() {
 /// A binding the pendulum trains with, and without which its runs would not fit: two observations.
 const TWO_OBSERVATIONS: &str = "observations = [\"cos_theta\", \"sin_theta\"]\n";
 
-#[test]
-fn a_run_keeps_its_binding_for_resume_eval_and_export() {
-    let dir = scratch();
-    let fmu = pendulum_fmu();
-    let fmu = fmu.to_str().unwrap();
-    let binding = dir.path().join("two.toml");
+/// A run of 150 steps with TWO_OBSERVATIONS as its binding file; returns the run folder and the
+/// binding file.
+fn run_with_two_observations(dir: &Path) -> (PathBuf, PathBuf) {
+    let binding = dir.join("two.toml");
     std::fs::write(&binding, TWO_OBSERVATIONS).unwrap();
-    let run = dir.path().join("run");
-    let run_str = run.to_str().unwrap();
-    let short = [
-        "--warmup-steps",
-        "100",
-        "--eval-interval",
-        "0",
-        "--seed",
-        "1",
-    ];
+    let run = dir.join("run");
     let start = [
-        "fit",
-        fmu,
-        "--run-dir",
-        run_str,
         "--total-steps",
         "150",
         "--binding",
         binding.to_str().unwrap(),
     ];
-    trainer(&[&start[..], &short[..]].concat());
+    fit(&run, &[SHORT_RUN, &start[..]].concat());
     assert_eq!(
         std::fs::read_to_string(run.join("binding.toml")).unwrap(),
         TWO_OBSERVATIONS
     );
+    (run, binding)
+}
 
+#[test]
+fn a_resume_takes_the_runs_binding_and_refuses_another() {
+    let dir = scratch();
+    let (run, binding) = run_with_two_observations(dir.path());
     // --resume uses the copy; the same file again is fine, another one is refused by name.
-    let resume = ["fit", fmu, "--run-dir", run_str, "--resume"];
-    trainer(&[&resume[..], &["--total-steps", "200"]].concat());
-    trainer(
-        &[
-            &resume[..],
-            &[
-                "--total-steps",
-                "250",
-                "--binding",
-                binding.to_str().unwrap(),
-            ],
-        ]
-        .concat(),
-    );
+    fit(&run, &["--resume", "--total-steps", "200"]);
+    let same = [
+        "--total-steps",
+        "250",
+        "--binding",
+        binding.to_str().unwrap(),
+    ];
+    fit(&run, &[&["--resume"][..], &same[..]].concat());
     let other = dir.path().join("other.toml");
     std::fs::write(&other, "observations = [\"cos_theta\"]\n").unwrap();
-    let stderr = failure(&[&resume[..], &["--binding", other.to_str().unwrap()]].concat());
+    let stderr = fit_failure(&run, &["--resume", "--binding", other.to_str().unwrap()]);
     assert_eq!(
         stderr,
         format!(
@@ -165,57 +136,35 @@ fn a_run_keeps_its_binding_for_resume_eval_and_export() {
             run.join("binding.toml").display()
         )
     );
+}
 
+#[test]
+fn export_and_eval_take_the_runs_binding_unless_given_one() {
+    let dir = scratch();
+    let (run, _) = run_with_two_observations(dir.path());
+    let (fmu, run_str) = (pendulum_fmu(), run.to_str().unwrap());
+    let fmu = fmu.to_str().unwrap();
     // export --eval-fmu and eval of the exported policy use the run's binding too.
     trainer(&["export", run_str, "--eval-fmu", fmu, "--eval-episodes", "1"]);
     let policy = run.join("policy.bin");
-    trainer(&["eval", policy.to_str().unwrap(), fmu, "--episodes", "1"]);
+    let eval = ["eval", policy.to_str().unwrap(), fmu, "--episodes", "1"];
+    trainer(&eval);
     // An explicit --binding overrides it: the default binding's three observations do not fit.
     let defaults = dir.path().join("defaults.toml");
     std::fs::write(&defaults, "").unwrap();
-    let stderr = failure(&[
-        "eval",
-        policy.to_str().unwrap(),
-        fmu,
-        "--episodes",
-        "1",
-        "--binding",
-        defaults.to_str().unwrap(),
-    ]);
+    let stderr = failure(&[&eval[..], &["--binding", defaults.to_str().unwrap()]].concat());
     assert!(stderr.contains("observation"), "{stderr}");
 }
 
 #[test]
 fn a_run_started_without_a_binding_takes_none_on_resume() {
     let dir = scratch();
-    let fmu = pendulum_fmu();
-    let fmu = fmu.to_str().unwrap();
     let run = dir.path().join("run");
-    let run_str = run.to_str().unwrap();
-    trainer(&[
-        "fit",
-        fmu,
-        "--run-dir",
-        run_str,
-        "--total-steps",
-        "120",
-        "--warmup-steps",
-        "100",
-        "--eval-interval",
-        "0",
-    ]);
+    fit(&run, &[SHORT_RUN, &["--total-steps", "120"]].concat());
     assert!(!run.join("binding.toml").exists());
     let binding = dir.path().join("two.toml");
     std::fs::write(&binding, TWO_OBSERVATIONS).unwrap();
-    let stderr = failure(&[
-        "fit",
-        fmu,
-        "--run-dir",
-        run_str,
-        "--resume",
-        "--binding",
-        binding.to_str().unwrap(),
-    ]);
+    let stderr = fit_failure(&run, &["--resume", "--binding", binding.to_str().unwrap()]);
     assert_eq!(
         stderr,
         format!(
@@ -232,14 +181,7 @@ fn a_binding_that_does_not_fit_is_named_with_the_variable() {
     let binding = dir.path().join("bogus.toml");
     std::fs::write(&binding, "observations = [\"cos_theta\", \"bogus\"]\n").unwrap();
     let run = dir.path().join("run");
-    let stderr = failure(&[
-        "fit",
-        fmu.to_str().unwrap(),
-        "--run-dir",
-        run.to_str().unwrap(),
-        "--binding",
-        binding.to_str().unwrap(),
-    ]);
+    let stderr = fit_failure(&run, &["--binding", binding.to_str().unwrap()]);
     assert_eq!(
         stderr,
         format!(
@@ -254,22 +196,12 @@ fn a_binding_that_does_not_fit_is_named_with_the_variable() {
 #[test]
 fn a_binding_copy_without_a_checkpoint_is_taken_only_for_the_same_file() {
     let dir = scratch();
-    let fmu = pendulum_fmu();
-    let fmu = fmu.to_str().unwrap();
     // what a run killed before its first checkpoint leaves
     let run = dir.path().join("run");
     std::fs::create_dir_all(&run).unwrap();
     std::fs::write(run.join("binding.toml"), TWO_OBSERVATIONS).unwrap();
-    let run_str = run.to_str().unwrap();
-    let short = [
-        "--total-steps",
-        "110",
-        "--warmup-steps",
-        "100",
-        "--eval-interval",
-        "0",
-    ];
-    let stderr = failure(&[&["fit", fmu, "--run-dir", run_str][..], &short[..]].concat());
+    let short = [SHORT_RUN, &["--total-steps", "110"]].concat();
+    let stderr = fit_failure(&run, &short);
     assert_eq!(
         stderr,
         format!(
@@ -279,14 +211,9 @@ fn a_binding_copy_without_a_checkpoint_is_taken_only_for_the_same_file() {
     );
     let binding = dir.path().join("two.toml");
     std::fs::write(&binding, TWO_OBSERVATIONS).unwrap();
-    let again = [
-        "fit",
-        fmu,
-        "--run-dir",
-        run_str,
-        "--binding",
-        binding.to_str().unwrap(),
-    ];
-    trainer(&[&again[..], &short[..]].concat());
+    fit(
+        &run,
+        &[&short[..], &["--binding", binding.to_str().unwrap()]].concat(),
+    );
     assert!(run.join("checkpoint.bin").is_file());
 }

@@ -2,18 +2,15 @@
 //! (value network, fixed temperature), the single critic, and non-stochastic acting.
 
 mod common;
-use common::{fit, scratch};
+use common::{fit, fit_failure, scratch, SHORT_RUN};
 
-const SHORT: &[&str] = &[
-    "--total-steps",
-    "500",
-    "--warmup-steps",
-    "300",
-    "--eval-interval",
-    "0",
-    "--log-interval",
-    "10",
-];
+/// 200 updates after the warm-up, a losses.csv row every 10.
+const SHORT: &[&str] = &["--total-steps", "500", "--log-interval", "10"];
+
+/// A short run into `run` with `flags`.
+fn short(run: &std::path::Path, flags: &[&str]) {
+    fit(run, &[SHORT_RUN, SHORT, flags].concat());
+}
 
 /// Every losses.csv row: (critic, actor, value, temperature, alpha, entropy) as written.
 fn loss_rows(run: &std::path::Path) -> Vec<Vec<String>> {
@@ -28,10 +25,7 @@ fn loss_rows(run: &std::path::Path) -> Vec<Vec<String>> {
 fn sac2018_logs_a_value_loss_and_keeps_alpha_fixed() {
     let dir = scratch();
     let run = dir.path().join("sac2018");
-    fit(
-        &run,
-        &[SHORT, &["--algorithm", "sac2018", "--alpha", "0.2"]].concat(),
-    );
+    short(&run, &["--algorithm", "sac2018", "--alpha", "0.2"]);
     let rows = loss_rows(&run);
     assert_eq!(rows.len(), 20, "one row per 10 updates");
     for row in rows {
@@ -50,7 +44,7 @@ fn single_critic_and_mean_actions_train_and_learn_alpha() {
         ("mean", &["--mean-actions"][..]),
     ] {
         let run = dir.path().join(name);
-        fit(&run, &[SHORT, flags].concat());
+        short(&run, flags);
         let rows = loss_rows(&run);
         let alphas: Vec<f64> = rows.iter().map(|r| r[4].parse().unwrap()).collect();
         assert!(alphas.iter().all(|a| a.is_finite() && *a > 0.0));
@@ -67,23 +61,15 @@ fn single_critic_and_mean_actions_train_and_learn_alpha() {
 
 #[test]
 fn bad_configuration_is_refused_with_the_field_name() {
-    let fmu = common::pendulum_fmu();
     let dir = scratch();
     for (flags, expected) in [
         (vec!["--set", "batch_sise=3"], "batch_sise"),
         (vec!["--critics", "3"], "critics must be 1 or 2"),
         (vec!["--algorithm", "sac2018"], "fixed temperature"),
         (vec!["--alpha", "hot"], "alpha must be"),
+        (vec!["--algorithm", "sac2019"], "unknown variant `sac2019`"),
     ] {
-        let run = dir.path().join("bad");
-        let mut args = vec![
-            "fit",
-            fmu.to_str().unwrap(),
-            "--run-dir",
-            run.to_str().unwrap(),
-        ];
-        args.extend(flags.iter());
-        let stderr = common::failure(&args);
+        let stderr = fit_failure(&dir.path().join("bad"), &flags);
         assert!(stderr.contains(expected), "{flags:?}: {stderr}");
     }
 }

@@ -16,34 +16,55 @@ pub fn pendulum_fmu() -> PathBuf {
     path
 }
 
-/// Runs the `trainer` binary with `args`, asserting success.
-pub fn trainer(args: &[&str]) -> Output {
-    let output = Command::new(env!("CARGO_BIN_EXE_trainer"))
-        .args(args)
-        .output()
-        .expect("run trainer");
+/// A short run without evaluations: 300 steps of uniformly random actions, then one update per
+/// step. Each test adds its `--total-steps` (and seed); a run of at most 300 steps never learns.
+pub const SHORT_RUN: &[&str] = &["--warmup-steps", "300", "--eval-interval", "0"];
+
+/// The `trainer` binary with `args`, not yet run.
+pub fn command(args: &[&str]) -> Command {
+    let mut command = Command::new(env!("CARGO_BIN_EXE_trainer"));
+    command.args(args);
+    command
+}
+
+/// `trainer fit FMU --run-dir RUN_DIR EXTRA...`, not yet run.
+pub fn fit_command(fmu: &Path, run_dir: &Path, extra: &[&str]) -> Command {
+    let (fmu, run_dir) = (fmu.to_str().unwrap(), run_dir.to_str().unwrap());
+    command(&[&["fit", fmu, "--run-dir", run_dir][..], extra].concat())
+}
+
+/// Runs `command`, asserting success.
+pub fn succeeds(command: &mut Command) -> Output {
+    let output = command.output().expect("run trainer");
     assert!(
         output.status.success(),
-        "trainer {args:?} failed:\n{}\n{}",
+        "{command:?} failed:\n{}\n{}",
         String::from_utf8_lossy(&output.stdout),
         String::from_utf8_lossy(&output.stderr)
     );
     output
 }
 
-/// Runs `trainer` expecting failure; returns stderr.
-pub fn failure(args: &[&str]) -> String {
-    let output = std::process::Command::new(env!("CARGO_BIN_EXE_trainer"))
-        .args(args)
-        .output()
-        .expect("run trainer");
-    assert!(!output.status.success(), "trainer {args:?} should fail");
+/// Runs `command` expecting failure with nothing on stdout; returns stderr.
+pub fn fails(command: &mut Command) -> String {
+    let output = command.output().expect("run trainer");
+    assert!(!output.status.success(), "{command:?} should fail");
     assert!(
         output.stdout.is_empty(),
         "nothing on stdout when failing: {}",
         String::from_utf8_lossy(&output.stdout)
     );
     String::from_utf8(output.stderr).unwrap()
+}
+
+/// Runs the `trainer` binary with `args`, asserting success.
+pub fn trainer(args: &[&str]) -> Output {
+    succeeds(&mut command(args))
+}
+
+/// Runs `trainer` expecting failure; returns stderr.
+pub fn failure(args: &[&str]) -> String {
+    fails(&mut command(args))
 }
 
 /// A fresh temporary folder.
@@ -53,24 +74,12 @@ pub fn scratch() -> tempfile::TempDir {
 
 /// `trainer fit` on the pendulum into `run_dir` plus `extra` flags (e.g. `--resume`), asserting success.
 pub fn fit(run_dir: &Path, extra: &[&str]) -> Output {
-    with_fit_args(run_dir, extra, trainer)
+    succeeds(&mut fit_command(&pendulum_fmu(), run_dir, extra))
 }
 
 /// `trainer fit` on the pendulum into `run_dir` plus `extra` flags, expecting failure; returns stderr.
 pub fn fit_failure(run_dir: &Path, extra: &[&str]) -> String {
-    with_fit_args(run_dir, extra, failure)
-}
-
-fn with_fit_args<T>(run_dir: &Path, extra: &[&str], run: impl FnOnce(&[&str]) -> T) -> T {
-    let fmu = pendulum_fmu();
-    let mut args = vec![
-        "fit",
-        fmu.to_str().unwrap(),
-        "--run-dir",
-        run_dir.to_str().unwrap(),
-    ];
-    args.extend_from_slice(extra);
-    run(&args)
+    fails(&mut fit_command(&pendulum_fmu(), run_dir, extra))
 }
 
 /// The bytes of a run's checkpoint.

@@ -4,6 +4,7 @@
 //! records where it came from.
 
 use crate::best::{Checkpoint, Snapshot};
+use crate::eval::Evaluation;
 use crate::run_dir::RunDir;
 use crate::sidecar::Sidecar;
 use anyhow::{bail, Context};
@@ -12,7 +13,7 @@ use policy_runtime::{ActionRange, Activation, LayerDef, NamesDef, Policy, Policy
 use rand::{Rng, SeedableRng};
 use sac::actor::Actor;
 use serde::{Deserialize, Serialize};
-use std::path::PathBuf;
+use std::path::{Path, PathBuf};
 
 /// What a run folder records about its environment (environment.toml), for export.
 #[derive(Clone, Debug, Serialize, Deserialize)]
@@ -59,8 +60,9 @@ pub struct ExportArgs {
     pub fmu_options: crate::export_fmu::FmuOptions,
 }
 
-/// The policy of a trained actor: its hidden layers, and its mean rows under tanh.
-pub fn policy_def(actor: &Actor, env: &EnvironmentRecord, names: bool) -> PolicyDef {
+/// The policy of a trained actor: its hidden layers, its mean rows under tanh, the record's
+/// ranges and names.
+pub fn policy_def(actor: &Actor, env: &EnvironmentRecord) -> PolicyDef {
     let network = actor.network();
     let sizes = network.mlp.sizes();
     let last = sizes.len() - 2;
@@ -92,7 +94,7 @@ pub fn policy_def(actor: &Actor, env: &EnvironmentRecord, names: bool) -> Policy
         action_low: env.action_low.iter().map(|&v| v as f32).collect(),
         action_high: env.action_high.iter().map(|&v| v as f32).collect(),
         normalisation: None,
-        names: names.then(|| NamesDef {
+        names: Some(NamesDef {
             observations: env.observation_names.clone(),
             actions: env.action_names.clone(),
         }),
@@ -106,12 +108,12 @@ pub fn run(args: &ExportArgs) -> anyhow::Result<()> {
     }
     let run_dir = RunDir::new(&args.run_dir);
     let snapshot = Snapshot::load(&run_dir, args.checkpoint)?;
-    let record_file = run_dir.environment();
-    let text = std::fs::read_to_string(&record_file)
-        .with_context(|| format!("read {}", record_file.display()))?;
-    let env: EnvironmentRecord =
-        toml::from_str(&text).with_context(|| format!("parse {}", record_file.display()))?;
-    let bytes = policy_def(&snapshot.actor, &env, !args.no_names).encode()?;
+    let env = read_record(&run_dir)?;
+    let mut def = policy_def(&snapshot.actor, &env);
+    if args.no_names {
+        def.names = None;
+    }
+    let bytes = def.encode()?;
     let worst = check_against_trainer(&snapshot.actor, &env, &bytes)?;
     let out = args.out.clone().unwrap_or_else(|| run_dir.policy());
     if Sidecar::path_for(&out) == out {
@@ -121,18 +123,7 @@ pub fn run(args: &ExportArgs) -> anyhow::Result<()> {
         );
     }
     let evaluation = match &args.eval_fmu {
-        Some(fmu) => {
-            let binding = run_dir.recorded_binding();
-            let mut env = crate::eval::load_env(fmu, binding.as_deref())?;
-            let episodes = args.eval_episodes;
-            Some(crate::eval::evaluate(
-                &mut env,
-                &bytes,
-                0,
-                episodes,
-                crate::eval::MAX_STEPS,
-            )?)
-        }
+        Some(fmu) => Some(evaluate_on(fmu, &run_dir, &bytes, args.eval_episodes)?),
         None => None,
     };
     let sidecar = Sidecar::new(&snapshot, &run_dir, &env, &out, bytes.len(), evaluation)?;
@@ -161,6 +152,27 @@ pub fn run(args: &ExportArgs) -> anyhow::Result<()> {
         crate::export_fmu::write_controller_fmu(&bytes, &options, fmu)?;
     }
     Ok(())
+}
+
+/// The run folder's environment record.
+fn read_record(run_dir: &RunDir) -> anyhow::Result<EnvironmentRecord> {
+    let file = run_dir.environment();
+    let text =
+        std::fs::read_to_string(&file).with_context(|| format!("read {}", file.display()))?;
+    toml::from_str(&text).with_context(|| format!("parse {}", file.display()))
+}
+
+/// `trainer eval`'s evaluation of the policy file `bytes` on `fmu` with the run's binding, seeds
+/// 0 .. `episodes`.
+fn evaluate_on(
+    fmu: &Path,
+    run_dir: &RunDir,
+    bytes: &[u8],
+    episodes: u64,
+) -> anyhow::Result<Evaluation> {
+    let binding = run_dir.recorded_binding();
+    let mut env = crate::eval::load_env(fmu, binding.as_deref())?;
+    crate::eval::evaluate(&mut env, bytes, 0, episodes, crate::eval::MAX_STEPS)
 }
 
 /// Loads the file with the runtime and compares its actions with the trainer's forward pass on

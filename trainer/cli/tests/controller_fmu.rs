@@ -11,7 +11,7 @@ mod fixtures;
 
 use c_policy::{episode, CPolicy};
 use common::{failure, fit, scratch, trainer};
-use fixtures::{fmu, policy_bytes, write, PENDULUM};
+use fixtures::{episodes, eval_json, fmu, policy_bytes, shipped, write, PENDULUM};
 use fmu_env::model::ModelInfo;
 use fmu_env::{ActionBinding, Binding, FmuEnv};
 use std::path::{Path, PathBuf};
@@ -19,12 +19,6 @@ use std::process::Command;
 
 /// HopperBulletEnv-v0's episode limit, as `trainer eval` cuts episodes.
 const MAX_STEPS: usize = 1000;
-
-fn shipped(file: &str) -> PathBuf {
-    Path::new(env!("CARGO_MANIFEST_DIR"))
-        .join("../../models/hopper/policies")
-        .join(file)
-}
 
 /// `trainer export-fmu POLICY --out OUT` plus `extra`; returns OUT.
 fn export_fmu(policy: &Path, out: &Path, extra: &[&str]) -> PathBuf {
@@ -69,16 +63,6 @@ fn controller_env(controller: &Path, plant: &fmu_env::EnvSpec) -> FmuEnv {
         ..Binding::default()
     };
     FmuEnv::load(controller, Some(&binding)).unwrap()
-}
-
-/// (seed, return as JSON text, length) of an evaluation JSON: equal text, equal bits.
-fn episodes(evaluation: &serde_json::Value) -> Vec<(u64, String, u64)> {
-    let episodes = evaluation["episodes"].as_array().expect("episodes");
-    let episode = |e: &serde_json::Value| {
-        let seed = e["seed"].as_u64().unwrap();
-        (seed, e["return"].to_string(), e["length"].as_u64().unwrap())
-    };
-    episodes.iter().map(episode).collect()
 }
 
 /// Plant and controller FMU both through fmu-env, the controller stepped first (a sequential
@@ -140,16 +124,12 @@ fn export_run_with_fmu_gives_a_pendulum_controller_equal_to_trainer_eval() {
         controller.to_str().unwrap(),
     ]);
     let plant = fmu("pendulum.fmu");
-    let policy = run.join("policy.bin");
-    let args = [
-        "eval",
-        policy.to_str().unwrap(),
-        plant.to_str().unwrap(),
-        "--episodes",
-        "3",
-        "--json",
-    ];
-    let evaluation: serde_json::Value = serde_json::from_slice(&trainer(&args).stdout).unwrap();
+    let evaluation = eval_json(
+        &run.join("policy.bin"),
+        "pendulum.fmu",
+        &["--episodes", "3"],
+    );
+    let evaluation: serde_json::Value = serde_json::from_str(&evaluation).unwrap();
     assert_eq!(
         closed_loop_episodes(&plant, &controller, 3),
         episodes(&evaluation)

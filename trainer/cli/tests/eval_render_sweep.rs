@@ -5,21 +5,8 @@ mod common;
 mod fixtures;
 
 use common::{failure, scratch, trainer};
-use fixtures::{fmu, policy_bytes, write, HOPPER, PENDULUM};
+use fixtures::{eval_json, fmu, policy_bytes, write, HOPPER, PENDULUM};
 use std::path::Path;
-
-/// `trainer eval --json` of `policy` on `fmu_name`: the stdout text.
-fn eval_json(policy: &std::path::Path, fmu_name: &str, extra: &[&str]) -> String {
-    let fmu = fmu(fmu_name);
-    let mut args = vec![
-        "eval",
-        policy.to_str().unwrap(),
-        fmu.to_str().unwrap(),
-        "--json",
-    ];
-    args.extend_from_slice(extra);
-    String::from_utf8(trainer(&args).stdout).expect("UTF-8 output")
-}
 
 /// Checks the JSON shape and the statistics; returns the episodes' (seed, return, length).
 fn check_shape(text: &str, first_seed: u64, episodes: usize) -> Vec<(u64, f64, u64)> {
@@ -130,80 +117,57 @@ fn hopper_eval_is_bit_reproducible() {
     assert!(rows.iter().all(|r| (1..=1000).contains(&r.2)), "{first}");
 }
 
+/// `trainer eval POLICY FMU` plus `extra` fails with an error that contains each of `expected`.
+fn eval_fails_naming(policy: &Path, fmu: &Path, extra: &[&str], expected: &[&str]) {
+    let mut args = vec!["eval", policy.to_str().unwrap(), fmu.to_str().unwrap()];
+    args.extend_from_slice(extra);
+    let error = failure(&args);
+    for text in expected {
+        assert!(
+            error.contains(text),
+            "{args:?}: expected '{text}' in:\n{error}"
+        );
+    }
+}
+
 #[test]
 fn eval_names_what_does_not_fit() {
     let dir = scratch();
     let (pendulum, hopper) = (fmu("pendulum.fmu"), fmu("hopper.fmu"));
     let hopper_policy = write(dir.path(), "hopper.policy", &policy_bytes(&HOPPER, 2));
-    let error = failure(&[
-        "eval",
-        hopper_policy.to_str().unwrap(),
-        pendulum.to_str().unwrap(),
-        "--json",
-    ]);
-    assert!(
-        error.contains("takes 15 observations and gives 3 actions"),
-        "{error}"
+    eval_fails_naming(
+        &hopper_policy,
+        &pendulum,
+        &["--json"],
+        &[
+            "takes 15 observations and gives 3 actions",
+            "3 observations (cos_theta, sin_theta, angular_velocity) and 1 actions (torque)",
+        ],
     );
-    assert!(
-        error.contains(
-            "3 observations (cos_theta, sin_theta, angular_velocity) and 1 actions (torque)"
-        ),
-        "{error}"
-    );
-
     let wrong_range = fixtures::Shape {
         low: -1.0,
         high: 1.0,
         ..PENDULUM
     };
     let policy = write(dir.path(), "range.policy", &policy_bytes(&wrong_range, 1));
-    let error = failure(&["eval", policy.to_str().unwrap(), pendulum.to_str().unwrap()]);
-    assert!(
-        error.contains(
-            "action 0 (`torque`): the policy scales to [-1, 1], the FMU's range is [-2, 2]"
-        ),
-        "{error}"
-    );
-
+    let range = "action 0 (`torque`): the policy scales to [-1, 1], the FMU's range is [-2, 2]";
+    eval_fails_naming(&policy, &pendulum, &[], &[range]);
     let renamed = fixtures::Shape {
         observations: &["cos_theta", "sin_theta", "omega"],
         ..PENDULUM
     };
     let policy = write(dir.path(), "names.policy", &policy_bytes(&renamed, 1));
-    let error = failure(&["eval", policy.to_str().unwrap(), pendulum.to_str().unwrap()]);
-    assert!(
-        error.contains("observation 2 of the policy is `omega`, of the FMU `angular_velocity`"),
-        "{error}"
-    );
-
+    let names = "observation 2 of the policy is `omega`, of the FMU `angular_velocity`";
+    eval_fails_naming(&policy, &pendulum, &[], &[names]);
     let mut corrupt = policy_bytes(&PENDULUM, 1);
     corrupt[40] ^= 1; // the lowest bit of the first weight: still a number, but the CRC-32 no longer matches
     let policy = write(dir.path(), "corrupt.policy", &corrupt);
-    let error = failure(&["eval", policy.to_str().unwrap(), pendulum.to_str().unwrap()]);
-    assert!(
-        error.contains("not a valid policy file") && error.contains("checksum mismatch"),
-        "{error}"
-    );
-
-    let error = failure(&[
-        "eval",
-        policy.to_str().unwrap(),
-        pendulum.to_str().unwrap(),
-        "--episodes",
-        "0",
-    ]);
-    assert!(
-        error.contains("--episodes and --max-steps must be at least 1"),
-        "{error}"
-    );
-
-    let error = failure(&[
-        "eval",
-        dir.path().join("absent.policy").to_str().unwrap(),
-        hopper.to_str().unwrap(),
-    ]);
-    assert!(error.contains("absent.policy"), "{error}");
+    let corrupt = ["not a valid policy file", "checksum mismatch"];
+    eval_fails_naming(&policy, &pendulum, &[], &corrupt);
+    let zero = "--episodes and --max-steps must be at least 1";
+    eval_fails_naming(&policy, &pendulum, &["--episodes", "0"], &[zero]);
+    let absent = dir.path().join("absent.policy");
+    eval_fails_naming(&absent, &hopper, &[], &["absent.policy"]);
 }
 
 /// `trainer render` of `policy` on `fmu` with `extra` flags, the charts at `out`: what it prints.

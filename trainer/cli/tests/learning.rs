@@ -4,20 +4,14 @@
 //! file, run by policy-runtime on the FMU (`trainer eval`), scores the same.
 
 mod common;
+mod fixtures;
 use common::{fit, pendulum_fmu, scratch, trainer};
+use policy_runtime::Policy;
 use std::path::Path;
 
 /// `trainer eval POLICY pendulum.fmu --json` plus `extra`, parsed.
-fn eval_json(policy: &Path, extra: &[&str]) -> serde_json::Value {
-    let fmu = pendulum_fmu();
-    let mut args = vec![
-        "eval",
-        policy.to_str().unwrap(),
-        fmu.to_str().unwrap(),
-        "--json",
-    ];
-    args.extend_from_slice(extra);
-    serde_json::from_slice(&trainer(&args).stdout).unwrap()
+fn pendulum_eval(policy: &Path, extra: &[&str]) -> serde_json::Value {
+    serde_json::from_str(&fixtures::eval_json(policy, "pendulum.fmu", extra)).unwrap()
 }
 
 /// The mean of the run's last evaluation (evals.csv), which must be at step 10000.
@@ -51,8 +45,33 @@ fn check_sidecar(run: &Path, mean: f64) {
     );
     assert_eq!(
         sidecar["evaluation"],
-        eval_json(&run.join("policy.bin"), &[])
+        pendulum_eval(&run.join("policy.bin"), &[])
     );
+}
+
+/// `export --no-names` writes the same policy without the names section.
+fn check_no_names(run: &Path) {
+    let unnamed = run.join("unnamed.bin");
+    trainer(&[
+        "export",
+        run.to_str().unwrap(),
+        "--no-names",
+        "--out",
+        unnamed.to_str().unwrap(),
+    ]);
+    let (named, unnamed) = (
+        std::fs::read(run.join("policy.bin")).unwrap(),
+        std::fs::read(unnamed).unwrap(),
+    );
+    let (named, unnamed) = (
+        Policy::parse(&named).unwrap(),
+        Policy::parse(&unnamed).unwrap(),
+    );
+    assert!(named.observation_names().is_some() && unnamed.observation_names().is_none());
+    let (mut a, mut b) = ([0.0f32], [0.0f32]);
+    named.act(&[0.6, -0.8, 1.5], &mut a).unwrap();
+    unnamed.act(&[0.6, -0.8, 1.5], &mut b).unwrap();
+    assert_eq!(a, b);
 }
 
 #[test]
@@ -86,11 +105,12 @@ fn pendulum_reaches_minus_200_within_10k_steps() {
     ]);
     // the policy file on fit's evaluation seeds, through policy-runtime
     let seed = sac::training::EVAL_SEED_BASE.to_string();
-    let shipped = eval_json(&run.join("policy.bin"), &["--seed", &seed]);
+    let shipped = pendulum_eval(&run.join("policy.bin"), &["--seed", &seed]);
     let shipped = shipped["mean"].as_f64().unwrap();
     assert!(
         (shipped - mean).abs() < 1.0,
         "policy file scores {shipped}, the trainer's evaluation {mean}"
     );
     check_sidecar(&run, mean);
+    check_no_names(&run);
 }

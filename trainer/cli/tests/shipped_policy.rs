@@ -11,47 +11,14 @@ mod common;
 mod fixtures;
 
 use c_policy::{c_episode, CPolicy};
-use common::trainer;
-use fixtures::fmu;
-use std::path::PathBuf;
+use fixtures::{episodes, eval_json, fmu, shipped};
 
 /// HopperBulletEnv-v0's reward threshold for "solved".
 const SOLVED: f64 = 2500.0;
 
-fn shipped(file: &str) -> PathBuf {
-    PathBuf::from(env!("CARGO_MANIFEST_DIR"))
-        .join("../../models/hopper/policies")
-        .join(file)
-}
-
-/// `trainer eval` of the shipped policy over seeds 0-9, as the bytes it printed.
-fn evaluate() -> Vec<u8> {
-    let policy = shipped("hopper-sac.fpol");
-    let hopper = fmu("hopper.fmu");
-    let args = [
-        "eval",
-        policy.to_str().unwrap(),
-        hopper.to_str().unwrap(),
-        "--json",
-    ];
-    trainer(&args).stdout
-}
-
-fn returns(evaluation: &serde_json::Value) -> Vec<(u64, String, u64)> {
-    evaluation["episodes"]
-        .as_array()
-        .expect("an episodes array")
-        .iter()
-        .map(|e| {
-            // the JSON text of an f64 is its shortest round-trip form: equal text, equal bits
-            let seed = e["seed"].as_u64().expect("a seed");
-            (
-                seed,
-                e["return"].to_string(),
-                e["length"].as_u64().expect("a length"),
-            )
-        })
-        .collect()
+/// `trainer eval` of the shipped policy over seeds 0-9, as the text it printed.
+fn evaluate() -> String {
+    eval_json(&shipped("hopper-sac.fpol"), "hopper.fmu", &[])
 }
 
 #[test]
@@ -59,26 +26,23 @@ fn shipped_hopper_policy_is_solved_deterministic_and_golden() {
     let (first, second) = (evaluate(), evaluate());
     assert_eq!(first, second, "two evaluations printed different bytes");
 
-    let measured: serde_json::Value = serde_json::from_slice(&first).unwrap();
+    let measured: serde_json::Value = serde_json::from_str(&first).unwrap();
     let mean = measured["mean"].as_f64().unwrap();
-    let episodes = returns(&measured);
-    let seeds: Vec<u64> = episodes.iter().map(|e| e.0).collect();
+    let returns = episodes(&measured);
+    let seeds: Vec<u64> = returns.iter().map(|e| e.0).collect();
     assert_eq!(seeds, (0..10).collect::<Vec<_>>());
-    assert!(
-        mean >= SOLVED,
-        "mean return {mean} < {SOLVED}: {episodes:?}"
-    );
+    assert!(mean >= SOLVED, "mean return {mean} < {SOLVED}: {returns:?}");
 
     let golden_text = std::fs::read(shipped("hopper-sac.golden.json")).unwrap();
     let golden: serde_json::Value = serde_json::from_slice(&golden_text).unwrap();
     assert_eq!(
-        episodes,
-        returns(&golden),
+        returns,
+        episodes(&golden),
         "per-episode returns differ from the golden file (see this file's header to regenerate)"
     );
 
     let policy = CPolicy::load(&shipped("hopper-sac.fpol"));
-    let (seed, ret, length) = &episodes[0];
+    let (seed, ret, length) = &returns[0];
     let (c_ret, c_length) = c_episode(&policy, &fmu("hopper.fmu"), *seed, 1000);
     assert_eq!(
         (serde_json::Value::from(c_ret).to_string(), c_length as u64),

@@ -7,7 +7,7 @@ use rand::Rng;
 use rand_distr::StandardNormal;
 use serde::{Deserialize, Serialize};
 
-/// The actor network and the buffers of its last sample.
+/// The actor network and its acting buffers.
 #[derive(Clone, Debug, Serialize, Deserialize)]
 pub struct Actor {
     net: Network,
@@ -19,9 +19,31 @@ pub struct Actor {
 #[derive(Clone, Debug, Default)]
 struct Work {
     acts: Activations,
-    noise: Vec<f32>,
-    sample: SquashedSample,
+    acting: Draw,
     head_grad: Vec<f32>,
+}
+
+/// One draw ã ~ π(·|s) for a batch of observations, with all that [`Actor::step`]
+/// differentiates: the observations, the network's activations and the head's sample.
+/// [`Actor::sample`] fills it and `step` takes it, so a step differentiates the draw it is given.
+#[derive(Clone, Debug, Default)]
+pub struct Draw {
+    obs: Vec<f32>,
+    acts: Activations,
+    noise: Vec<f32>,
+    head: SquashedSample,
+}
+
+impl Draw {
+    /// ã, `batch x A`.
+    pub fn actions(&self) -> &[f32] {
+        &self.head.actions
+    }
+
+    /// log π(ã|s), one per row.
+    pub fn log_prob(&self) -> &[f32] {
+        &self.head.log_prob
+    }
 }
 
 impl Actor {
@@ -54,19 +76,30 @@ impl Actor {
         self.action_dim
     }
 
-    /// ã = tanh(μ(s) + σ(s) ε), ε ~ N(0, I) drawn from `rng`, for each of the `batch` rows of `obs`.
-    pub fn sample(&mut self, obs: &[f32], batch: usize, rng: &mut impl Rng) -> &SquashedSample {
-        let Work {
+    /// ã = tanh(μ(s) + σ(s) ε), ε ~ N(0, I) drawn from `rng`, for each of the `batch` rows of
+    /// `obs`, into `draw`.
+    pub fn sample(&self, obs: &[f32], batch: usize, rng: &mut impl Rng, draw: &mut Draw) {
+        let Draw {
+            obs: kept,
             acts,
             noise,
-            sample,
-            ..
-        } = &mut self.work;
+            head,
+        } = draw;
         noise.clear();
         noise.extend((0..batch * self.action_dim).map(|_| rng.sample::<f32, _>(StandardNormal)));
         self.net.forward(obs, batch, acts);
-        sample.draw(acts.output(), noise, self.action_dim);
-        sample
+        head.draw(acts.output(), noise, self.action_dim);
+        kept.clear();
+        kept.extend_from_slice(obs);
+    }
+
+    /// An action ã ~ π(·|s) for one observation.
+    pub fn act(&mut self, obs: &[f32], rng: &mut impl Rng) -> Vec<f32> {
+        let mut acting = std::mem::take(&mut self.work.acting);
+        self.sample(obs, 1, rng, &mut acting);
+        let action = acting.actions().to_vec();
+        self.work.acting = acting;
+        action
     }
 
     /// The deterministic action tanh(μ(s)) for each row.
@@ -75,17 +108,15 @@ impl Actor {
         mean_action(self.work.acts.output(), self.action_dim)
     }
 
-    /// One Adam step on the loss whose gradients at the last `sample(obs)` are `action_grad`
-    /// (dL/dã, `batch x A`) and `log_prob_grad` (dL/d log π, one per row).
-    pub fn step(&mut self, obs: &[f32], action_grad: &[f32], log_prob_grad: &[f32]) {
-        let Work {
-            acts,
-            sample,
-            head_grad,
-            ..
-        } = &mut self.work;
+    /// One Adam step on the loss whose gradients at `draw` are `action_grad` (dL/dã, `batch x A`)
+    /// and `log_prob_grad` (dL/d log π, one per row).
+    pub fn step(&mut self, draw: &mut Draw, action_grad: &[f32], log_prob_grad: &[f32]) {
+        let Draw {
+            obs, acts, head, ..
+        } = draw;
+        let head_grad = &mut self.work.head_grad;
         head_grad.resize(acts.output().len(), 0.0);
-        sample.backward(action_grad, log_prob_grad, head_grad);
+        head.backward(action_grad, log_prob_grad, head_grad);
         self.net.backward_and_step(obs, acts, head_grad);
     }
 }

@@ -25,6 +25,15 @@ pub struct Losses {
     pub entropy: f32,
 }
 
+/// How the learner acts in the environment.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Acting {
+    /// ã ~ π(·|s): SAC's exploration.
+    Sampled,
+    /// tanh(μ(s)): the non-stochastic ablation.
+    Mean,
+}
+
 /// A SAC variant with its networks and optimisers.
 #[derive(Clone, Debug, Serialize, Deserialize)]
 pub enum Agent {
@@ -58,12 +67,12 @@ impl Agent {
         }
     }
 
-    /// An action for one observation: sampled from π(·|s) if `stochastic`, else tanh(μ(s)).
-    pub fn act(&mut self, obs: &[f32], stochastic: bool, rng: &mut impl Rng) -> Vec<f32> {
+    /// An action for one observation, sampled from π(·|s) or the mean tanh(μ(s)).
+    pub fn act(&mut self, obs: &[f32], acting: Acting, rng: &mut impl Rng) -> Vec<f32> {
         let actor = self.actor_mut();
-        match stochastic {
-            true => actor.sample(obs, 1, rng).actions.clone(),
-            false => actor.mean(obs, 1),
+        match acting {
+            Acting::Sampled => actor.act(obs, rng),
+            Acting::Mean => actor.mean(obs, 1),
         }
     }
 

@@ -7,7 +7,7 @@
 //! Rust has no AMX intrinsics on stable: the tile instructions are inline `asm!`.
 
 use crate::bf16::{self, Packed, Part, Side, TILE};
-use crate::matmul::{for_column_ranges, Mat, OutPtr};
+use crate::matmul::{for_column_ranges, Mat, OutPtr, Output};
 use std::arch::asm;
 use std::cell::Cell;
 use std::sync::OnceLock;
@@ -85,7 +85,7 @@ fn permission_granted() -> bool {
 /// `out (+)= a b` on tiles, `out` dense row-major `a.rows x b.cols`. Caller checks `available()`.
 pub fn matmul(
     out: &mut [f32],
-    accumulate: bool,
+    output: Output,
     a: Mat<'_>,
     b: Mat<'_>,
     precision: Precision,
@@ -114,7 +114,7 @@ pub fn matmul(
         let out = OutPtr(out.as_mut_ptr());
         for_column_ranges(n_blocks, threads, |columns| {
             // SAFETY: each range writes only the columns of its own blocks; shapes were asserted.
-            unsafe { blocks(out, accumulate, m, n, pa, pb, columns) }
+            unsafe { blocks(out, output, m, n, pa, pb, columns) }
         });
     });
 }
@@ -129,7 +129,7 @@ thread_local! {
 /// Column blocks `columns` of `out (+)= A B`, over all rows.
 unsafe fn blocks(
     out: OutPtr,
-    accumulate: bool,
+    output: Output,
     m: usize,
     n: usize,
     pa: &Packed,
@@ -144,7 +144,7 @@ unsafe fn blocks(
             let a = [pa.block(2 * ib), pa.block(2 * ib + 1)];
             let (rows, cols) = ((m - ib * BLOCK).min(BLOCK), (n - jb * BLOCK).min(BLOCK));
             let corner = out.0.add(ib * BLOCK * n + jb * BLOCK);
-            if rows == BLOCK && cols == BLOCK && !accumulate {
+            if rows == BLOCK && cols == BLOCK && output == Output::Overwrite {
                 block(a, b, pa.k_tiles, corner, n);
                 continue;
             }
@@ -152,9 +152,9 @@ unsafe fn blocks(
             block(a, b, pa.k_tiles, c.as_mut_ptr(), BLOCK);
             for (i, c_row) in c.chunks_exact(BLOCK).take(rows).enumerate() {
                 let dst = std::slice::from_raw_parts_mut(corner.add(i * n), cols);
-                match accumulate {
-                    true => dst.iter_mut().zip(c_row).for_each(|(d, &v)| *d += v),
-                    false => dst.copy_from_slice(&c_row[..cols]),
+                match output {
+                    Output::Accumulate => dst.iter_mut().zip(c_row).for_each(|(d, &v)| *d += v),
+                    Output::Overwrite => dst.copy_from_slice(&c_row[..cols]),
                 }
             }
         }

@@ -7,7 +7,7 @@
 //! its `nightly` feature), half this CPU's vector width. Each output element is one fixed-order
 //! sum over k, whatever the thread count, so results are bit-reproducible.
 
-use crate::matmul::{for_column_ranges, Mat, OutPtr};
+use crate::matmul::{for_column_ranges, Mat, OutPtr, Output};
 use std::arch::x86_64::*;
 
 const MR: usize = 8;
@@ -22,7 +22,7 @@ pub fn available() -> bool {
 ///
 /// Threads split the 32-column panels of B (and of `out`) between them; each packs its own
 /// panels (when B's rows are not contiguous) and runs them over every MR-row band of A.
-pub fn matmul(out: &mut [f32], accumulate: bool, a: Mat<'_>, b: Mat<'_>, threads: usize) {
+pub fn matmul(out: &mut [f32], output: Output, a: Mat<'_>, b: Mat<'_>, threads: usize) {
     let (m, n) = (a.rows, b.cols);
     assert!(
         out.len() >= m * n && b.rows == a.cols,
@@ -31,14 +31,14 @@ pub fn matmul(out: &mut [f32], accumulate: bool, a: Mat<'_>, b: Mat<'_>, threads
     let out = OutPtr(out.as_mut_ptr());
     for_column_ranges(n.div_ceil(NR), threads, |panels| {
         // SAFETY: each range writes only the columns of its own panels; the shapes were asserted.
-        unsafe { panels_of(out, accumulate, a, b, panels) }
+        unsafe { panels_of(out, output, a, b, panels) }
     });
 }
 
 /// Columns `panels` (in units of NR) of `out (+)= a b`, over all rows.
 unsafe fn panels_of(
     out: OutPtr,
-    accumulate: bool,
+    output: Output,
     a: Mat<'_>,
     b: Mat<'_>,
     panels: std::ops::Range<usize>,
@@ -83,7 +83,7 @@ unsafe fn panels_of(
                 )
             };
             let c = out.0.add(band * MR * n + jp * NR);
-            kernel(k, view, rows, b_ptr, ldb, c, n, cols, accumulate);
+            kernel(k, view, rows, b_ptr, ldb, c, n, cols, output);
         }
     }
 }
@@ -124,7 +124,7 @@ unsafe fn kernel(
     c: *mut f32,
     ldc: usize,
     cols: usize,
-    accumulate: bool,
+    output: Output,
 ) {
     let masks = [lane_mask(cols), lane_mask(cols.saturating_sub(16))];
     let mut acc = [[_mm512_setzero_ps(); 2]; MR];
@@ -150,10 +150,9 @@ unsafe fn kernel(
                 continue;
             }
             let ptr = dst.add(16 * half);
-            let v = if accumulate {
-                _mm512_add_ps(v, _mm512_maskz_loadu_ps(mask, ptr))
-            } else {
-                v
+            let v = match output {
+                Output::Accumulate => _mm512_add_ps(v, _mm512_maskz_loadu_ps(mask, ptr)),
+                Output::Overwrite => v,
             };
             _mm512_mask_storeu_ps(ptr, mask, v);
         }

@@ -2,10 +2,10 @@
 //! machine's sgemm measured in the same run.
 
 use crate::config::{Config, ConfigError};
-use crate::matmul::{matmul_with, use_kernel, Kernel, Mat};
+use crate::matmul::{matmul_with, use_kernel, Kernel, Mat, Output, Workers};
 use crate::replay::{Batch, ReplayBuffer};
 use crate::sac::Sac;
-use rand::{Rng, SeedableRng};
+use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;
 use std::time::Instant;
 
@@ -39,73 +39,56 @@ pub fn update_throughput(
     updates: usize,
 ) -> Result<UpdateThroughput, ConfigError> {
     let kernel = config.matmul.kernel()?;
-    let _products = use_kernel(kernel);
-    crate::matmul::set_threads(config.threads);
-    let mut rng = ChaCha8Rng::seed_from_u64(config.seed);
-    let mut sac = Sac::new(config, obs_dim, action_dim, &mut rng);
-    let mut buffer = ReplayBuffer::new(10_000, obs_dim, action_dim);
-    for _ in 0..10_000 {
-        let mut v = |n: usize| {
-            (0..n)
-                .map(|_| rng.random_range(-1.0..1.0))
-                .collect::<Vec<f32>>()
+    let measure = || {
+        let _products = use_kernel(kernel);
+        let mut rng = ChaCha8Rng::seed_from_u64(config.seed);
+        let mut sac = Sac::new(config, obs_dim, action_dim, &mut rng);
+        let buffer = ReplayBuffer::random(10_000, obs_dim, action_dim, &mut rng);
+        let mut batch = Batch::default();
+        let mut run = |n: usize, rng: &mut ChaCha8Rng| {
+            for _ in 0..n {
+                buffer.sample(config.batch_size, rng, &mut batch);
+                sac.update(&batch, rng);
+            }
         };
-        let (o, a, o2) = (v(obs_dim), v(action_dim), v(obs_dim));
-        buffer.push(&o, &a, rng.random_range(-1.0..1.0), &o2, false);
-    }
-    let mut batch = Batch::default();
-    let mut run = |n: usize, rng: &mut ChaCha8Rng| {
-        for _ in 0..n {
-            buffer.sample(config.batch_size, rng, &mut batch);
-            sac.update(&batch, rng);
+        run(updates.div_ceil(10), &mut rng); // warm caches and buffers
+        let (start, cpu_start) = (Instant::now(), process_cpu_seconds());
+        run(updates, &mut rng);
+        let updates_per_s = updates as f64 / start.elapsed().as_secs_f64();
+        let updates_per_cpu_s = updates as f64 / (process_cpu_seconds() - cpu_start);
+        let flops_per_update =
+            Sac::new(config, obs_dim, action_dim, &mut rng).update_flops(config.batch_size);
+        UpdateThroughput {
+            updates_per_s,
+            updates_per_cpu_s,
+            flops_per_update,
+            update_gflops: updates_per_cpu_s * flops_per_update / 1e9,
+            kernel,
+            sgemm_gflops: sgemm_gflops(kernel, config.hidden[0], config.batch_size),
+            gemm_crate_gflops: sgemm_gflops(Kernel::Gemm, config.hidden[0], config.batch_size),
         }
     };
-    run(updates.div_ceil(10), &mut rng); // warm caches and buffers
-    let (start, cpu_start) = (Instant::now(), process_cpu_seconds());
-    run(updates, &mut rng);
-    let updates_per_s = updates as f64 / start.elapsed().as_secs_f64();
-    let updates_per_cpu_s = updates as f64 / (process_cpu_seconds() - cpu_start);
-    let flops_per_update =
-        Sac::new(config, obs_dim, action_dim, &mut rng).update_flops(config.batch_size);
-    Ok(UpdateThroughput {
-        updates_per_s,
-        updates_per_cpu_s,
-        flops_per_update,
-        update_gflops: updates_per_cpu_s * flops_per_update / 1e9,
-        kernel,
-        sgemm_gflops: sgemm_gflops(kernel, config.hidden[0], config.batch_size),
-        gemm_crate_gflops: sgemm_gflops(Kernel::Gemm, config.hidden[0], config.batch_size),
-    })
+    Ok(Workers::default().install(config.threads, measure))
 }
 
-/// GFLOP per CPU-second of `[batch x n] x [n x n]` products (the hidden-layer shape) on this machine.
+/// GFLOP per CPU-second of `[batch x n] x [n x n]` products (the hidden-layer shape) on this
+/// machine, with the calling thread's threads (see [`Workers`]).
 pub fn sgemm_gflops(kernel: Kernel, n: usize, batch: usize) -> f64 {
     let a = vec![0.5f32; batch * n];
     let b = vec![0.25f32; n * n];
     let mut c = vec![0.0f32; batch * n];
+    let mut products = |reps: usize| {
+        for _ in 0..reps {
+            let (a, b) = (Mat::new(&a, batch, n), Mat::new(&b, n, n).t());
+            matmul_with(kernel, &mut c, Output::Overwrite, a, b);
+        }
+    };
     let reps = 2000;
-    for _ in 0..reps / 10 {
-        matmul_with(
-            kernel,
-            &mut c,
-            false,
-            Mat::new(&a, batch, n),
-            Mat::new(&b, n, n).t(),
-        );
-    }
+    products(reps / 10);
     let start = process_cpu_seconds();
-    for _ in 0..reps {
-        matmul_with(
-            kernel,
-            &mut c,
-            false,
-            Mat::new(&a, batch, n),
-            Mat::new(&b, n, n).t(),
-        );
-    }
+    products(reps);
     2.0 * (batch * n * n) as f64 * reps as f64 / (process_cpu_seconds() - start) / 1e9
 }
-
 /// CPU time used by this process so far, all threads, in seconds.
 pub fn process_cpu_seconds() -> f64 {
     let mut t = libc::timespec {

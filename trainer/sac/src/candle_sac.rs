@@ -8,7 +8,7 @@ use crate::replay::{Batch, ReplayBuffer};
 use crate::squashed_gaussian::{LOG_STD_MAX, LOG_STD_MIN};
 use candle_core::{DType, Device, Result, Tensor, Var};
 use candle_nn::{Linear, Module, Optimizer, ParamsAdamW, VarBuilder, VarMap};
-use rand::{Rng, SeedableRng};
+use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;
 use std::time::Instant;
 
@@ -65,10 +65,15 @@ pub fn min_q(critics: &[Mlp], obs: &Tensor, actions: &Tensor) -> Result<Tensor> 
 
 /// A minibatch as tensors of `dtype`: (s, a, r, s', d), the last three `batch x 1`.
 pub struct Tensors {
+    /// s, `batch x obs`.
     pub obs: Tensor,
+    /// a, `batch x A`.
     pub actions: Tensor,
+    /// r.
     pub rewards: Tensor,
+    /// s', `batch x obs`.
     pub next_obs: Tensor,
+    /// d: 1 where s' is terminal.
     pub terminated: Tensor,
 }
 
@@ -234,20 +239,7 @@ fn sorted(map: &VarMap) -> Vec<Var> {
 /// transitions, minibatch sampling and tensor creation included; candle picks its own threads.
 pub fn update_throughput(obs_dim: usize, action_dim: usize, updates: usize) -> Result<(f64, f64)> {
     let mut rng = ChaCha8Rng::seed_from_u64(0);
-    let mut buffer = ReplayBuffer::new(10_000, obs_dim, action_dim);
-    let v = |n: usize, rng: &mut ChaCha8Rng| {
-        (0..n)
-            .map(|_| rng.random_range(-1.0..1.0))
-            .collect::<Vec<f32>>()
-    };
-    for _ in 0..10_000 {
-        let (o, a, o2) = (
-            v(obs_dim, &mut rng),
-            v(action_dim, &mut rng),
-            v(obs_dim, &mut rng),
-        );
-        buffer.push(&o, &a, rng.random_range(-1.0..1.0), &o2, false);
-    }
+    let buffer = ReplayBuffer::random(10_000, obs_dim, action_dim, &mut rng);
     let mut sac = CandleSac::new(obs_dim, action_dim, &[256, 256], 3e-4)?;
     let mut batch = Batch::default();
     let mut run = |n: usize, rng: &mut ChaCha8Rng| -> Result<()> {

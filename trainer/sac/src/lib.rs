@@ -14,6 +14,7 @@ pub mod amx;
 pub mod avx512;
 pub mod bench;
 pub mod bf16;
+pub mod bootstrap;
 #[cfg(any(test, feature = "candle"))]
 pub mod candle_sac;
 pub mod checkpoint;
@@ -23,6 +24,7 @@ pub mod denormals;
 pub mod matmul;
 pub mod mlp;
 pub mod network;
+pub mod policy_loss;
 pub mod replay;
 pub mod sac;
 pub mod sac2018;
@@ -30,7 +32,7 @@ pub mod squashed_gaussian;
 pub mod temperature;
 pub mod training;
 
-pub use agent::{Agent, Losses};
+pub use agent::{Acting, Agent, Losses};
 pub use checkpoint::CheckpointError;
 pub use config::{Algorithm, Alpha, Config, ConfigError, Matmul};
 pub use training::{Environment, EpisodeEnd, Outcome, StepReport, Trainer};

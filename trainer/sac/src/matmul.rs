@@ -8,31 +8,51 @@
 pub use crate::amx::Precision;
 use gemm::Parallelism;
 use std::cell::Cell;
-use std::sync::atomic::{AtomicUsize, Ordering};
+use std::sync::Arc;
 
-static THREADS: AtomicUsize = AtomicUsize::new(1);
-
-/// Sets how many threads every following product may use (1 = the calling thread only).
+/// The learner's worker threads: a rayon pool of its own (never rayon's global one, which other
+/// code may have built first), whose threads flush subnormals to zero as the calling thread does
+/// inside [`crate::Agent::update`] (see `denormals`). Products running on its threads split over
+/// all of them; products anywhere else use the calling thread only.
 ///
-/// The result does not depend on it: both kernels split the output between threads, never a sum.
-/// The first call also starts the worker pool with flush-to-zero on (as the calling thread has
-/// it inside [`crate::Agent::update`]; see `denormals`).
-pub fn set_threads(threads: usize) {
-    static WORKERS: std::sync::Once = std::sync::Once::new();
-    WORKERS.call_once(|| {
-        // Err only if another part of the process built rayon's global pool first.
-        let _ = rayon::ThreadPoolBuilder::new()
-            .start_handler(|_| crate::denormals::enable_for_thread())
-            .build_global();
-    });
-    THREADS.store(threads.max(1), Ordering::Relaxed);
+/// The result does not depend on the thread count: both kernels split the output between
+/// threads, never a sum.
+#[derive(Clone, Debug, Default)]
+pub struct Workers {
+    pool: Option<Arc<rayon::ThreadPool>>,
 }
 
-/// How many threads the products use (1 inside [`for_each_at_once`]).
+impl Workers {
+    /// Runs `f` on a pool of `threads` threads (started on the first call, and again when
+    /// `threads` changes).
+    pub fn install<R: Send>(&mut self, threads: usize, f: impl FnOnce() -> R + Send) -> R {
+        let threads = threads.max(1);
+        let pool = match &self.pool {
+            Some(pool) if pool.current_num_threads() == threads => pool,
+            _ => self.pool.insert(Arc::new(start_pool(threads))),
+        };
+        pool.install(f)
+    }
+}
+
+fn start_pool(threads: usize) -> rayon::ThreadPool {
+    rayon::ThreadPoolBuilder::new()
+        .num_threads(threads)
+        .thread_name(|i| format!("sac-learner-{i}"))
+        .start_handler(move |_| {
+            crate::denormals::enable_for_thread();
+            POOL_THREADS.set(threads);
+        })
+        .build()
+        .unwrap_or_else(|e| panic!("starting the learner's {threads} threads: {e}"))
+}
+
+/// How many threads the products use: the size of the [`Workers`] pool this thread belongs to,
+/// else 1 (and 1 inside [`for_each_at_once`]).
 pub fn threads() -> usize {
     match ALONE.get() {
         true => 1,
-        false => THREADS.load(Ordering::Relaxed),
+        false => POOL_THREADS.get(),
     }
 }
 
@@ -150,6 +170,8 @@ thread_local! {
     static CHOSEN: Cell<Option<Kernel>> = const { Cell::new(None) };
     /// Whether this thread runs one of [`for_each_at_once`]'s items (its products: 1 thread).
     static ALONE: Cell<bool> = const { Cell::new(false) };
+    /// The size of the [`Workers`] pool this thread belongs to (1: none).
+    static POOL_THREADS: Cell<usize> = const { Cell::new(1) };
 }
 
 /// The kernel `matmul` uses on this thread now.
@@ -176,14 +198,22 @@ impl Drop for KernelGuard {
     }
 }
 
-/// `out = beta_out * out + a * b` for row-major `out` (`a.rows x b.cols`), where `beta_out` is
-/// 0 (overwrite) or 1 (accumulate).
-pub fn matmul(out: &mut [f32], accumulate: bool, a: Mat<'_>, b: Mat<'_>) {
-    matmul_with(kernel(), out, accumulate, a, b)
+/// What a product does with the values already in its output.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Output {
+    /// `out = a b`.
+    Overwrite,
+    /// `out += a b`.
+    Accumulate,
+}
+
+/// `out = a b` or `out += a b` (as `output` says) for row-major `out` (`a.rows x b.cols`).
+pub fn matmul(out: &mut [f32], output: Output, a: Mat<'_>, b: Mat<'_>) {
+    matmul_with(kernel(), out, output, a, b)
 }
 
 /// [`matmul`] with a chosen kernel (`Avx512` and `Amx` only where the CPU has them).
-pub fn matmul_with(kernel: Kernel, out: &mut [f32], accumulate: bool, a: Mat<'_>, b: Mat<'_>) {
+pub fn matmul_with(kernel: Kernel, out: &mut [f32], output: Output, a: Mat<'_>, b: Mat<'_>) {
     let (m, k, n) = (a.rows, a.cols, b.cols);
     assert_eq!(k, b.rows, "inner dimensions differ");
     assert!(out.len() >= m * n, "output buffer too small");
@@ -191,10 +221,10 @@ pub fn matmul_with(kernel: Kernel, out: &mut [f32], accumulate: bool, a: Mat<'_>
     match kernel {
         Kernel::Avx512 => {
             assert!(crate::avx512::available(), "this CPU has no AVX-512");
-            return crate::avx512::matmul(out, accumulate, a, b, threads);
+            return crate::avx512::matmul(out, output, a, b, threads);
         }
         Kernel::Amx(precision) => {
-            return crate::amx::matmul(out, accumulate, a, b, precision, threads);
+            return crate::amx::matmul(out, output, a, b, precision, threads);
         }
         Kernel::Gemm => {}
     }
@@ -213,7 +243,7 @@ pub fn matmul_with(kernel: Kernel, out: &mut [f32], accumulate: bool, a: Mat<'_>
             out.as_mut_ptr(),
             1,
             n as isize,
-            accumulate,
+            output == Output::Accumulate,
             a.data.as_ptr(),
             a.col_stride as isize,
             a.row_stride as isize,
@@ -322,7 +352,7 @@ mod tests {
         kernel: Kernel,
         (m, k, n): (usize, usize, usize),
         layout: (bool, bool),
-        accumulate: bool,
+        output: Output,
         values: Values,
     ) -> f64 {
         let mut rng = ChaCha8Rng::seed_from_u64((m * 7 + k * 13 + n) as u64);
@@ -331,15 +361,14 @@ mod tests {
         let (a, b) = (view(&a, m, k, ta), view(&b, k, n, tb));
         let c0: Vec<f32> = (0..m * n).map(|_| rng.random_range(-1.0..1.0)).collect();
         let mut c = c0.clone();
-        matmul_with(kernel, &mut c, accumulate, a, b);
+        matmul_with(kernel, &mut c, output, a, b);
         let mut worst = 0.0f64;
         for i in 0..m {
             for j in 0..n {
                 let terms = (0..k).map(|p| a.at(i, p) as f64 * b.at(p, j) as f64);
-                let start = if accumulate {
-                    c0[i * n + j] as f64
-                } else {
-                    0.0
+                let start = match output {
+                    Output::Accumulate => c0[i * n + j] as f64,
+                    Output::Overwrite => 0.0,
                 };
                 let exact = start + terms.clone().sum::<f64>();
                 let s = terms.map(f64::abs).sum::<f64>();
@@ -367,22 +396,21 @@ mod tests {
         ];
         // (A transposed, B transposed): forward x W^T, weight gradient dz^T x, input gradient dz W, both
         let layouts = [(false, true), (true, false), (false, false), (true, true)];
+        let mut workers = Workers::default();
         for kernel in kernels() {
             for threads in [1, 2] {
-                set_threads(threads);
-                for shape in shapes {
-                    for layout in layouts {
-                        for accumulate in [false, true] {
+                workers.install(threads, || {
+                    for (shape, layout) in shapes.iter().flat_map(|s| layouts.map(|l| (*s, l))) {
+                        for output in [Output::Overwrite, Output::Accumulate] {
                             for values in [Values::Random, Values::Biased] {
-                                let ratio = worst_ratio(kernel, shape, layout, accumulate, values);
-                                assert!(ratio <= 1.0, "{kernel:?} {shape:?} {layout:?} accumulate {accumulate} {values:?}: error {ratio:.3} x the bound");
+                                let ratio = worst_ratio(kernel, shape, layout, output, values);
+                                assert!(ratio <= 1.0, "{kernel:?} {shape:?} {layout:?} {output:?} {values:?}: error {ratio:.3} x the bound");
                             }
                         }
                     }
-                }
+                });
             }
         }
-        set_threads(1);
     }
 
     #[test]
@@ -398,7 +426,7 @@ mod tests {
             Kernel::Amx(Precision::Bf16),
             shape,
             (false, true),
-            false,
+            Output::Overwrite,
             Values::Biased,
         );
         let as_x3 = bf16 * bound(Kernel::Amx(Precision::Bf16), 256, 256.0, 0.0)
@@ -411,22 +439,24 @@ mod tests {
 
     #[test]
     fn products_are_the_same_bits_with_one_or_two_threads() {
+        let mut workers = Workers::default();
         for kernel in kernels() {
-            let run = |threads| {
-                set_threads(threads);
+            let mut run = |threads| {
                 let a: Vec<f32> = (0..256 * 256).map(|i| (i as f32 * 0.37).sin()).collect();
                 let mut c = vec![0.0; 256 * 256];
-                matmul_with(
-                    kernel,
-                    &mut c,
-                    false,
-                    Mat::new(&a, 256, 256),
-                    Mat::new(&a, 256, 256).t(),
-                );
+                workers.install(threads, || {
+                    assert_eq!(
+                        super::threads(),
+                        threads,
+                        "the pool's products use its threads"
+                    );
+                    let (a, b) = (Mat::new(&a, 256, 256), Mat::new(&a, 256, 256).t());
+                    matmul_with(kernel, &mut c, Output::Overwrite, a, b);
+                });
                 c
             };
             assert_eq!(run(1), run(2), "{kernel:?}");
         }
-        set_threads(1);
+        assert_eq!(threads(), 1, "products outside the pool use this thread");
     }
 }

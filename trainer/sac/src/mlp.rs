@@ -5,7 +5,7 @@
 //! Layer `l` maps `x` (`batch x in`) to `y = x W^T + b`, `W` stored row-major `[out][in]`
 //! (the policy file's layout), then `relu(y)` on hidden layers.
 
-use crate::matmul::{matmul, Mat};
+use crate::matmul::{matmul, Mat, Output};
 use rand::Rng;
 use serde::{Deserialize, Serialize};
 
@@ -123,7 +123,7 @@ impl Mlp {
             // y = x W^T + 1 b^T, then relu(y) on hidden layers (bias and ReLU in one pass)
             matmul(
                 y,
-                false,
+                Output::Overwrite,
                 Mat::new(x, batch, inputs),
                 Mat::new(w, outputs, inputs).t(),
             );
@@ -172,7 +172,7 @@ impl Mlp {
                 // dL/dW = dz^T x,  dL/db = Σ_rows dz
                 matmul(
                     dw,
-                    false,
+                    Output::Overwrite,
                     Mat::new(dz, batch, outputs).t(),
                     Mat::new(x, batch, inputs),
                 );
@@ -187,14 +187,14 @@ impl Mlp {
                 let dx = &mut grads_before[l - 1];
                 matmul(
                     dx,
-                    false,
+                    Output::Overwrite,
                     Mat::new(dz, batch, outputs),
                     Mat::new(w, outputs, inputs),
                 );
             } else if let Some(dx) = input_grad.as_deref_mut() {
                 matmul(
                     dx,
-                    false,
+                    Output::Overwrite,
                     Mat::new(dz, batch, outputs),
                     Mat::new(w, outputs, inputs),
                 );

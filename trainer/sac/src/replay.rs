@@ -19,6 +19,21 @@ pub struct ReplayBuffer {
     terminated: Vec<f32>,
 }
 
+/// One transition (s, a, r, s') to store.
+#[derive(Clone, Copy, Debug)]
+pub struct Transition<'a> {
+    /// s.
+    pub obs: &'a [f32],
+    /// a.
+    pub action: &'a [f32],
+    /// r.
+    pub reward: f32,
+    /// s'.
+    pub next_obs: &'a [f32],
+    /// The episode terminated at s': targets do not bootstrap from it.
+    pub terminated: bool,
+}
+
 /// A sampled minibatch, row-major, reused between samples.
 #[derive(Clone, Debug, Default)]
 pub struct Batch {
@@ -76,14 +91,14 @@ impl ReplayBuffer {
     }
 
     /// Stores one transition.
-    pub fn push(
-        &mut self,
-        obs: &[f32],
-        action: &[f32],
-        reward: f32,
-        next_obs: &[f32],
-        terminated: bool,
-    ) {
+    pub fn push(&mut self, transition: Transition<'_>) {
+        let Transition {
+            obs,
+            action,
+            reward,
+            next_obs,
+            terminated,
+        } = transition;
         let (i, o, a) = (self.next, self.obs_dim, self.action_dim);
         if self.len < self.capacity {
             self.obs.extend_from_slice(obs);
@@ -101,6 +116,31 @@ impl ReplayBuffer {
         self.next_obs[i * o..(i + 1) * o].copy_from_slice(next_obs);
         self.terminated[i] = f32::from(terminated);
         self.next = (self.next + 1) % self.capacity;
+    }
+
+    /// A full buffer of `capacity` random transitions (s, a, s' and r uniform in [-1, 1], none
+    /// terminal), for benchmarks.
+    pub fn random(
+        capacity: usize,
+        obs_dim: usize,
+        action_dim: usize,
+        rng: &mut impl Rng,
+    ) -> ReplayBuffer {
+        let mut buffer = ReplayBuffer::new(capacity, obs_dim, action_dim);
+        fn v(n: usize, rng: &mut impl Rng) -> Vec<f32> {
+            (0..n).map(|_| rng.random_range(-1.0..1.0)).collect()
+        }
+        for _ in 0..capacity {
+            let (obs, action, next_obs) = (v(obs_dim, rng), v(action_dim, rng), v(obs_dim, rng));
+            buffer.push(Transition {
+                obs: &obs,
+                action: &action,
+                reward: rng.random_range(-1.0..1.0),
+                next_obs: &next_obs,
+                terminated: false,
+            });
+        }
+        buffer
     }
 
     /// Draws `size` transitions uniformly with replacement into `batch`.
@@ -142,7 +182,13 @@ mod tests {
         let mut buffer = ReplayBuffer::new(3, 1, 1);
         for i in 0..5 {
             let x = i as f32;
-            buffer.push(&[x], &[x], x, &[x + 1.0], i == 4);
+            buffer.push(Transition {
+                obs: &[x],
+                action: &[x],
+                reward: x,
+                next_obs: &[x + 1.0],
+                terminated: i == 4,
+            });
         }
         assert_eq!(buffer.len(), 3);
         let mut batch = Batch::default();

@@ -5,15 +5,17 @@
 use crate::actor::Actor;
 use crate::adam::polyak;
 use crate::agent::Losses;
+use crate::bootstrap::Bootstrap;
 use crate::config::{Alpha, Config};
 use crate::critics::{Critics, TargetCopies};
 use crate::mlp::Activations;
 use crate::network::Network;
+use crate::policy_loss::PolicyLoss;
 use crate::replay::Batch;
 use rand::Rng;
 use serde::{Deserialize, Serialize};
 
-/// Actor, critics (no target copies), value network and its target.
+/// Actor, critics (no target copies), value network and its target, α, γ and the target schedule.
 #[derive(Clone, Debug, Serialize, Deserialize)]
 pub struct Sac2018 {
     /// π_φ.
@@ -22,10 +24,7 @@ pub struct Sac2018 {
     value: Network,
     value_target: Vec<f32>,
     alpha: f32,
-    gamma: f32,
-    tau: f32,
-    target_update_interval: u64,
-    updates: u64,
+    bootstrap: Bootstrap,
     #[serde(skip)]
     work: Work,
 }
@@ -33,11 +32,9 @@ pub struct Sac2018 {
 #[derive(Clone, Debug, Default)]
 struct Work {
     value_acts: Activations,
-    q: Vec<f32>,
     y: Vec<f32>,
     value_grad: Vec<f32>,
-    action_grad: Vec<f32>,
-    log_prob_grad: Vec<f32>,
+    policy: PolicyLoss,
 }
 
 impl Sac2018 {
@@ -66,10 +63,7 @@ impl Sac2018 {
             value_target: value.params.clone(),
             value,
             alpha,
-            gamma: config.gamma,
-            tau: config.tau,
-            target_update_interval: config.target_update_interval,
-            updates: 0,
+            bootstrap: Bootstrap::new(config),
             work: Work::default(),
         }
     }
@@ -89,20 +83,16 @@ impl Sac2018 {
         let (b, alpha) = (batch.size, self.alpha);
         let Work {
             value_acts,
-            q,
             y,
             value_grad,
-            action_grad,
-            log_prob_grad,
+            policy,
         } = &mut self.work;
 
         // ã ~ π(·|s) reparameterised, and min_k Q_k(s, ã) with its gradient in ã (no weight gradients)
-        let sample = self.actor.sample(&batch.obs, b, rng);
-        self.critics
-            .min_and_action_grad(&batch.obs, &sample.actions, b, q, action_grad);
-        let log_probs = sample.log_prob.clone();
+        policy.evaluate(&self.actor, &mut self.critics, &batch.obs, b, rng);
 
         // Value loss (eq. 5): J_V = ½ E[(V_ψ(s) - (min_k Q_k(s, ã) - α log π(ã|s)))²]
+        let (q, log_probs) = (policy.q(), policy.log_prob());
         self.value.forward(&batch.obs, b, value_acts);
         value_grad.clear();
         let mut value_loss = 0.0;
@@ -118,27 +108,17 @@ impl Sac2018 {
         self.value
             .mlp
             .forward(&self.value_target, &batch.next_obs, b, value_acts);
-        y.clear();
-        y.extend(
-            value_acts
-                .output()
-                .iter()
-                .enumerate()
-                .map(|(i, v)| batch.rewards[i] + self.gamma * (1.0 - batch.terminated[i]) * v),
-        );
+        let next_value = value_acts.output();
+        self.bootstrap.targets(batch, |i| next_value[i], y);
         let critic_loss = self.critics.regress(&batch.obs, &batch.actions, y, b);
 
-        // Policy loss (eq. 12, reparameterised): J_π = E[α log π(ã|s) - min_k Q_k(s, ã)]
-        let actor_loss = (0..b).map(|i| alpha * log_probs[i] - q[i]).sum::<f32>() / b as f32;
-        action_grad.iter_mut().for_each(|g| *g = -*g / b as f32);
-        log_prob_grad.clear();
-        log_prob_grad.resize(b, alpha / b as f32);
-        self.actor.step(&batch.obs, action_grad, log_prob_grad);
+        // Policy loss (eq. 12, reparameterised): J_π = E[α log π(ã|s) - min_k Q_k(s, ã)], with
+        // the critics before their step
+        let actor_loss = policy.step(&mut self.actor, alpha);
 
         // Target value network: ψ̄ ← τ ψ + (1 - τ) ψ̄
-        self.updates += 1;
-        if self.updates.is_multiple_of(self.target_update_interval) {
-            polyak(&mut self.value_target, &self.value.params, self.tau);
+        if let Some(tau) = self.bootstrap.count_update() {
+            polyak(&mut self.value_target, &self.value.params, tau);
         }
         Losses {
             critic: critic_loss,
@@ -146,7 +126,7 @@ impl Sac2018 {
             value: Some(value_loss),
             temperature: None,
             alpha,
-            entropy: -log_probs.iter().sum::<f32>() / b as f32,
+            entropy: policy.entropy(),
         }
     }
 }

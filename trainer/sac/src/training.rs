@@ -1,9 +1,9 @@
 //! The training loop: act, step the environment while the learner updates, store, repeat.
 
-use crate::agent::{Agent, Losses};
+use crate::agent::{Acting, Agent, Losses};
 use crate::config::{Config, Matmul};
-use crate::matmul;
-use crate::replay::{Batch, ReplayBuffer};
+use crate::matmul::{use_kernel, Workers};
+use crate::replay::{Batch, ReplayBuffer, Transition};
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 use serde::{Deserialize, Serialize};
@@ -107,6 +107,9 @@ pub struct Trainer {
     recent_returns: VecDeque<f64>,
     #[serde(skip)]
     batch: Batch,
+    /// The learner's threads (`config.threads` of them).
+    #[serde(skip)]
+    workers: Workers,
 }
 
 impl Trainer {
@@ -117,7 +120,6 @@ impl Trainer {
         let mut rng = ChaCha8Rng::seed_from_u64(config.seed);
         let agent = Agent::new(&config, obs_dim, action_dim, &mut rng);
         let buffer = ReplayBuffer::new(config.buffer_size, obs_dim, action_dim);
-        matmul::set_threads(config.threads);
         Trainer {
             config,
             agent,
@@ -128,6 +130,7 @@ impl Trainer {
             episode: None,
             recent_returns: VecDeque::new(),
             batch: Batch::default(),
+            workers: Workers::default(),
         }
     }
 
@@ -138,7 +141,6 @@ impl Trainer {
         if self.config.matmul == Matmul::Auto {
             self.config.matmul = Matmul::F32;
         }
-        matmul::set_threads(self.config.threads);
         self
     }
 
@@ -202,9 +204,9 @@ impl Trainer {
     }
 
     /// One environment step, and `gradient_steps` updates once warm-up is over. The update runs
-    /// between `start_step` and `finish_step`, on the transitions stored before this step, with
-    /// the products of `config.matmul` (panics if this machine cannot run it: check
-    /// [`Matmul::kernel`] before).
+    /// between `start_step` and `finish_step`, on the transitions stored before this step, on
+    /// `config.threads` threads of the trainer's own pool with the products of `config.matmul`
+    /// (panics if this machine cannot run it: check [`Matmul::kernel`] before).
     pub fn step<E: Environment>(&mut self, env: &mut E) -> Result<StepReport, E::Error> {
         if self.episode.is_none() {
             let obs = env.reset(self.episode_seed())?;
@@ -215,65 +217,93 @@ impl Trainer {
                 actions: vec![],
             });
         }
-        let obs = &self.episode.as_ref().expect("episode started").obs;
         let warming_up = self.steps < self.config.warmup_steps;
-        let action: Vec<f32> = if warming_up {
-            (0..self.agent.actor().action_dim())
-                .map(|_| self.rng.random_range(-1.0..=1.0))
-                .collect()
-        } else {
-            self.agent
-                .act(obs, self.config.stochastic_acting, &mut self.rng)
-        };
+        let action = self.action(warming_up);
         env.start_step(&action)?;
-        let mut losses = None;
-        if !warming_up && !self.buffer.is_empty() {
-            let kernel = self
-                .config
-                .matmul
-                .kernel()
-                .unwrap_or_else(|e| panic!("{e}"));
-            let _products = matmul::use_kernel(kernel);
-            for _ in 0..self.config.gradient_steps {
-                self.buffer
-                    .sample(self.config.batch_size, &mut self.rng, &mut self.batch);
-                losses = Some(self.agent.update(&self.batch, &mut self.rng));
-            }
-        }
+        let losses = match warming_up || self.buffer.is_empty() {
+            true => None,
+            false => self.learn(),
+        };
         let outcome = env.finish_step()?;
         self.steps += 1;
-        let episode = self.episode.as_mut().expect("episode started");
-        self.buffer.push(
-            &episode.obs,
-            &action,
-            outcome.reward as f32,
-            &outcome.observation,
-            outcome.terminated,
-        );
-        episode.ret += outcome.reward;
-        episode.length += 1;
-        episode.actions.extend_from_slice(&action);
-        episode.obs = outcome.observation;
-        let mut ended = None;
-        if outcome.terminated || outcome.truncated {
-            let Episode { ret, length, .. } = self.episode.take().expect("episode started");
-            self.episodes += 1;
-            self.recent_returns.push_back(ret);
-            if self.recent_returns.len() > RUNNING_MEAN_EPISODES {
-                self.recent_returns.pop_front();
-            }
-            let running_mean = self.running_mean().expect("one episode finished");
-            ended = Some(EpisodeEnd {
-                index: self.episodes,
-                ret,
-                length,
-                running_mean,
-            });
-        }
         Ok(StepReport {
             step: self.steps,
             losses,
-            episode: ended,
+            episode: self.record(&action, outcome),
+        })
+    }
+
+    /// The action at the episode's current observation: uniform during warm-up, else the agent's.
+    fn action(&mut self, warming_up: bool) -> Vec<f32> {
+        let obs = &self.episode.as_ref().expect("episode started").obs;
+        if warming_up {
+            return (0..self.agent.actor().action_dim())
+                .map(|_| self.rng.random_range(-1.0..=1.0))
+                .collect();
+        }
+        let acting = match self.config.stochastic_acting {
+            true => Acting::Sampled,
+            false => Acting::Mean,
+        };
+        self.agent.act(obs, acting, &mut self.rng)
+    }
+
+    /// `gradient_steps` updates on minibatches of the buffer, on the learner's threads; the
+    /// last one's losses.
+    fn learn(&mut self) -> Option<Losses> {
+        let kernel = self
+            .config
+            .matmul
+            .kernel()
+            .unwrap_or_else(|e| panic!("{e}"));
+        let Trainer {
+            config,
+            agent,
+            buffer,
+            rng,
+            batch,
+            workers,
+            ..
+        } = self;
+        workers.install(config.threads, || {
+            let _products = use_kernel(kernel);
+            let mut losses = None;
+            for _ in 0..config.gradient_steps {
+                buffer.sample(config.batch_size, rng, batch);
+                losses = Some(agent.update(batch, rng));
+            }
+            losses
+        })
+    }
+
+    /// Stores the transition of `action` and books the episode; the episode it ended, if any.
+    fn record(&mut self, action: &[f32], outcome: Outcome) -> Option<EpisodeEnd> {
+        let episode = self.episode.as_mut().expect("episode started");
+        self.buffer.push(Transition {
+            obs: &episode.obs,
+            action,
+            reward: outcome.reward as f32,
+            next_obs: &outcome.observation,
+            terminated: outcome.terminated,
+        });
+        episode.ret += outcome.reward;
+        episode.length += 1;
+        episode.actions.extend_from_slice(action);
+        episode.obs = outcome.observation;
+        if !(outcome.terminated || outcome.truncated) {
+            return None;
+        }
+        let Episode { ret, length, .. } = self.episode.take().expect("episode started");
+        self.episodes += 1;
+        self.recent_returns.push_back(ret);
+        if self.recent_returns.len() > RUNNING_MEAN_EPISODES {
+            self.recent_returns.pop_front();
+        }
+        Some(EpisodeEnd {
+            index: self.episodes,
+            ret,
+            length,
+            running_mean: self.running_mean().expect("one episode finished"),
         })
     }
 

@@ -8,6 +8,7 @@ use crate::candle_sac::{self, actor_loss, critic_loss, temperature_loss, Tensors
 use crate::config::{Config, Matmul};
 use crate::matmul::use_kernel;
 use crate::mlp::Mlp;
+use crate::network::Network;
 use crate::replay::Batch;
 use crate::temperature::Temperature;
 use candle_core::{DType, Device, Result, Tensor, Var};
@@ -92,12 +93,84 @@ fn relative_error(g: &[f32], reference: &[f64]) -> f64 {
     (diff / norm).sqrt()
 }
 
+/// Candle copies of the critics `nets` with the parameters `params` (theirs, or their targets').
+fn critic_layers<'p>(
+    nets: &[Network],
+    params: impl IntoIterator<Item = &'p [f32]>,
+) -> Result<Vec<Layers>> {
+    nets.iter()
+        .zip(params)
+        .map(|(n, p)| Layers::new(&n.mlp, p))
+        .collect()
+}
+
+fn online_critics(sac: &Sac) -> Result<Vec<Layers>> {
+    let nets = sac.critics.networks();
+    critic_layers(nets, nets.iter().map(|n| n.params.as_slice()))
+}
+
+fn target_critics(sac: &Sac) -> Result<Vec<Layers>> {
+    let targets = sac.critics.target_params().iter().map(Vec::as_slice);
+    critic_layers(sac.critics.networks(), targets)
+}
+
+fn mlps(layers: &[Layers]) -> Vec<candle_sac::Mlp> {
+    layers
+        .iter()
+        .map(|l| candle_sac::Mlp(l.net.0.clone()))
+        .collect()
+}
+
+/// dJ_Q/dθ_k for each critic of `before`, from candle's J_Q with targets from `actor` on s'.
+fn critic_gradients(
+    before: &Sac,
+    actor: &Layers,
+    gamma: f64,
+    tensors: &Tensors,
+    next_noise: &Tensor,
+) -> Result<Vec<Vec<f64>>> {
+    let critics = online_critics(before)?;
+    let targets = mlps(&target_critics(before)?);
+    let alpha = before.temperature.alpha() as f64;
+    let loss = critic_loss(
+        &actor.net,
+        &mlps(&critics),
+        &targets,
+        alpha,
+        gamma,
+        tensors,
+        next_noise,
+    )?;
+    let grads = loss.backward()?;
+    critics.iter().map(|c| c.gradient(&grads)).collect()
+}
+
+/// ∂J(α)/∂log α at `temperature`'s log α for the sample's log-probabilities `log_prob`.
+fn log_alpha_gradient(temperature: &Temperature, log_prob: &Tensor) -> Result<f64> {
+    let Temperature::Learned {
+        log_alpha,
+        target_entropy,
+        ..
+    } = temperature
+    else {
+        panic!("the check runs with a learned temperature");
+    };
+    let log_alpha = Var::new(log_alpha[0] as f64, &Device::Cpu)?;
+    let loss = temperature_loss(log_alpha.as_tensor(), log_prob, *target_entropy as f64)?;
+    let grads = loss.backward()?;
+    grads
+        .get(log_alpha.as_tensor())
+        .expect("log α in the graph")
+        .to_scalar::<f64>()
+}
+
 /// The gradients candle finds for (critics, actor, log α), from the states before the update
 /// (`before`) and the critics after their step (`after`, which the actor loss sees).
 fn candle_gradients(
     before: &Sac,
     after: &Sac,
     batch: &Batch,
+    gamma: f32,
     noise: [&[f32]; 2],
 ) -> Result<(Vec<Vec<f64>>, Vec<f64>, f64)> {
     let tensors = Tensors::of(batch, DType::F64)?;
@@ -105,65 +178,13 @@ fn candle_gradients(
         f64_tensor(noise[0], (BATCH, ACT))?,
         f64_tensor(noise[1], (BATCH, ACT))?,
     );
-    let alpha = before.temperature.alpha() as f64;
     let actor = Layers::new(&before.actor.network().mlp, &before.actor.network().params)?;
-    let critic_layers = |sac: &Sac, targets: bool| -> Result<Vec<Layers>> {
-        let nets = sac.critics.networks();
-        let params: Vec<&[f32]> = match targets {
-            true => sac
-                .critics
-                .target_params()
-                .iter()
-                .map(Vec::as_slice)
-                .collect(),
-            false => nets.iter().map(|n| n.params.as_slice()).collect(),
-        };
-        nets.iter()
-            .zip(params)
-            .map(|(n, p)| Layers::new(&n.mlp, p))
-            .collect()
-    };
-    let nets = |layers: Vec<Layers>| layers.into_iter().map(|l| l.net).collect::<Vec<_>>();
-    let critics = critic_layers(before, false)?;
-    let critic_nets: Vec<candle_sac::Mlp> = critics
-        .iter()
-        .map(|l| candle_sac::Mlp(l.net.0.clone()))
-        .collect();
-    let targets = nets(critic_layers(before, true)?);
-    let loss = critic_loss(
-        &actor.net,
-        &critic_nets,
-        &targets,
-        alpha,
-        before.gamma as f64,
-        &tensors,
-        &next_noise,
-    )?;
-    let grads = loss.backward()?;
-    let critic_grads = critics
-        .iter()
-        .map(|c| c.gradient(&grads))
-        .collect::<Result<_>>()?;
-
-    let critics_after = nets(critic_layers(after, false)?);
+    let critic_grads = critic_gradients(before, &actor, gamma as f64, &tensors, &next_noise)?;
+    let critics_after = mlps(&online_critics(after)?);
+    let alpha = before.temperature.alpha() as f64;
     let (loss, log_prob) = actor_loss(&actor.net, &critics_after, alpha, &tensors.obs, &noise)?;
     let actor_grad = actor.gradient(&loss.backward()?)?;
-
-    let Temperature::Learned {
-        log_alpha,
-        target_entropy,
-        ..
-    } = &before.temperature
-    else {
-        panic!("the check runs with a learned temperature");
-    };
-    let log_alpha = Var::new(log_alpha[0] as f64, &Device::Cpu)?;
-    let loss = temperature_loss(log_alpha.as_tensor(), &log_prob, *target_entropy as f64)?;
-    let grads = loss.backward()?;
-    let log_alpha_grad = grads
-        .get(log_alpha.as_tensor())
-        .expect("log α in the graph")
-        .to_scalar::<f64>()?;
+    let log_alpha_grad = log_alpha_gradient(&before.temperature, &log_prob)?;
     Ok((critic_grads, actor_grad, log_alpha_grad))
 }
 
@@ -213,7 +234,7 @@ fn one_update_has_the_gradients_of_candles_autograd_in_every_mode() {
             sac.update(&batch, &mut rng)
         };
         let (critic_grads, actor_grad, log_alpha_grad) =
-            candle_gradients(&before, &sac, &batch, [&noise[0], &noise[1]]).unwrap();
+            candle_gradients(&before, &sac, &batch, config.gamma, [&noise[0], &noise[1]]).unwrap();
         let tolerance = tolerance(matmul);
         for (k, (net, reference)) in sac.critics.networks().iter().zip(&critic_grads).enumerate() {
             let e = relative_error(net.gradient(), reference);

@@ -164,8 +164,7 @@ mod tests {
 
     #[test]
     fn only_a_higher_mean_replaces_the_kept_best() {
-        let tmp = tempfile::tempdir().unwrap();
-        let dir = RunDir::new(tmp.path());
+        let (_guard, dir) = crate::run_dir::scratch();
         let config = Config {
             buffer_size: 10,
             ..Config::default()
@@ -193,8 +192,7 @@ mod tests {
 
     #[test]
     fn a_damaged_best_is_refused_by_name() {
-        let tmp = tempfile::tempdir().unwrap();
-        let dir = RunDir::new(tmp.path());
+        let (_guard, dir) = crate::run_dir::scratch();
         let path = dir.best();
         std::fs::write(&path, b"SACBEST1\x01\x02").unwrap();
         let error = format!("{:#}", kept(&dir).unwrap_err());

@@ -650,8 +650,7 @@ mod tests {
 
     #[test]
     fn the_logs_reach_the_disk_every_log_interval_steps() {
-        let dir = tempfile::tempdir().unwrap();
-        let run = RunDir::new(dir.path());
+        let (_guard, run) = crate::run_dir::scratch();
         let mut logs = RunLogs::open(&run, None).unwrap();
         let episode = |step| StepReport {
             step,

@@ -179,14 +179,21 @@ pub fn same_contents(a: &Path, b: &Path) -> anyhow::Result<bool> {
     Ok(read(a)? == read(b)?)
 }
 
+/// A run folder in a new temporary folder (removed with the guard), for unit tests.
+#[cfg(test)]
+pub fn scratch() -> (tempfile::TempDir, RunDir) {
+    let guard = tempfile::tempdir().expect("temporary folder");
+    let run = RunDir::new(guard.path());
+    (guard, run)
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
 
     #[test]
     fn a_resume_appends_its_command_and_a_fresh_start_replaces_them() {
-        let dir = tempfile::tempdir().unwrap();
-        let run = RunDir::new(dir.path());
+        let (_guard, run) = scratch();
         let lines = || std::fs::read_to_string(run.command()).unwrap();
         run.record_command("trainer fit a", Session::Fresh).unwrap();
         run.record_command("trainer fit a --resume", Session::Resumed)

@@ -96,11 +96,37 @@ impl Import {
         })
     }
 
+    /// Checks that the binary exists and exports every function the environment calls with the
+    /// types in `typed`.
     fn check_binary(
         &self,
         model_identifier: &str,
         typed: &[(VarType, Access)],
     ) -> Result<(), EnvError> {
+        let library = self.library(model_identifier)?;
+        let exported = self
+            .exported(model_identifier)
+            .map_err(|e| EnvError::LibraryLoad {
+                library: library.clone(),
+                reason: e.to_string(),
+            })?;
+        let needed: Vec<&'static str> = typed
+            .iter()
+            .filter_map(|(t, access)| typed_function(self.version(), t, *access))
+            .collect();
+        // The typed getters and setters only where the binding reads or sets that type.
+        let required = |name: &&str| !is_typed(name) || needed.contains(name);
+        match exported
+            .into_iter()
+            .find(|(name, ok)| !ok && required(name))
+        {
+            Some((function, _)) => Err(EnvError::MissingFunction { library, function }),
+            None => Ok(()),
+        }
+    }
+
+    /// The binary's path inside the extracted FMU, checked to be there.
+    fn library(&self, model_identifier: &str) -> Result<String, EnvError> {
         let (root, relative) = match self {
             Import::V2(import) => (
                 import.archive_path(),
@@ -122,88 +148,35 @@ impl Import {
                 found: binaries_in(root),
             });
         }
-        let load_error = |e: fmi::Error| EnvError::LibraryLoad {
-            library: library.clone(),
-            reason: e.to_string(),
-        };
-        let needed: Vec<&'static str> = typed
-            .iter()
-            .filter_map(|(t, access)| typed_function(self.version(), t, *access))
-            .collect();
-        let exported: Vec<(&'static str, bool)> = match self {
-            Import::V2(import) => {
-                let b = import.binding(model_identifier).map_err(load_error)?;
-                vec![
-                    ("fmi2Instantiate", b.fmi2Instantiate.is_ok()),
-                    ("fmi2FreeInstance", b.fmi2FreeInstance.is_ok()),
-                    ("fmi2SetupExperiment", b.fmi2SetupExperiment.is_ok()),
-                    (
-                        "fmi2EnterInitializationMode",
-                        b.fmi2EnterInitializationMode.is_ok(),
-                    ),
-                    (
-                        "fmi2ExitInitializationMode",
-                        b.fmi2ExitInitializationMode.is_ok(),
-                    ),
-                    ("fmi2Reset", b.fmi2Reset.is_ok()),
-                    ("fmi2GetReal", b.fmi2GetReal.is_ok()),
-                    ("fmi2SetReal", b.fmi2SetReal.is_ok()),
-                    ("fmi2GetInteger", b.fmi2GetInteger.is_ok()),
-                    ("fmi2GetBoolean", b.fmi2GetBoolean.is_ok()),
-                    ("fmi2SetBoolean", b.fmi2SetBoolean.is_ok()),
-                    ("fmi2SetInteger", b.fmi2SetInteger.is_ok()),
-                    ("fmi2DoStep", b.fmi2DoStep.is_ok()),
-                    ("fmi2GetBooleanStatus", b.fmi2GetBooleanStatus.is_ok()),
-                ]
-            }
-            Import::V3(import) => {
-                let b = import.binding(model_identifier).map_err(load_error)?;
-                vec![
-                    (
-                        "fmi3InstantiateCoSimulation",
-                        b.fmi3InstantiateCoSimulation.is_ok(),
-                    ),
-                    ("fmi3FreeInstance", b.fmi3FreeInstance.is_ok()),
-                    (
-                        "fmi3EnterInitializationMode",
-                        b.fmi3EnterInitializationMode.is_ok(),
-                    ),
-                    (
-                        "fmi3ExitInitializationMode",
-                        b.fmi3ExitInitializationMode.is_ok(),
-                    ),
-                    ("fmi3Reset", b.fmi3Reset.is_ok()),
-                    ("fmi3GetFloat64", b.fmi3GetFloat64.is_ok()),
-                    ("fmi3SetFloat64", b.fmi3SetFloat64.is_ok()),
-                    ("fmi3GetFloat32", b.fmi3GetFloat32.is_ok()),
-                    ("fmi3SetFloat32", b.fmi3SetFloat32.is_ok()),
-                    ("fmi3GetInt8", b.fmi3GetInt8.is_ok()),
-                    ("fmi3GetInt16", b.fmi3GetInt16.is_ok()),
-                    ("fmi3GetInt32", b.fmi3GetInt32.is_ok()),
-                    ("fmi3GetInt64", b.fmi3GetInt64.is_ok()),
-                    ("fmi3GetUInt8", b.fmi3GetUInt8.is_ok()),
-                    ("fmi3GetUInt16", b.fmi3GetUInt16.is_ok()),
-                    ("fmi3GetUInt32", b.fmi3GetUInt32.is_ok()),
-                    ("fmi3GetUInt64", b.fmi3GetUInt64.is_ok()),
-                    ("fmi3GetBoolean", b.fmi3GetBoolean.is_ok()),
-                    ("fmi3SetBoolean", b.fmi3SetBoolean.is_ok()),
-                    ("fmi3SetInt32", b.fmi3SetInt32.is_ok()),
-                    ("fmi3SetInt64", b.fmi3SetInt64.is_ok()),
-                    ("fmi3SetUInt32", b.fmi3SetUInt32.is_ok()),
-                    ("fmi3SetUInt64", b.fmi3SetUInt64.is_ok()),
-                    ("fmi3DoStep", b.fmi3DoStep.is_ok()),
-                ]
-            }
-        };
-        // The typed getters and setters only where the binding reads or sets that type.
-        let required = |name: &&str| !is_typed(name) || needed.contains(name);
-        match exported
-            .into_iter()
-            .find(|(name, ok)| !ok && required(name))
-        {
-            Some((function, _)) => Err(EnvError::MissingFunction { library, function }),
-            None => Ok(()),
+        Ok(library)
+    }
+
+    /// Every function the environment may call, and whether the binary exports it.
+    fn exported(&self, model_identifier: &str) -> Result<Vec<(&'static str, bool)>, fmi::Error> {
+        /// `(name, exported)` of each listed function of a loaded binding table.
+        macro_rules! exported {
+            ($binding:expr; $($function:ident),+ $(,)?) => {{
+                let binding = $binding;
+                vec![$((stringify!($function), binding.$function.is_ok())),+]
+            }};
         }
+        Ok(match self {
+            Import::V2(import) => exported!(import.binding(model_identifier)?;
+                fmi2Instantiate, fmi2FreeInstance, fmi2SetupExperiment,
+                fmi2EnterInitializationMode, fmi2ExitInitializationMode, fmi2Reset,
+                fmi2GetReal, fmi2SetReal, fmi2GetInteger, fmi2GetBoolean, fmi2SetBoolean,
+                fmi2SetInteger, fmi2DoStep, fmi2GetBooleanStatus,
+            ),
+            Import::V3(import) => exported!(import.binding(model_identifier)?;
+                fmi3InstantiateCoSimulation, fmi3FreeInstance, fmi3EnterInitializationMode,
+                fmi3ExitInitializationMode, fmi3Reset,
+                fmi3GetFloat64, fmi3SetFloat64, fmi3GetFloat32, fmi3SetFloat32,
+                fmi3GetInt8, fmi3GetInt16, fmi3GetInt32, fmi3GetInt64,
+                fmi3GetUInt8, fmi3GetUInt16, fmi3GetUInt32, fmi3GetUInt64,
+                fmi3GetBoolean, fmi3SetBoolean,
+                fmi3SetInt32, fmi3SetInt64, fmi3SetUInt32, fmi3SetUInt64, fmi3DoStep,
+            ),
+        })
     }
 }
 

@@ -7,6 +7,7 @@ use std::path::Path;
 use crate::binding::{Binding, ResetMode};
 use crate::env::{BindingSource, Extracted, FmuEnv, FMU_BINDING_PATH};
 use crate::model::ModelInfo;
+use crate::roles::Signal;
 use crate::EnvError;
 
 /// Steps `inspect` runs with the zero action (mid-range of every input).
@@ -109,9 +110,8 @@ fn table(rows: &[[String; 6]]) -> Vec<String> {
         .collect()
 }
 
+/// The binding as resolved: where it came from, the roles and the time grid.
 fn describe_binding(env: &FmuEnv, lines: &mut Vec<String>) {
-    let roles = env.roles();
-    let spec = env.spec();
     lines.push(String::new());
     lines.push(format!(
         "binding ({})",
@@ -121,40 +121,42 @@ fn describe_binding(env: &FmuEnv, lines: &mut Vec<String>) {
             BindingSource::Defaults => "default rules".to_owned(),
         }
     ));
+    describe_roles(env, lines);
+    describe_time(env, lines);
+}
+
+/// Actions, observations, reward, termination, seed and parameters.
+fn describe_roles(env: &FmuEnv, lines: &mut Vec<String>) {
+    let roles = env.roles();
     for (i, action) in roles.actions.iter().enumerate() {
         lines.push(format!(
             "  action {i:<3}     {} in [{}, {}]  (agent's [-1, 1] scaled)",
             action.name, action.low, action.high
         ));
     }
-    for (i, name) in spec.observation_names.iter().enumerate() {
+    for (i, name) in env.spec().observation_names.iter().enumerate() {
         lines.push(format!("  observation {i:<3} {name}"));
     }
-    lines.push(format!(
-        "  reward         {}",
-        roles.reward.describe(&roles.readout)
-    ));
+    let describe = |signal: &Signal| signal.describe(&roles.readout);
+    lines.push(format!("  reward         {}", describe(&roles.reward)));
+    let terminated = (roles.terminated.as_ref()).map(describe);
     lines.push(format!(
         "  terminated     {}",
-        roles
-            .terminated
-            .as_ref()
-            .map_or("never (no `terminated` output)".to_owned(), |s| s
-                .describe(&roles.readout))
+        terminated.unwrap_or_else(|| "never (no `terminated` output)".to_owned())
     ));
+    let seed = (roles.seed.as_ref()).map(|v| format!("parameter `{}`", v.name));
     lines.push(format!(
         "  seed           {}",
-        roles
-            .seed
-            .as_ref()
-            .map_or("not used (no `seed` parameter)".to_owned(), |v| format!(
-                "parameter `{}`",
-                v.name
-            ))
+        seed.unwrap_or_else(|| "not used (no `seed` parameter)".to_owned())
     ));
     for (variable, value) in &roles.parameters {
         lines.push(format!("  parameter      {} = {value:?}", variable.name));
     }
+}
+
+/// Step size, episode length and how episodes are reset.
+fn describe_time(env: &FmuEnv, lines: &mut Vec<String>) {
+    let spec = env.spec();
     lines.push(format!(
         "  step size      {}  (t_k = {} + k * {})",
         spec.step_size, spec.start_time, spec.step_size
@@ -166,7 +168,7 @@ fn describe_binding(env: &FmuEnv, lines: &mut Vec<String>) {
     ));
     lines.push(format!(
         "  reset          {}",
-        match roles.reset_mode {
+        match env.roles().reset_mode {
             ResetMode::Fmi => "fmi reset, fresh instance if refused",
             ResetMode::Reinstantiate => "fresh instance every episode",
         }

@@ -207,45 +207,14 @@ fn read_variable(
     node: Node,
     type_definitions: Option<Node>,
 ) -> Result<(Variable, Vec<Dimension>), EnvError> {
-    // FMI 2.0 puts type and range on a child element (<Real min=.. max=..>); FMI 3.0 on the node.
-    let typed = match version {
-        FmiVersion::V2 => node.children().find(Node::is_element).ok_or_else(|| {
-            EnvError::MalformedModelDescription(format!(
-                "ScalarVariable `{}` has no type element",
-                node.attribute("name").unwrap_or("?")
-            ))
-        })?,
-        FmiVersion::V3 => node,
-    };
+    let typed = typed_element(version, node)?;
     let tag = typed.tag_name().name();
-    let var_type = match (version, tag) {
-        (_, "Real") | (FmiVersion::V3, "Float64") => VarType::Real,
-        (FmiVersion::V3, "Float32") => VarType::Float32,
-        (FmiVersion::V3, "Int8") => VarType::Int8,
-        (FmiVersion::V3, "Int16") => VarType::Int16,
-        (FmiVersion::V2, "Integer") | (FmiVersion::V3, "Int32") => VarType::Int32,
-        (FmiVersion::V3, "Int64") => VarType::Int64,
-        (FmiVersion::V3, "UInt8") => VarType::UInt8,
-        (FmiVersion::V3, "UInt16") => VarType::UInt16,
-        (FmiVersion::V3, "UInt32") => VarType::UInt32,
-        (FmiVersion::V3, "UInt64") => VarType::UInt64,
-        (_, "Boolean") => VarType::Boolean,
-        (_, other) => VarType::Other(other.to_owned()),
-    };
     let dimensions: Vec<Dimension> = typed
         .children()
         .filter(|c| c.is_element() && c.tag_name().name() == "Dimension")
         .map(read_dimension)
         .collect::<Result<_, _>>()?;
-    let declared = typed.attribute("declaredType").and_then(|name| {
-        let definition = type_definitions?
-            .children()
-            .find(|d| d.is_element() && d.attribute("name") == Some(name))?;
-        match version {
-            FmiVersion::V2 => definition.children().find(Node::is_element),
-            FmiVersion::V3 => Some(definition),
-        }
-    });
+    let declared = declared_type(version, typed, type_definitions);
     let range_attribute = |attribute: &str| -> Result<Option<f64>, EnvError> {
         match number_attribute(typed, attribute)? {
             Some(value) => Ok(Some(value)),
@@ -260,12 +229,64 @@ fn read_variable(
             .parse()
             .map_err(|e| EnvError::MalformedModelDescription(format!("valueReference: {e}")))?,
         causality: read_causality(node)?,
-        var_type,
+        var_type: var_type(version, tag),
         min: range_attribute("min")?,
         max: range_attribute("max")?,
         start: typed.attribute("start").map(str::to_owned),
     };
     Ok((variable, dimensions))
+}
+
+/// The element that carries a variable's type and range: FMI 2.0 puts them on a child element
+/// (`<Real min=.. max=..>`), FMI 3.0 on the variable's node itself.
+fn typed_element<'a, 'input>(
+    version: FmiVersion,
+    node: Node<'a, 'input>,
+) -> Result<Node<'a, 'input>, EnvError> {
+    match version {
+        FmiVersion::V2 => node.children().find(Node::is_element).ok_or_else(|| {
+            EnvError::MalformedModelDescription(format!(
+                "ScalarVariable `{}` has no type element",
+                node.attribute("name").unwrap_or("?")
+            ))
+        }),
+        FmiVersion::V3 => Ok(node),
+    }
+}
+
+/// The type a variable's typed element `tag` names in FMI `version`.
+fn var_type(version: FmiVersion, tag: &str) -> VarType {
+    match (version, tag) {
+        (_, "Real") | (FmiVersion::V3, "Float64") => VarType::Real,
+        (FmiVersion::V3, "Float32") => VarType::Float32,
+        (FmiVersion::V3, "Int8") => VarType::Int8,
+        (FmiVersion::V3, "Int16") => VarType::Int16,
+        (FmiVersion::V2, "Integer") | (FmiVersion::V3, "Int32") => VarType::Int32,
+        (FmiVersion::V3, "Int64") => VarType::Int64,
+        (FmiVersion::V3, "UInt8") => VarType::UInt8,
+        (FmiVersion::V3, "UInt16") => VarType::UInt16,
+        (FmiVersion::V3, "UInt32") => VarType::UInt32,
+        (FmiVersion::V3, "UInt64") => VarType::UInt64,
+        (_, "Boolean") => VarType::Boolean,
+        (_, other) => VarType::Other(other.to_owned()),
+    }
+}
+
+/// The element of `TypeDefinitions` that the typed element's `declaredType` names (where the
+/// range comes from when the variable gives none).
+fn declared_type<'a, 'input>(
+    version: FmiVersion,
+    typed: Node,
+    type_definitions: Option<Node<'a, 'input>>,
+) -> Option<Node<'a, 'input>> {
+    let name = typed.attribute("declaredType")?;
+    let definition = type_definitions?
+        .children()
+        .find(|d| d.is_element() && d.attribute("name") == Some(name))?;
+    match version {
+        FmiVersion::V2 => definition.children().find(Node::is_element),
+        FmiVersion::V3 => Some(definition),
+    }
 }
 
 /// An FMI 3.0 `<Dimension>`: a fixed size, or the structural parameter that holds it.

@@ -109,89 +109,18 @@ impl Roles {
     pub fn resolve(model: &ModelInfo, binding: &Binding) -> Result<Roles, EnvError> {
         let mut readout = Readout::default();
         let (actions, inputs) = resolve_actions(model, binding)?;
-
-        let reward_text = binding.reward.as_deref().unwrap_or(DEFAULT_REWARD);
-        if binding.reward.is_none() && model.variable(DEFAULT_REWARD).is_none() {
-            return Err(EnvError::Binding(format!(
-                "the FMU has no output named `{DEFAULT_REWARD}`; give `reward = \"<variable or \
-                 expression>\"` in a binding file"
-            )));
-        }
-        let terminated_text = match &binding.terminated {
-            Some(text) => Some(text.as_str()),
-            None => model
-                .variable(DEFAULT_TERMINATED)
-                .map(|_| DEFAULT_TERMINATED),
-        };
-
-        let observation_names: Vec<String> = match &binding.observations {
-            Some(names) => names.clone(),
-            None => model
-                .variables
-                .iter()
-                .filter(|v| {
-                    v.causality == Causality::Output
-                        && v.var_type.is_number()
-                        && v.name != reward_text
-                        && Some(v.name.as_str()) != terminated_text
-                })
-                .map(|v| v.name.clone())
-                .collect(),
-        };
-        if observation_names.is_empty() {
-            return Err(EnvError::Binding(
-                "no observations: the FMU has no number outputs besides reward/terminated; list \
-                 `observations` in a binding file"
-                    .into(),
-            ));
-        }
-        let mut observations = Vec::new();
-        for name in &observation_names {
-            for element in elements(model, name, "observation")? {
-                if !element.variable.var_type.is_number() {
-                    return Err(EnvError::Binding(format!(
-                        "observation `{name}` is {}; observations must be numbers (floats or \
-                         integers)",
-                        kind_of(element.variable)
-                    )));
-                }
-                observations.push(readout.number_slot(&element)?);
-            }
-        }
-
-        let reward = Signal::resolve(model, &mut readout, reward_text, "reward")?;
+        let texts = SignalTexts::of(model, binding)?;
+        let observations = resolve_observations(model, binding, &texts, &mut readout)?;
+        let reward = Signal::resolve(model, &mut readout, texts.reward, "reward")?;
         reward.validate_number(&readout)?;
-        let terminated = terminated_text
+        let terminated = texts
+            .terminated
             .map(|text| Signal::resolve(model, &mut readout, text, "terminated"))
             .transpose()?;
         if let Some(signal) = &terminated {
             signal.validate_boolean(&readout)?;
         }
-
-        let step_size = binding
-            .step_size
-            .or(model.default_experiment.step_size)
-            .ok_or_else(|| {
-                EnvError::Binding(
-                    "no step size: DefaultExperiment has no stepSize; set `step_size` in a binding file"
-                        .into(),
-                )
-            })?;
-        if !(step_size.is_finite() && step_size > 0.0) {
-            return Err(EnvError::Binding(format!(
-                "step size {step_size} is not a positive number"
-            )));
-        }
-        let start_time = binding
-            .start_time
-            .or(model.default_experiment.start_time)
-            .unwrap_or(0.0);
-        let max_episode_steps = binding.max_episode_steps.or_else(|| {
-            let stop = model.default_experiment.stop_time?;
-            let steps = ((stop - start_time) / step_size).round();
-            (steps >= 1.0).then_some(steps as usize)
-        });
-
+        let time = TimeGrid::resolve(model, binding)?;
         Ok(Roles {
             actions,
             inputs,
@@ -201,9 +130,9 @@ impl Roles {
             terminated,
             seed: resolve_seed(model, binding)?,
             parameters: resolve_parameters(model, binding)?,
-            step_size,
-            start_time,
-            max_episode_steps,
+            step_size: time.step_size,
+            start_time: time.start_time,
+            max_episode_steps: time.max_episode_steps,
             reset_mode: binding.reset.unwrap_or_default(),
         })
     }
@@ -229,6 +158,115 @@ impl Roles {
             .iter()
             .map(|g| (g.var_type.clone(), Access::Set));
         reads.chain(writes).collect()
+    }
+}
+
+/// What reward and termination are read from: the binding's texts, else the default outputs.
+struct SignalTexts<'a> {
+    reward: &'a str,
+    terminated: Option<&'a str>,
+}
+
+impl<'a> SignalTexts<'a> {
+    /// The texts of `binding`, or the defaults; no reward at all is an error.
+    fn of(model: &'a ModelInfo, binding: &'a Binding) -> Result<SignalTexts<'a>, EnvError> {
+        if binding.reward.is_none() && model.variable(DEFAULT_REWARD).is_none() {
+            return Err(EnvError::Binding(format!(
+                "the FMU has no output named `{DEFAULT_REWARD}`; give `reward = \"<variable or \
+                 expression>\"` in a binding file"
+            )));
+        }
+        let terminated = match &binding.terminated {
+            Some(text) => Some(text.as_str()),
+            None => model
+                .variable(DEFAULT_TERMINATED)
+                .map(|_| DEFAULT_TERMINATED),
+        };
+        Ok(SignalTexts {
+            reward: binding.reward.as_deref().unwrap_or(DEFAULT_REWARD),
+            terminated,
+        })
+    }
+}
+
+/// The readout slots of the observations: the binding's list, else every number output but the
+/// reward and the termination.
+fn resolve_observations(
+    model: &ModelInfo,
+    binding: &Binding,
+    texts: &SignalTexts,
+    readout: &mut Readout,
+) -> Result<Vec<usize>, EnvError> {
+    let observation_names: Vec<String> = match &binding.observations {
+        Some(names) => names.clone(),
+        None => model
+            .variables
+            .iter()
+            .filter(|v| {
+                v.causality == Causality::Output
+                    && v.var_type.is_number()
+                    && v.name != texts.reward
+                    && Some(v.name.as_str()) != texts.terminated
+            })
+            .map(|v| v.name.clone())
+            .collect(),
+    };
+    if observation_names.is_empty() {
+        return Err(EnvError::Binding(
+            "no observations: the FMU has no number outputs besides reward/terminated; list \
+             `observations` in a binding file"
+                .into(),
+        ));
+    }
+    let mut observations = Vec::new();
+    for name in &observation_names {
+        for element in elements(model, name, "observation")? {
+            if !element.variable.var_type.is_number() {
+                return Err(EnvError::Binding(format!(
+                    "observation `{name}` is {}; observations must be numbers (floats or \
+                     integers)",
+                    kind_of(element.variable)
+                )));
+            }
+            observations.push(readout.number_slot(&element)?);
+        }
+    }
+    Ok(observations)
+}
+
+/// The time grid: step size, start time and the episode's step limit.
+struct TimeGrid {
+    step_size: f64,
+    start_time: f64,
+    max_episode_steps: Option<usize>,
+}
+
+impl TimeGrid {
+    /// The binding's values, else `DefaultExperiment`'s (the limit from its stop time).
+    fn resolve(model: &ModelInfo, binding: &Binding) -> Result<TimeGrid, EnvError> {
+        let experiment = &model.default_experiment;
+        let step_size = binding.step_size.or(experiment.step_size).ok_or_else(|| {
+            EnvError::Binding(
+                "no step size: DefaultExperiment has no stepSize; set `step_size` in a binding file"
+                    .into(),
+            )
+        })?;
+        if !(step_size.is_finite() && step_size > 0.0) {
+            return Err(EnvError::Binding(format!(
+                "step size {step_size} is not a positive number"
+            )));
+        }
+        let start_time = binding.start_time.or(experiment.start_time).unwrap_or(0.0);
+        let max_episode_steps = binding.max_episode_steps.or_else(|| {
+            let stop = experiment.stop_time?;
+            let steps = ((stop - start_time) / step_size).round();
+            (steps >= 1.0).then_some(steps as usize)
+        });
+        Ok(TimeGrid {
+            step_size,
+            start_time,
+            max_episode_steps,
+        })
     }
 }
 
@@ -512,6 +550,7 @@ fn not_a_variable(model: &ModelInfo, name: &str, role: &str) -> EnvError {
 const ACTIONS_MUST_BE: &str =
     "actions must be float inputs (Real; FMI 3.0: Float64 or Float32, scalars or array elements)";
 
+/// The actions (the binding's, else every float input) and the inputs they are set through.
 fn resolve_actions(
     model: &ModelInfo,
     binding: &Binding,
@@ -528,8 +567,7 @@ fn resolve_actions(
     if requested.is_empty() {
         return Err(no_actions(model));
     }
-    let (mut actions, mut inputs) = (Vec::new(), Inputs::default());
-    let mut offsets: Vec<(u32, usize, usize)> = Vec::new(); // (vr, group, first position)
+    let (mut actions, mut inputs) = (Vec::new(), InputsBuilder::default());
     for action in &requested {
         for element in elements(model, action.name(), "action")? {
             let variable = element.variable;
@@ -541,29 +579,7 @@ fn resolve_actions(
                 )));
             }
             let (low, high) = action_range(action, &element)?;
-            let vr = variable.value_reference;
-            let (group, first) = match offsets.iter().find(|(v, _, _)| *v == vr) {
-                Some(&(_, group, first)) => (group, first),
-                None => {
-                    let group_index = group_of(&mut inputs.groups, &variable.var_type);
-                    let group = &mut inputs.groups[group_index];
-                    let first = group.values.len();
-                    group.vrs.push(vr);
-                    group
-                        .values
-                        .extend(start_values(variable, element_count(variable)?));
-                    offsets.push((vr, group_index, first));
-                    (group_index, first)
-                }
-            };
-            let target = (group, first + element.index);
-            if inputs.targets.contains(&target) {
-                return Err(EnvError::Binding(format!(
-                    "action `{}` is listed twice",
-                    element.name
-                )));
-            }
-            inputs.targets.push(target);
+            inputs.add_target(&element)?;
             actions.push(ActionVariable {
                 name: element.name,
                 low,
@@ -571,7 +587,49 @@ fn resolve_actions(
             });
         }
     }
-    Ok((actions, inputs))
+    Ok((actions, inputs.inputs))
+}
+
+/// [`Inputs`] being built, one action at a time.
+#[derive(Default)]
+struct InputsBuilder {
+    inputs: Inputs,
+    /// Where each input variable's elements start: (value reference, group, first position).
+    offsets: Vec<(u32, usize, usize)>,
+}
+
+impl InputsBuilder {
+    /// Makes `element` the next action's target, adding its variable (every element, at its
+    /// start values) the first time; an element listed twice is an error.
+    fn add_target(&mut self, element: &Element) -> Result<(), EnvError> {
+        let (group, first) = self.offset_of(element.variable)?;
+        let target = (group, first + element.index);
+        if self.inputs.targets.contains(&target) {
+            return Err(EnvError::Binding(format!(
+                "action `{}` is listed twice",
+                element.name
+            )));
+        }
+        self.inputs.targets.push(target);
+        Ok(())
+    }
+
+    /// The group of `variable` and the position of its first element there.
+    fn offset_of(&mut self, variable: &Variable) -> Result<(usize, usize), EnvError> {
+        let vr = variable.value_reference;
+        if let Some(&(_, group, first)) = self.offsets.iter().find(|(v, _, _)| *v == vr) {
+            return Ok((group, first));
+        }
+        let group_index = group_of(&mut self.inputs.groups, &variable.var_type);
+        let group = &mut self.inputs.groups[group_index];
+        let first = group.values.len();
+        group.vrs.push(vr);
+        group
+            .values
+            .extend(start_values(variable, element_count(variable)?));
+        self.offsets.push((vr, group_index, first));
+        Ok((group_index, first))
+    }
 }
 
 /// The range [-1, 1] maps to for one action: the binding's, else the input's declared min/max.
@@ -582,10 +640,10 @@ fn action_range(action: &ActionBinding, element: &Element) -> Result<(f64, f64),
         ActionBinding::Range { min, max, .. } => (*min, *max),
     };
     let (Some(low), Some(high)) = (min.or(variable.min), max.or(variable.max)) else {
+        let name = &element.name;
+        let example = format!("actions = [{{ name = \"{name}\", min = .., max = .. }}]");
         return Err(EnvError::Binding(format!(
-            "input `{0}` has no declared min/max; give its range in a binding file: \
-             actions = [{{ name = \"{0}\", min = .., max = .. }}]",
-            element.name
+            "input `{name}` has no declared min/max; give its range in a binding file: {example}"
         )));
     };
     if !(low.is_finite() && high.is_finite() && low < high) {

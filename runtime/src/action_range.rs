@@ -47,7 +47,9 @@ impl ActionRange<f64> {
 mod tests {
     use super::ActionRange;
 
-    /// The two roundings agree on the shipped FMUs' ranges, from -1 to 1 in steps of 2^-12.
+    /// The two roundings agree on the shipped FMUs' ranges: on -1 to 1 in steps of 2^-12, and on
+    /// 4096 values with full 24-bit mantissas (where `low + (x + 1)/2 (high - low)` in f32 would
+    /// round `x + 1`).
     #[test]
     fn f32_and_f64_maps_agree_on_the_shipped_ranges() {
         for (low, high) in [(-1.0f32, 1.0f32), (-2.0, 2.0)] {
@@ -58,8 +60,9 @@ mod tests {
                     high: f64::from(high),
                 },
             );
-            for k in -4096..=4096 {
-                let a = k as f32 / 4096.0;
+            let grid = (-4096..=4096).map(|k| k as f32 / 4096.0);
+            let full = (1..=4096).map(|k| libm::sinf(k as f32 * 0.618_034));
+            for a in grid.chain(full) {
                 let u = narrow.to_input(a).unwrap();
                 assert_eq!(
                     f64::from(u),
@@ -68,6 +71,18 @@ mod tests {
                 );
             }
         }
+    }
+
+    /// The f64 map keeps training's rounding, `low + (a + 1)/2 (high - low)`: on [0, 0.1] this
+    /// action gives ...9a, where the f32 map's order would give ...a0 (a run's bits depend on it).
+    #[test]
+    fn f64_map_keeps_the_training_rounding() {
+        let range = ActionRange {
+            low: 0.0f64,
+            high: 0.1,
+        };
+        let a = f64::from(f32::from_bits(0xbf6d_264b));
+        assert_eq!(range.to_input(a).to_bits(), 0x3f6e_2921_9999_999a);
     }
 
     /// Both maps send -1, 0 and 1 to low, the midpoint and high, and keep within the range.

@@ -212,9 +212,9 @@ fn fnv1a64(bytes: &[u8]) -> u64 {
 ///
 /// Each entry is `NAME: variable;` or, for consecutive references, `NAME: [variable, ...];`
 /// (NAME is then the first of the group); `NAME[LEN]: [...]` also checks at compile time that
-/// the group has LEN variables, for groups the code fills from arrays. The variables are expressions evaluated in a module
-/// inside the caller's, which sees the caller's items. The macro makes the module with one
-/// `u32` constant per entry, `COUNT` and `variables()`:
+/// the group has LEN variables, for groups the code fills from arrays. The variables are
+/// expressions evaluated in a module inside the caller's, which sees the caller's items. The
+/// macro makes that module with one `u32` constant per entry, `COUNT` and `variables()`:
 ///
 /// ```
 /// use fmi2_export::Variable;

@@ -158,10 +158,15 @@ fn main() {
     // SAFETY: the handle from policy_load_bytes, freed once.
     assert_eq!(unsafe { policy_free(handle) }, POLICY_OK);
 
+    print_table(&rows);
+}
+
+/// The rows as the README's markdown table, each against the first row's median.
+fn print_table(rows: &[Row]) {
     let anchor = rows[0].median();
     println!("act(), Hopper policy 15-256-256-3, one observation | min µs | median µs | scalar / row (median)");
     println!("|---|---|---|---|");
-    for row in &rows {
+    for row in rows {
         println!(
             "| {} | {:.2} | {:.2} | {:.2} |",
             row.name,

@@ -7,8 +7,11 @@ use std::process::{Command, Stdio};
 
 use policy_ffi::POLICY_ABI_VERSION;
 
+#[path = "support/compile.rs"]
+mod compile;
 #[path = "support/lib_dir.rs"]
 mod lib_dir;
+use compile::compile;
 use lib_dir::cargo_lib_dir;
 
 fn manifest_dir() -> &'static Path {
@@ -79,16 +82,15 @@ fn static_link_args(prefix: &Path) -> Vec<String> {
     args
 }
 
-fn compile(compiler: &str, args: &[String]) {
-    let output = Command::new(compiler)
-        .args(args)
-        .output()
-        .unwrap_or_else(|e| panic!("{compiler}: {e}"));
-    assert!(
-        output.status.success(),
-        "{compiler} {args:?}:\n{}",
-        String::from_utf8_lossy(&output.stderr)
-    );
+/// `flags`, the installed header's cflags, `source` (relative to this crate), `-o binary` and
+/// the installed static library with what it links: the arguments of a static build.
+fn static_build_args(flags: &[&str], source: &str, prefix: &Path, binary: &Path) -> Vec<String> {
+    let mut args: Vec<String> = flags.iter().map(|flag| flag.to_string()).collect();
+    args.extend(pkg_config(prefix, &["--cflags"]));
+    args.push(manifest_dir().join(source).display().to_string());
+    args.extend(["-o".to_string(), binary.display().to_string()]);
+    args.extend(static_link_args(prefix));
+    args
 }
 
 /// Runs `binary` under memcheck; fails on any error, on any leak, and on any block still in use
@@ -205,23 +207,10 @@ fn assert_golden_actions_under_valgrind(binary: &Path) {
 fn cpp_example_linked_statically_gives_the_golden_bits_under_valgrind() {
     let (dir, prefix) = scratch("cpp-example");
     let binary = dir.join("policy_demo_cpp");
-    let mut args: Vec<String> = ["-std=c++17", "-Wall", "-Wextra", "-Werror", "-O2"]
-        .map(String::from)
-        .into();
-    args.extend(pkg_config(&prefix, &["--cflags"]));
-    args.push(format!(
-        "-I{}",
-        manifest_dir().join("examples/cpp").display()
-    ));
-    args.push(
-        manifest_dir()
-            .join("examples/cpp/policy_demo.cpp")
-            .display()
-            .to_string(),
-    );
-    args.extend(["-o".to_string(), binary.display().to_string()]);
-    args.extend(static_link_args(&prefix));
-    compile("g++", &args);
+    let include = format!("-I{}", manifest_dir().join("examples/cpp").display());
+    let flags = ["-std=c++17", "-Wall", "-Wextra", "-Werror", "-O2", &include];
+    let source = "examples/cpp/policy_demo.cpp";
+    compile("g++", &static_build_args(&flags, source, &prefix, &binary));
     assert_golden_actions_under_valgrind(&binary);
 }
 
@@ -231,20 +220,12 @@ fn cpp_example_linked_statically_gives_the_golden_bits_under_valgrind() {
 fn build_misuse(name: &str, extra: &[&str]) -> PathBuf {
     let (dir, prefix) = scratch(name);
     let binary = dir.join("misuse");
-    let mut args: Vec<String> = ["-std=c11", "-Wall", "-Wextra", "-Werror", "-O1", "-g"]
+    let flags: Vec<&str> = ["-std=c11", "-Wall", "-Wextra", "-Werror", "-O1", "-g"]
         .iter()
         .chain(extra)
-        .map(|s| s.to_string())
+        .copied()
         .collect();
-    args.extend(pkg_config(&prefix, &["--cflags"]));
-    args.push(
-        manifest_dir()
-            .join("tests/c/misuse.c")
-            .display()
-            .to_string(),
-    );
-    args.extend(["-o".to_string(), binary.display().to_string()]);
-    args.extend(static_link_args(&prefix));
+    let mut args = static_build_args(&flags, "tests/c/misuse.c", &prefix, &binary);
     args.push("-pthread".to_string());
     args.push("-Wl,--wrap=malloc,--wrap=calloc,--wrap=realloc,--wrap=free".to_string());
     compile("gcc", &args);

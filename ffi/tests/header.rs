@@ -8,6 +8,10 @@ use std::path::Path;
 
 use policy_ffi::STATUSES;
 
+#[path = "support/compile.rs"]
+mod compile;
+use compile::compile;
+
 /// The line after which the status constants go: cbindgen's declaration of their type.
 const STATUS_TYPEDEF: &str = "typedef uint32_t policy_status;\n";
 
@@ -113,26 +117,20 @@ fn header_compiles_as_c90_c99_c11_and_cpp11_with_pedantic_errors() {
         ("gcc", "-std=c11", "c"),
         ("g++", "-std=c++11", "c++"),
     ] {
-        let output = std::process::Command::new(compiler)
-            .args([
-                standard,
-                "-pedantic",
-                "-Werror",
-                "-Wall",
-                "-Wextra",
-                "-x",
-                language,
-            ])
-            .args(["-c", "-o"])
-            .arg(dir.join(format!("uses_header{standard}.o")))
-            .arg(&include)
-            .arg(&source)
-            .output()
-            .unwrap_or_else(|e| panic!("{compiler}: {e}"));
-        assert!(
-            output.status.success(),
-            "policy_ffi.h does not compile with {compiler} {standard} -pedantic -Werror:\n{}",
-            String::from_utf8_lossy(&output.stderr)
-        );
+        let flags = [
+            standard,
+            "-pedantic",
+            "-Werror",
+            "-Wall",
+            "-Wextra",
+            "-x",
+            language,
+            "-c",
+        ];
+        let mut args: Vec<String> = flags.map(String::from).into();
+        let object = dir.join(format!("uses_header{standard}.o"));
+        args.extend(["-o".into(), object.display().to_string(), include.clone()]);
+        args.push(source.display().to_string());
+        compile(compiler, &args);
     }
 }

@@ -11,7 +11,7 @@
 
 mod support;
 
-use policy_runtime::{Activation, Policy, PolicyDef};
+use policy_runtime::{Activation, LayerDef, Policy, PolicyDef};
 use support::candle_actor::CandleActor;
 
 const U: f64 = 1.0 / (1u64 << 24) as f64;
@@ -31,59 +31,58 @@ fn reference_and_bound(def: &PolicyDef, observation: &[f32]) -> (Vec<f64>, Vec<f
         }
     }
     for layer in &def.layers {
-        let g = gamma(layer.inputs + 1);
-        let mut next = vec![0.0; layer.outputs];
-        let mut next_error = vec![0.0; layer.outputs];
-        for o in 0..layer.outputs {
+        (x, error) = layer_and_bound(layer, &x, &error);
+    }
+    action_and_bound(def, &x, &error)
+}
+
+/// One layer's exact output and its error bound `E_l`, from its input `x` and that input's `E_(l-1)`.
+fn layer_and_bound(layer: &LayerDef, x: &[f64], error: &[f64]) -> (Vec<f64>, Vec<f64>) {
+    let g = gamma(layer.inputs + 1);
+    (0..layer.outputs)
+        .map(|o| {
             let row = &layer.weights[o * layer.inputs..(o + 1) * layer.inputs];
             let b = f64::from(layer.bias[o]);
             let z: f64 = row
                 .iter()
-                .zip(&x)
+                .zip(x)
                 .map(|(&w, x)| f64::from(w) * x)
                 .sum::<f64>()
                 + b;
             let propagated: f64 = row
                 .iter()
-                .zip(&error)
+                .zip(error)
                 .map(|(&w, e)| f64::from(w).abs() * e)
                 .sum();
             let magnitude: f64 = row
                 .iter()
-                .zip(&x)
-                .zip(&error)
+                .zip(x)
+                .zip(error)
                 .map(|((&w, x), e)| f64::from(w).abs() * (x.abs() + e))
                 .sum::<f64>()
                 + b.abs();
             let e = propagated + g * magnitude;
-            (next[o], next_error[o]) = match layer.activation {
+            match layer.activation {
                 Activation::Identity => (z, e),
                 Activation::Relu => (z.max(0.0), e),
                 Activation::Tanh => (z.tanh(), e + 4.0 * U),
-            };
-        }
-        (x, error) = (next, next_error);
-    }
-    let action = x
-        .iter()
-        .zip(&def.action_low)
-        .zip(&def.action_high)
-        .map(|((y, &lo), &hi)| {
-            let (lo, hi) = (f64::from(lo), f64::from(hi));
-            (hi + lo) / 2.0 + (hi - lo) / 2.0 * y
-        });
-    let bound = x
-        .iter()
-        .zip(&error)
+            }
+        })
+        .unzip()
+}
+
+/// The exact action `mid + half y` on `[low, high]` and its bound, from the last layer's `y`.
+fn action_and_bound(def: &PolicyDef, y: &[f64], error: &[f64]) -> (Vec<f64>, Vec<f64>) {
+    y.iter()
+        .zip(error)
         .zip(def.action_low.iter().zip(&def.action_high))
         .map(|((y, e), (&lo, &hi))| {
-            let (mid, half) = (
-                (f64::from(hi) + f64::from(lo)) / 2.0,
-                (f64::from(hi) - f64::from(lo)) / 2.0,
-            );
-            half.abs() * e + 3.0 * U * (mid.abs() + (half * y).abs())
-        });
-    (action.collect(), bound.collect())
+            let (lo, hi) = (f64::from(lo), f64::from(hi));
+            let (mid, half) = ((hi + lo) / 2.0, (hi - lo) / 2.0);
+            let bound = half.abs() * e + 3.0 * U * (mid.abs() + (half * y).abs());
+            (mid + half * y, bound)
+        })
+        .unzip()
 }
 
 fn check(def: &PolicyDef, cases: &[Vec<f32>]) {

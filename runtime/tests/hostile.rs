@@ -84,8 +84,8 @@ fn hostile_files() -> Vec<(&'static str, Vec<u8>)> {
     files
 }
 
-#[test]
-fn each_hostile_file_gets_its_own_error_and_code() {
+/// Each hostile file's name and the error its load gives (printed with its code).
+fn hostile_errors() -> Vec<(&'static str, LoadError)> {
     let errors: Vec<(&str, LoadError)> = hostile_files()
         .into_iter()
         .map(|(what, f)| (what, load_error(&f)))
@@ -93,6 +93,12 @@ fn each_hostile_file_gets_its_own_error_and_code() {
     for (what, error) in &errors {
         println!("{what:>20}: code {:2}: {error}", error.code());
     }
+    errors
+}
+
+#[test]
+fn each_hostile_file_gets_its_own_error_and_code() {
+    let errors = hostile_errors();
     let expect = |what: &str| errors.iter().find(|(w, _)| *w == what).unwrap().1;
     assert!(matches!(expect("truncated"), LoadError::Truncated { .. }));
     assert!(matches!(expect("wrong magic"), LoadError::BadMagic { found } if &found == b"XPOL"));

@@ -11,29 +11,13 @@ mod support;
 
 /// Builds `tests/support/bits_probe.rs` against this crate with `rustflags`, into its own target dir.
 fn build_probe(name: &str, rustflags: &str) -> PathBuf {
-    let manifest_dir = Path::new(env!("CARGO_MANIFEST_DIR"));
     let root = Path::new(env!("CARGO_TARGET_TMPDIR")).join("bits-probe");
-    std::fs::create_dir_all(&root).unwrap();
-    let manifest = format!(
-        "[package]\nname = \"bits-probe\"\nversion = \"0.0.0\"\nedition = \"2021\"\n\n\
-         [[bin]]\nname = \"bits_probe\"\npath = {main:?}\n\n\
-         [dependencies]\npolicy-runtime = {{ path = {runtime:?}, features = [\"no-panic\"] }}\n\n[workspace]\n",
-        main = manifest_dir.join("tests/support/bits_probe.rs"),
-        runtime = manifest_dir,
-    );
-    std::fs::write(root.join("Cargo.toml"), manifest).unwrap();
-    // The workspace's lock file pins the same dependency versions the tests use.
-    let _ = std::fs::copy(manifest_dir.join("../Cargo.lock"), root.join("Cargo.lock"));
+    let manifest = write_probe_package(&root);
     let target_dir = root.join(format!("target-{name}"));
     let status = Command::new(env!("CARGO"))
-        .args([
-            "build",
-            "--release",
-            "--offline",
-            "--quiet",
-            "--manifest-path",
-        ])
-        .arg(root.join("Cargo.toml"))
+        .args(["build", "--release", "--offline", "--quiet"])
+        .arg("--manifest-path")
+        .arg(manifest)
         .arg("--target-dir")
         .arg(&target_dir)
         .env("RUSTFLAGS", rustflags)
@@ -49,6 +33,23 @@ fn build_probe(name: &str, rustflags: &str) -> PathBuf {
         "building the probe with RUSTFLAGS={rustflags:?} failed"
     );
     target_dir.join("release/bits_probe")
+}
+
+/// Writes the probe's package (a binary over this crate with `no-panic`) under `root`, with the
+/// workspace's lock file so that it uses the dependency versions the tests use; its manifest.
+fn write_probe_package(root: &Path) -> PathBuf {
+    let manifest_dir = Path::new(env!("CARGO_MANIFEST_DIR"));
+    std::fs::create_dir_all(root).unwrap();
+    let manifest = format!(
+        "[package]\nname = \"bits-probe\"\nversion = \"0.0.0\"\nedition = \"2021\"\n\n\
+         [[bin]]\nname = \"bits_probe\"\npath = {main:?}\n\n\
+         [dependencies]\npolicy-runtime = {{ path = {runtime:?}, features = [\"no-panic\"] }}\n\n[workspace]\n",
+        main = manifest_dir.join("tests/support/bits_probe.rs"),
+        runtime = manifest_dir,
+    );
+    std::fs::write(root.join("Cargo.toml"), manifest).unwrap();
+    let _ = std::fs::copy(manifest_dir.join("../Cargo.lock"), root.join("Cargo.lock"));
+    root.join("Cargo.toml")
 }
 
 fn run_probe(binary: &Path, kernel: &str) -> String {

@@ -2,6 +2,7 @@
 //! with optional Polyak-averaged target copies Q̄_k.
 
 use crate::adam::polyak;
+use crate::config::Config;
 use crate::matmul::for_each_at_once;
 use crate::mlp::Activations;
 use crate::network::Network;
@@ -52,18 +53,18 @@ struct Lane {
 }
 
 impl Critics {
-    /// `count` critics `[obs ‖ action] -> hidden.. -> 1`, with or without target copies.
+    /// `config.critics` critics `[obs ‖ action] -> config.hidden.. -> 1` trained at
+    /// `config.learning_rate`, with or without target copies.
     pub fn new(
-        count: usize,
+        config: &Config,
         obs_dim: usize,
         action_dim: usize,
-        hidden: &[usize],
-        lr: f32,
         targets: TargetCopies,
         rng: &mut impl Rng,
     ) -> Critics {
+        let (count, lr) = (config.critics, config.learning_rate);
         let sizes: Vec<usize> = std::iter::once(obs_dim + action_dim)
-            .chain(hidden.iter().copied())
+            .chain(config.hidden.iter().copied())
             .chain([1])
             .collect();
         let nets: Vec<Network> = (0..count).map(|_| Network::new(&sizes, lr, rng)).collect();

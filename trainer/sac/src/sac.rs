@@ -41,15 +41,7 @@ impl Sac {
         let lr = config.learning_rate;
         Sac {
             actor: Actor::new(obs_dim, action_dim, &config.hidden, lr, rng),
-            critics: Critics::new(
-                config.critics,
-                obs_dim,
-                action_dim,
-                &config.hidden,
-                lr,
-                TargetCopies::Averaged,
-                rng,
-            ),
+            critics: Critics::new(config, obs_dim, action_dim, TargetCopies::Averaged, rng),
             temperature: Temperature::new(config.alpha, config.initial_alpha, action_dim, lr),
             bootstrap: Bootstrap::new(config),
             work: Work::default(),

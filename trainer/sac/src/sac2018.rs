@@ -51,15 +51,7 @@ impl Sac2018 {
         let value = Network::new(&value_sizes, lr, rng);
         Sac2018 {
             actor: Actor::new(obs_dim, action_dim, &config.hidden, lr, rng),
-            critics: Critics::new(
-                config.critics,
-                obs_dim,
-                action_dim,
-                &config.hidden,
-                lr,
-                TargetCopies::Absent,
-                rng,
-            ),
+            critics: Critics::new(config, obs_dim, action_dim, TargetCopies::Absent, rng),
             value_target: value.params.clone(),
             value,
             alpha,

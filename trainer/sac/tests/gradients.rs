@@ -382,15 +382,12 @@ fn a_sac2018_update_has_the_gradients_of_its_losses() {
 fn the_action_gradient_flows_through_the_smaller_critic() {
     for count in [2, 1] {
         let mut rng = ChaCha8Rng::seed_from_u64(2);
-        let mut critics = Critics::new(
-            count,
-            OBS,
-            ACT,
-            &[16, 16],
-            3e-4,
-            TargetCopies::Averaged,
-            &mut rng,
-        );
+        let config = Config {
+            critics: count,
+            hidden: vec![16, 16],
+            ..Config::default()
+        };
+        let mut critics = Critics::new(&config, OBS, ACT, TargetCopies::Averaged, &mut rng);
         let obs = uniform(BATCH * OBS, OBS_SCALE, &mut rng);
         let actions = uniform(BATCH * ACT, 1.0, &mut rng);
         let (mut q_min, mut grad) = (vec![], vec![]);

@@ -41,10 +41,7 @@ fn run(matmul: Matmul, threads: usize, pause_at: Option<u64>) -> Vec<u32> {
         matmul.resolved(),
         "the run records its mode"
     );
-    let params = &run.trainer.agent().actor().network().params;
-    let mut bits = run.losses;
-    bits.extend(params.iter().map(|p| p.to_bits()));
-    bits
+    common::bits(run)
 }
 
 #[test]

@@ -60,13 +60,8 @@ fn a_resumed_run_ends_in_the_same_bits_as_one_that_never_stopped() {
     }
 }
 
-/// The bits of a run that do not contain its seed: every update's losses and the policy.
 fn run_bits(config: Config) -> Vec<u32> {
-    let run = train(config, None);
-    let params = &run.trainer.agent().actor().network().params;
-    let mut bits = run.losses;
-    bits.extend(params.iter().map(|p| p.to_bits()));
-    bits
+    common::bits(train(config, None))
 }
 
 #[test]

@@ -95,6 +95,14 @@ pub fn train(config: Config, pause_at: Option<u64>) -> Run {
     Run { losses, trainer }
 }
 
+/// The bits of a run that do not hold its configuration: every update's losses, then the policy.
+pub fn bits(run: Run) -> Vec<u32> {
+    let params = &run.trainer.agent().actor().network().params;
+    let mut bits = run.losses;
+    bits.extend(params.iter().map(|p| p.to_bits()));
+    bits
+}
+
 /// A checkpoint file's path, unique in this process, and the bytes `trainer` saves there.
 pub fn checkpoint(trainer: &Trainer) -> (PathBuf, Vec<u8>) {
     static FILES: AtomicUsize = AtomicUsize::new(0);

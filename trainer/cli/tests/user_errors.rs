@@ -14,7 +14,7 @@ use test_fmus::{description2, first_order2_with, GUID2};
 
 /// The FMI 2.0 first-order test FMU with its only input declared `local`: an FMU without inputs.
 fn fmu_without_inputs(dir: &Path) -> PathBuf {
-    let description = description2("2.0", GUID2, true).replace(
+    let description = description2("2.0", GUID2).replace(
         r#"name="u" valueReference="0" causality="input""#,
         r#"name="u" valueReference="0" causality="local""#,
     );
@@ -75,7 +75,7 @@ fn errors_are_printed_once_without_internals() {
         )
     );
     // A refusal inside the FMU's worker thread: no "instance 0", no "Caused by".
-    let description = description2("2.0", "{another-guid}", true);
+    let description = description2("2.0", "{another-guid}");
     let wrong_guid = first_order2_with(dir.path(), "wrong_guid", &[], &description, &[]);
     let stderr = fails(&mut fit_command(&wrong_guid, &run, &[]));
     assert_eq!(

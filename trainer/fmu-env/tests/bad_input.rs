@@ -5,7 +5,9 @@ mod common;
 
 use std::path::{Path, PathBuf};
 
-use common::{compile, description2, first_order2, first_order2_with, zip, GUID2};
+use common::{
+    compile, description2, first_order2, first_order2_with, package, zip, COSIMULATION2, GUID2,
+};
 use fmu_env::{EnvError, FmuEnv};
 
 fn load_error(fmu: &Path) -> EnvError {
@@ -22,8 +24,28 @@ fn assert_mentions(error: &EnvError, expected: &str) {
     );
 }
 
+/// Loading `fmu` fails with an error that matches `pattern` and mentions each `text`.
+macro_rules! refused {
+    ($fmu:expr, $pattern:pat $(if $guard:expr)? $(, $text:expr)* $(,)?) => {{
+        let error = load_error($fmu);
+        assert!(matches!(error, $pattern $(if $guard)?), "{error:?}");
+        $(assert_mentions(&error, $text);)*
+    }};
+}
+
 fn library(dir: &Path, defines: &[&str]) -> Vec<u8> {
     compile("first_order_fmi2.c", defines, &dir.join("lib.so"))
+}
+
+/// `dir/<name>.fmu`: the first-order model's description and `entry` (a path and its bytes).
+fn archive(dir: &Path, name: &str, entry: (&str, &[u8])) -> PathBuf {
+    let path = dir.join(format!("{name}.fmu"));
+    package(&path, &description2("2.0", GUID2), entry, &[])
+}
+
+/// The first-order FMU with `description` instead of its own.
+fn described(dir: &Path, name: &str, description: &str) -> PathBuf {
+    first_order2_with(dir, name, &[], description, &[])
 }
 
 /// A path in the system temp folder that an escaping entry would create.
@@ -33,9 +55,12 @@ fn escape_target(tag: &str) -> PathBuf {
 
 #[test]
 fn missing_file() {
-    let error = load_error(Path::new("/nonexistent/model.fmu"));
-    assert!(matches!(error, EnvError::Io { .. }), "{error:?}");
-    assert_mentions(&error, "cannot read /nonexistent/model.fmu");
+    let fmu = Path::new("/nonexistent/model.fmu");
+    refused!(
+        fmu,
+        EnvError::Io { .. },
+        "cannot read /nonexistent/model.fmu"
+    );
 }
 
 #[test]
@@ -43,9 +68,7 @@ fn not_a_zip() {
     let dir = tempfile::tempdir().unwrap();
     let fmu = dir.path().join("text.fmu");
     std::fs::write(&fmu, "this is not an FMU").unwrap();
-    let error = load_error(&fmu);
-    assert!(matches!(error, EnvError::NotZip { .. }), "{error:?}");
-    assert_mentions(&error, "not a zip archive");
+    refused!(&fmu, EnvError::NotZip { .. }, "not a zip archive");
 }
 
 #[test]
@@ -53,12 +76,11 @@ fn empty_zip() {
     let dir = tempfile::tempdir().unwrap();
     let fmu = dir.path().join("empty.fmu");
     zip(&fmu, &[]);
-    let error = load_error(&fmu);
-    assert!(
-        matches!(error, EnvError::MissingModelDescription),
-        "{error:?}"
+    refused!(
+        &fmu,
+        EnvError::MissingModelDescription,
+        "no modelDescription.xml"
     );
-    assert_mentions(&error, "no modelDescription.xml");
 }
 
 #[test]
@@ -67,163 +89,116 @@ fn no_model_description() {
     let fmu = dir.path().join("no-md.fmu");
     let lib = library(dir.path(), &[]);
     zip(&fmu, &[("binaries/linux64/first_order.so", &lib)]);
-    assert!(matches!(
-        load_error(&fmu),
-        EnvError::MissingModelDescription
-    ));
+    refused!(&fmu, EnvError::MissingModelDescription);
 }
 
 #[test]
 fn malformed_xml() {
     let dir = tempfile::tempdir().unwrap();
     let fmu = dir.path().join("bad-xml.fmu");
-    zip(
+    let xml = b"<fmiModelDescription fmiVersion=\"2.0\"><ModelVariables>";
+    zip(&fmu, &[("modelDescription.xml", xml)]);
+    refused!(
         &fmu,
-        &[(
-            "modelDescription.xml",
-            b"<fmiModelDescription fmiVersion=\"2.0\"><ModelVariables>",
-        )],
+        EnvError::MalformedModelDescription(_),
+        "malformed modelDescription.xml"
     );
-    let error = load_error(&fmu);
-    assert!(
-        matches!(error, EnvError::MalformedModelDescription(_)),
-        "{error:?}"
-    );
-    assert_mentions(&error, "malformed modelDescription.xml");
 }
 
 #[test]
 fn not_a_number_in_the_description() {
     let dir = tempfile::tempdir().unwrap();
-    let description =
-        description2("2.0", GUID2, true).replace("stepSize=\"0.1\"", "stepSize=\"fast\"");
-    let fmu = first_order2_with(dir.path(), "nan-attr", &[], &description, &[]);
+    let description = description2("2.0", GUID2).replace("stepSize=\"0.1\"", "stepSize=\"fast\"");
+    let fmu = described(dir.path(), "nan-attr", &description);
     assert_mentions(&load_error(&fmu), "stepSize=\"fast\" is not a number");
 }
 
 #[test]
 fn fmi_1_0() {
     let dir = tempfile::tempdir().unwrap();
-    let fmu = first_order2_with(
-        dir.path(),
-        "fmi1",
-        &[],
-        &description2("1.0", GUID2, true),
-        &[],
+    let fmu = described(dir.path(), "fmi1", &description2("1.0", GUID2));
+    refused!(
+        &fmu,
+        EnvError::UnsupportedFmiVersion(ref v) if v == "1.0",
+        "unsupported FMI version `1.0`"
     );
-    let error = load_error(&fmu);
-    assert!(
-        matches!(error, EnvError::UnsupportedFmiVersion(ref v) if v == "1.0"),
-        "{error:?}"
-    );
-    assert_mentions(&error, "unsupported FMI version `1.0`");
 }
 
 #[test]
 fn unknown_fmi_version() {
     let dir = tempfile::tempdir().unwrap();
-    let fmu = first_order2_with(
-        dir.path(),
-        "fmi4",
-        &[],
-        &description2("4.0", GUID2, true),
-        &[],
-    );
+    let fmu = described(dir.path(), "fmi4", &description2("4.0", GUID2));
     assert_mentions(&load_error(&fmu), "unsupported FMI version `4.0`");
 }
 
 #[test]
 fn model_exchange_only() {
     let dir = tempfile::tempdir().unwrap();
-    let fmu = first_order2_with(
-        dir.path(),
-        "me",
-        &[],
-        &description2("2.0", GUID2, false),
-        &[],
+    let model_exchange = r#"<ModelExchange modelIdentifier="first_order"/>"#;
+    let description = description2("2.0", GUID2).replace(COSIMULATION2, model_exchange);
+    let fmu = described(dir.path(), "me", &description);
+    refused!(
+        &fmu,
+        EnvError::NotCoSimulation {
+            model_exchange: true
+        },
+        "model-exchange only"
     );
-    let error = load_error(&fmu);
-    assert!(
-        matches!(
-            error,
-            EnvError::NotCoSimulation {
-                model_exchange: true
-            }
-        ),
-        "{error:?}"
-    );
-    assert_mentions(&error, "model-exchange only");
 }
 
 #[test]
 fn no_binary_for_this_platform() {
     let dir = tempfile::tempdir().unwrap();
-    let fmu = dir.path().join("windows-only.fmu");
-    let description = description2("2.0", GUID2, true);
-    zip(
-        &fmu,
-        &[
-            ("modelDescription.xml", description.as_bytes()),
-            ("binaries/win64/first_order.dll", b"MZ not really a DLL"),
-        ],
+    let dll = (
+        "binaries/win64/first_order.dll",
+        &b"MZ not really a DLL"[..],
     );
-    let error = load_error(&fmu);
-    assert!(matches!(error, EnvError::NoBinary { .. }), "{error:?}");
-    assert_mentions(
-        &error,
+    refused!(
+        &archive(dir.path(), "windows-only", dll),
+        EnvError::NoBinary { .. },
         "no binary for this platform: expected binaries/linux64/first_order.so",
+        "binaries/win64/first_order.dll"
     );
-    assert_mentions(&error, "binaries/win64/first_order.dll");
 }
 
 #[test]
 fn binary_that_is_not_a_shared_library() {
     let dir = tempfile::tempdir().unwrap();
-    let fmu = dir.path().join("garbage.fmu");
-    let description = description2("2.0", GUID2, true);
-    zip(
-        &fmu,
-        &[
-            ("modelDescription.xml", description.as_bytes()),
-            ("binaries/linux64/first_order.so", b"\x7fELF but truncated"),
-        ],
+    let garbage = (
+        "binaries/linux64/first_order.so",
+        &b"\x7fELF but truncated"[..],
     );
-    let error = load_error(&fmu);
-    assert!(matches!(error, EnvError::LibraryLoad { .. }), "{error:?}");
-    assert_mentions(
-        &error,
-        "cannot load the FMU's binary binaries/linux64/first_order.so",
+    refused!(
+        &archive(dir.path(), "garbage", garbage),
+        EnvError::LibraryLoad { .. },
+        "cannot load the FMU's binary binaries/linux64/first_order.so"
     );
 }
 
 #[test]
 fn binary_missing_fmi2_do_step() {
     let dir = tempfile::tempdir().unwrap();
-    let fmu = first_order2(dir.path(), "no-dostep", &["NO_DOSTEP"]);
-    let error = load_error(&fmu);
-    assert!(
-        matches!(
-            error,
-            EnvError::MissingFunction {
-                function: "fmi2DoStep",
-                ..
-            }
-        ),
-        "{error:?}"
+    refused!(
+        &first_order2(dir.path(), "no-dostep", &["NO_DOSTEP"]),
+        EnvError::MissingFunction {
+            function: "fmi2DoStep",
+            ..
+        },
+        "does not export fmi2DoStep"
     );
-    assert_mentions(&error, "does not export fmi2DoStep");
 }
 
 #[test]
 fn wrong_guid() {
     let dir = tempfile::tempdir().unwrap();
-    let description = description2("2.0", "{not-the-binary's-guid}", true);
-    let fmu = first_order2_with(dir.path(), "guid", &[], &description, &[]);
-    let error = load_error(&fmu);
-    assert!(matches!(error, EnvError::Instantiation { .. }), "{error:?}");
-    assert_mentions(&error, "fmi2Instantiate returned NULL");
-    assert_mentions(&error, "GUID");
-    assert_mentions(&error, "{not-the-binary's-guid}");
+    let description = description2("2.0", "{not-the-binary's-guid}");
+    refused!(
+        &described(dir.path(), "guid", &description),
+        EnvError::Instantiation { .. },
+        "fmi2Instantiate returned NULL",
+        "GUID",
+        "{not-the-binary's-guid}"
+    );
 }
 
 #[test]
@@ -231,18 +206,12 @@ fn entry_climbing_out_with_dot_dot() {
     let dir = tempfile::tempdir().unwrap();
     let target = escape_target("dotdot");
     let name = format!("../{}", target.file_name().unwrap().to_string_lossy());
-    let fmu = dir.path().join("zip-slip.fmu");
-    let description = description2("2.0", GUID2, true);
-    zip(
+    let fmu = archive(dir.path(), "zip-slip", (&name, b"escaped"));
+    refused!(
         &fmu,
-        &[
-            ("modelDescription.xml", description.as_bytes()),
-            (&name, b"escaped"),
-        ],
+        EnvError::UnsafeEntry { .. },
+        &format!("entry `{name}`")
     );
-    let error = load_error(&fmu);
-    assert!(matches!(error, EnvError::UnsafeEntry { .. }), "{error:?}");
-    assert_mentions(&error, &format!("entry `{name}`"));
     assert!(!target.exists(), "{} was written", target.display());
 }
 
@@ -251,17 +220,9 @@ fn entry_with_absolute_path() {
     let dir = tempfile::tempdir().unwrap();
     let target = escape_target("absolute");
     let name = target.to_string_lossy().into_owned();
-    let fmu = dir.path().join("absolute.fmu");
-    let description = description2("2.0", GUID2, true);
     // The zip writer strips a leading `/`; write `_tmp/...` and patch the `_` into `/`.
     let placeholder = format!("_{}", &name[1..]);
-    zip(
-        &fmu,
-        &[
-            ("modelDescription.xml", description.as_bytes()),
-            (&placeholder, b"escaped"),
-        ],
-    );
+    let fmu = archive(dir.path(), "absolute", (&placeholder, b"escaped"));
     let mut bytes = std::fs::read(&fmu).unwrap();
     let mut patched = 0;
     while let Some(at) = bytes
@@ -273,9 +234,7 @@ fn entry_with_absolute_path() {
     }
     assert_eq!(patched, 2, "local and central headers");
     std::fs::write(&fmu, bytes).unwrap();
-    let error = load_error(&fmu);
-    assert!(matches!(error, EnvError::UnsafeEntry { .. }), "{error:?}");
-    assert_mentions(&error, "is an absolute path");
+    refused!(&fmu, EnvError::UnsafeEntry { .. }, "is an absolute path");
     assert!(!target.exists(), "{} was written", target.display());
 }
 
@@ -292,25 +251,20 @@ fn symlink_entry() {
         )
         .unwrap();
     writer.finish().unwrap();
-    let error = load_error(&fmu);
-    assert!(matches!(error, EnvError::UnsafeEntry { .. }), "{error:?}");
-    assert_mentions(&error, "symbolic link");
+    refused!(&fmu, EnvError::UnsafeEntry { .. }, "symbolic link");
 }
 
 #[test]
 fn huge_declared_uncompressed_size() {
     let dir = tempfile::tempdir().unwrap();
     let fmu = dir.path().join("bomb.fmu");
-    let description = description2("2.0", GUID2, true);
-    let mut writer = zip::ZipWriter::new(std::fs::File::create(&fmu).unwrap());
-    writer
-        .start_file(
+    zip(
+        &fmu,
+        &[(
             "modelDescription.xml",
-            zip::write::SimpleFileOptions::default(),
-        )
-        .unwrap();
-    std::io::Write::write_all(&mut writer, description.as_bytes()).unwrap();
-    writer.finish().unwrap();
+            description2("2.0", GUID2).as_bytes(),
+        )],
+    );
     // Declare ~4 GiB uncompressed in the central directory (offset 24 of its file header).
     let mut bytes = std::fs::read(&fmu).unwrap();
     let central = bytes
@@ -319,20 +273,13 @@ fn huge_declared_uncompressed_size() {
         .expect("central directory header");
     bytes[central + 24..central + 28].copy_from_slice(&0xFFFF_FFF0u32.to_le_bytes());
     std::fs::write(&fmu, bytes).unwrap();
-    let error = load_error(&fmu);
-    assert!(
-        matches!(
-            error,
-            EnvError::ArchiveTooLarge {
-                declared: 0xFFFF_FFF0,
-                ..
-            }
-        ),
-        "{error:?}"
-    );
-    assert_mentions(
-        &error,
-        "too large: it declares 4294967280 bytes uncompressed",
+    refused!(
+        &fmu,
+        EnvError::ArchiveTooLarge {
+            declared: 0xFFFF_FFF0,
+            ..
+        },
+        "too large: it declares 4294967280 bytes uncompressed"
     );
 }
 
@@ -373,11 +320,12 @@ fn outputs_that_are_nan() {
 #[test]
 fn input_without_range() {
     let dir = tempfile::tempdir().unwrap();
-    let description = description2("2.0", GUID2, true).replace(" min=\"-3\" max=\"1\"", "");
-    let fmu = first_order2_with(dir.path(), "no-range", &[], &description, &[]);
-    let error = load_error(&fmu);
-    assert!(matches!(error, EnvError::Binding(_)), "{error:?}");
-    assert_mentions(&error, "input `u` has no declared min/max");
+    let description = description2("2.0", GUID2).replace(" min=\"-3\" max=\"1\"", "");
+    refused!(
+        &described(dir.path(), "no-range", &description),
+        EnvError::Binding(_),
+        "input `u` has no declared min/max"
+    );
 }
 
 #[test]
@@ -387,7 +335,7 @@ fn broken_carried_binding() {
         dir.path(),
         "bad-binding",
         &[],
-        &description2("2.0", GUID2, true),
+        &description2("2.0", GUID2),
         &[("resources/rl_binding.toml", b"observations = 3")],
     );
     let error = load_error(&fmu);

@@ -114,25 +114,25 @@ fn same_seed_same_bits_and_seed_reaches_the_fmu() {
     assert_ne!(run(7), run(8));
 }
 
+/// Resets `env` with seed 42, steps, resets with 42 again: the same initial observation both
+/// times. Returns the counters (fmi resets, reinstantiations, refused resets).
+fn reset_twice(env: &mut FmuEnv) -> (u64, u64, u64) {
+    let first = env.reset(42).unwrap();
+    env.step(&[1.0]).unwrap();
+    assert_eq!(first, env.reset(42).unwrap());
+    let stats = env.stats();
+    (
+        stats.fmi_resets,
+        stats.reinstantiations,
+        stats.refused_resets,
+    )
+}
+
 #[test]
 fn reset_uses_fmi2_reset_and_restores_the_initial_state() {
     let dir = tmp();
     let mut env = FmuEnv::load(&first_order2(dir.path(), "plain", &[]), None).unwrap();
-    let first = env.reset(42).unwrap();
-    for _ in 0..5 {
-        env.step(&[1.0]).unwrap();
-    }
-    let again = env.reset(42).unwrap();
-    assert_eq!(first, again);
-    let stats = env.stats();
-    assert_eq!(
-        (
-            stats.fmi_resets,
-            stats.reinstantiations,
-            stats.refused_resets
-        ),
-        (1, 0, 0)
-    );
+    assert_eq!(reset_twice(&mut env), (1, 0, 0));
 }
 
 #[test]
@@ -140,19 +140,7 @@ fn refused_reset_falls_back_to_a_fresh_instance() {
     let dir = tmp();
     let mut env =
         FmuEnv::load(&first_order2(dir.path(), "refuse", &["REFUSE_RESET"]), None).unwrap();
-    let first = env.reset(42).unwrap();
-    env.step(&[1.0]).unwrap();
-    let again = env.reset(42).unwrap();
-    assert_eq!(first, again);
-    let stats = env.stats();
-    assert_eq!(
-        (
-            stats.fmi_resets,
-            stats.reinstantiations,
-            stats.refused_resets
-        ),
-        (0, 1, 1)
-    );
+    assert_eq!(reset_twice(&mut env), (0, 1, 1));
 }
 
 #[test]
@@ -275,7 +263,7 @@ fn fmu_carried_binding_is_the_default_and_caller_binding_wins() {
         dir.path(),
         "carried",
         &[],
-        &common::description2("2.0", common::GUID2, true),
+        &common::description2("2.0", common::GUID2),
         &[("resources/rl_binding.toml", carried)],
     );
     let env = FmuEnv::load(&fmu, None).unwrap();
@@ -504,7 +492,7 @@ fn inspect_prints_model_binding_and_a_zero_action_run() {
 #[test]
 fn inspect_keeps_its_columns_with_long_numbers() {
     let dir = tmp();
-    let description = description2("2.0", GUID2, true).replace(
+    let description = description2("2.0", GUID2).replace(
         r#"<Real start="1"/>"#,
         r#"<Real start="3.141592653589793" min="-3.141592653589793" max="31415926.53589793"/>"#,
     );

@@ -42,17 +42,15 @@ pub fn zip(path: &Path, entries: &[(&str, &[u8])]) {
     writer.finish().unwrap();
 }
 
-/// modelDescription.xml of the FMI 2.0 first-order model; `cosim` false makes it model-exchange only.
-pub fn description2(fmi_version: &str, guid: &str, cosim: bool) -> String {
-    let interface = if cosim {
-        r#"<CoSimulation modelIdentifier="first_order" canHandleVariableCommunicationStepSize="true"/>"#
-    } else {
-        r#"<ModelExchange modelIdentifier="first_order"/>"#
-    };
+/// The first-order model's co-simulation interface, as [`description2`] writes it.
+pub const COSIMULATION2: &str = r#"<CoSimulation modelIdentifier="first_order" canHandleVariableCommunicationStepSize="true"/>"#;
+
+/// modelDescription.xml of the FMI 2.0 first-order model (co-simulation, [`COSIMULATION2`]).
+pub fn description2(fmi_version: &str, guid: &str) -> String {
     format!(
         r#"<?xml version="1.0" encoding="UTF-8"?>
 <fmiModelDescription fmiVersion="{fmi_version}" modelName="FirstOrder" guid="{guid}" generationTool="fmu-env tests" numberOfEventIndicators="0">
-  {interface}
+  {COSIMULATION2}
   <DefaultExperiment startTime="0" stopTime="2" stepSize="0.1"/>
   <ModelVariables>
     <ScalarVariable name="u" valueReference="0" causality="input" variability="continuous"><Real start="0" min="-3" max="1"/></ScalarVariable>
@@ -74,7 +72,7 @@ pub fn description2(fmi_version: &str, guid: &str, cosim: bool) -> String {
 
 /// The FMI 2.0 first-order FMU compiled with `defines`, written to `dir/<name>.fmu`.
 pub fn first_order2(dir: &Path, name: &str, defines: &[&str]) -> PathBuf {
-    first_order2_with(dir, name, defines, &description2("2.0", GUID2, true), &[])
+    first_order2_with(dir, name, defines, &description2("2.0", GUID2), &[])
 }
 
 /// Like [`first_order2`] with a given description and extra archive entries.
@@ -90,14 +88,22 @@ pub fn first_order2_with(
         defines,
         &dir.join(format!("{name}.so")),
     );
-    let mut entries: Vec<(&str, &[u8])> = vec![
-        ("modelDescription.xml", description.as_bytes()),
-        ("binaries/linux64/first_order.so", &library),
-    ];
+    let binary = ("binaries/linux64/first_order.so", library.as_slice());
+    package(&dir.join(format!("{name}.fmu")), description, binary, extra)
+}
+
+/// Zips `path`: the model description, the `binary` (its path in the archive and its bytes) and
+/// the `extra` entries.
+pub fn package(
+    path: &Path,
+    description: &str,
+    binary: (&str, &[u8]),
+    extra: &[(&str, &[u8])],
+) -> PathBuf {
+    let mut entries = vec![("modelDescription.xml", description.as_bytes()), binary];
     entries.extend_from_slice(extra);
-    let path = dir.join(format!("{name}.fmu"));
-    zip(&path, &entries);
-    path
+    zip(path, &entries);
+    path.to_path_buf()
 }
 
 /// The FMI 3.0 first-order FMU, with `resources/rl_binding.toml` = `binding` when given.
@@ -140,16 +146,10 @@ fn fmi3_fmu(
 ) -> PathBuf {
     let library = compile(source, &[], &dir.join(format!("{identifier}.so")));
     let binary = format!("binaries/x86_64-linux/{identifier}.so");
-    let mut entries: Vec<(&str, &[u8])> = vec![
-        ("modelDescription.xml", description.as_bytes()),
-        (&binary, &library),
-    ];
-    if let Some(binding) = binding {
-        entries.push(("resources/rl_binding.toml", binding.as_bytes()));
-    }
+    let carried = binding.map(|b| ("resources/rl_binding.toml", b.as_bytes()));
     let path = dir.join(format!("{identifier}.fmu"));
-    zip(&path, &entries);
-    path
+    let extra: Vec<(&str, &[u8])> = carried.into_iter().collect();
+    package(&path, description, (&binary, &library), &extra)
 }
 
 pub const TOKEN_TYPES3: &str = "{fmu-env-types-3}";

@@ -12,7 +12,7 @@ mod handle;
 mod load;
 mod status;
 
-use std::ffi::c_char;
+use std::ffi::{c_char, CStr};
 
 use boundary::guarded;
 pub use handle::PolicyHandle;
@@ -58,19 +58,12 @@ pub unsafe extern "C" fn policy_load_bytes(
     len: usize,
     out: *mut *mut PolicyHandle,
 ) -> policy_status {
-    guarded(|| {
-        // SAFETY: the caller guarantees `out` is writable (or NULL) and `data` holds `len` bytes.
-        unsafe {
-            let Some(out) = out.as_mut() else {
-                return POLICY_ERR_NULL_ARGUMENT;
-            };
-            *out = std::ptr::null_mut();
-            if data.is_null() {
-                return POLICY_ERR_NULL_ARGUMENT;
-            }
+    // SAFETY: the caller guarantees `out` is writable (or NULL) and `data` holds `len` bytes.
+    unsafe {
+        load_into(data, out, |out| {
             load::from_bytes(load::caller_bytes(data, len), out)
-        }
-    })
+        })
+    }
 }
 
 /// Loads a policy file; on success `*out` is a new handle (free it with `policy_free`), on
@@ -84,18 +77,31 @@ pub unsafe extern "C" fn policy_load_file(
     path: *const c_char,
     out: *mut *mut PolicyHandle,
 ) -> policy_status {
+    // SAFETY: the caller guarantees `out` is writable (or NULL) and `path` NUL-terminated.
+    unsafe { load_into(path, out, |out| load::from_file(CStr::from_ptr(path), out)) }
+}
+
+/// The frame of both loads: `POLICY_ERR_NULL_ARGUMENT` if `out` is NULL; else `*out` is NULL,
+/// then `load(out)` runs unless `input` is NULL, all behind the boundary.
+///
+/// # Safety
+/// `out` must be NULL or point to a writable `PolicyHandle *`, and `load` may rely on `input`
+/// being non-NULL.
+unsafe fn load_into<T>(
+    input: *const T,
+    out: *mut *mut PolicyHandle,
+    load: impl FnOnce(&mut *mut PolicyHandle) -> policy_status,
+) -> policy_status {
     guarded(|| {
-        // SAFETY: the caller guarantees `out` is writable (or NULL) and `path` NUL-terminated.
-        unsafe {
-            let Some(out) = out.as_mut() else {
-                return POLICY_ERR_NULL_ARGUMENT;
-            };
-            *out = std::ptr::null_mut();
-            if path.is_null() {
-                return POLICY_ERR_NULL_ARGUMENT;
-            }
-            load::from_file(std::ffi::CStr::from_ptr(path), out)
+        // SAFETY: the caller guarantees `out` is writable or NULL.
+        let Some(out) = (unsafe { out.as_mut() }) else {
+            return POLICY_ERR_NULL_ARGUMENT;
+        };
+        *out = std::ptr::null_mut();
+        if input.is_null() {
+            return POLICY_ERR_NULL_ARGUMENT;
         }
+        load(out)
     })
 }
 

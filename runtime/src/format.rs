@@ -83,4 +83,13 @@ impl Activation {
     pub fn code(self) -> u32 {
         self as u32
     }
+
+    /// A SAC actor's mean network, layer `layer` of `0..=last`: ReLU hidden layers, a tanh head.
+    pub fn of_actor_layer(layer: usize, last: usize) -> Activation {
+        if layer == last {
+            Activation::Tanh
+        } else {
+            Activation::Relu
+        }
+    }
 }

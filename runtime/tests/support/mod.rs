@@ -45,11 +45,7 @@ pub fn mlp(seed: u64, widths: &[usize], action_low: Vec<f32>, action_high: Vec<f
                     .map(|_| rng.symmetric(scale))
                     .collect(),
                 bias: (0..outputs).map(|_| rng.symmetric(scale)).collect(),
-                activation: if l == last {
-                    Activation::Tanh
-                } else {
-                    Activation::Relu
-                },
+                activation: Activation::of_actor_layer(l, last),
             }
         })
         .collect();

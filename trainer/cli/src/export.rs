@@ -81,11 +81,7 @@ pub fn policy_def(actor: &Actor, env: &EnvironmentRecord) -> PolicyDef {
                 outputs,
                 weights: w[..outputs * inputs].to_vec(),
                 bias: b[..outputs].to_vec(),
-                activation: if l == last {
-                    Activation::Tanh
-                } else {
-                    Activation::Relu
-                },
+                activation: Activation::of_actor_layer(l, last),
             }
         })
         .collect();

@@ -1,5 +1,6 @@
 //! [`FmuEnv`]: one FMU instance in the gymnasium shape, `reset(seed) -> obs` and
-//! `step(action) -> (obs, reward, terminated, truncated)`.
+//! `step(action) -> (obs, reward, terminated, truncated)`, the action in [-1, 1] (or
+//! `step_inputs(values)`, the same step in FMU units).
 //!
 //! Time of step k is `t_k = t0 + k * h` (computed, never accumulated), so step 10^6 happens at
 //! exactly the time the FMU's own clock would name.

@@ -11,7 +11,7 @@
 
 mod support;
 
-use policy_runtime::{Activation, LayerDef, Policy, PolicyDef};
+use policy_runtime::{ActionRange, Activation, LayerDef, Policy, PolicyDef};
 use support::candle_actor::CandleActor;
 
 const U: f64 = 1.0 / (1u64 << 24) as f64;
@@ -71,16 +71,23 @@ fn layer_and_bound(layer: &LayerDef, x: &[f64], error: &[f64]) -> (Vec<f64>, Vec
         .unzip()
 }
 
-/// The exact action `mid + half y` on `[low, high]` and its bound, from the last layer's `y`.
+/// The exact action on `[low, high]` (the action map in f64) and its bound, from the last
+/// layer's `y`: the policy file's f32 map `mid + half y` adds 3 roundings to `half E`.
 fn action_and_bound(def: &PolicyDef, y: &[f64], error: &[f64]) -> (Vec<f64>, Vec<f64>) {
     y.iter()
         .zip(error)
         .zip(def.action_low.iter().zip(&def.action_high))
-        .map(|((y, e), (&lo, &hi))| {
-            let (lo, hi) = (f64::from(lo), f64::from(hi));
-            let (mid, half) = ((hi + lo) / 2.0, (hi - lo) / 2.0);
+        .map(|((&y, e), (&low, &high))| {
+            let range = ActionRange {
+                low: f64::from(low),
+                high: f64::from(high),
+            };
+            let (mid, half) = (
+                (range.high + range.low) / 2.0,
+                (range.high - range.low) / 2.0,
+            );
             let bound = half.abs() * e + 3.0 * U * (mid.abs() + (half * y).abs());
-            (mid + half * y, bound)
+            (range.to_input(y), bound)
         })
         .unzip()
 }

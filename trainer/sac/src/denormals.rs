@@ -40,7 +40,7 @@ impl Drop for FlushToZero {
     }
 }
 
-/// Switches the calling thread to flush-to-zero for good (the matrix-product worker threads).
+/// Switches the calling thread to flush-to-zero for good (the threads of the learner's pool, `matmul::Workers`).
 pub fn enable_for_thread() {
     std::mem::forget(FlushToZero::enable());
 }

@@ -438,6 +438,27 @@ mod tests {
     }
 
     #[test]
+    fn the_learners_threads_flush_subnormals_whoever_built_rayons_global_pool() {
+        // rayon's global pool built first, as other code in the process may, without flush-to-zero
+        let _ = rayon::ThreadPoolBuilder::new()
+            .num_threads(2)
+            .build_global();
+        let underflows = || std::hint::black_box(f32::MIN_POSITIVE) * std::hint::black_box(0.5);
+        assert!(rayon::broadcast(|_| underflows().is_subnormal())
+            .iter()
+            .all(|&s| s));
+        let mut workers = Workers::default();
+        for threads in [1, 2] {
+            let flushed = workers.install(threads, || rayon::broadcast(|_| underflows() == 0.0));
+            assert_eq!(flushed, vec![true; threads], "{threads} threads");
+        }
+        assert!(
+            underflows().is_subnormal(),
+            "the calling thread is left as it was"
+        );
+    }
+
+    #[test]
     fn products_are_the_same_bits_with_one_or_two_threads() {
         let mut workers = Workers::default();
         for kernel in kernels() {

@@ -217,10 +217,9 @@ impl Trainer {
                 actions: vec![],
             });
         }
-        let warming_up = self.steps < self.config.warmup_steps;
-        let action = self.action(warming_up);
+        let action = self.action();
         env.start_step(&action)?;
-        let losses = match warming_up || self.buffer.is_empty() {
+        let losses = match self.warming_up() || self.buffer.is_empty() {
             true => None,
             false => self.learn(),
         };
@@ -233,10 +232,14 @@ impl Trainer {
         })
     }
 
+    /// Whether this step is one of the warm-up's (uniformly random actions, no updates).
+    fn warming_up(&self) -> bool {
+        self.steps < self.config.warmup_steps
+    }
+
     /// The action at the episode's current observation: uniform during warm-up, else the agent's.
-    fn action(&mut self, warming_up: bool) -> Vec<f32> {
-        let obs = &self.episode.as_ref().expect("episode started").obs;
-        if warming_up {
+    fn action(&mut self) -> Vec<f32> {
+        if self.warming_up() {
             return (0..self.agent.actor().action_dim())
                 .map(|_| self.rng.random_range(-1.0..=1.0))
                 .collect();
@@ -245,6 +248,7 @@ impl Trainer {
             true => Acting::Sampled,
             false => Acting::Mean,
         };
+        let obs = &self.episode.as_ref().expect("episode started").obs;
         self.agent.act(obs, acting, &mut self.rng)
     }
 

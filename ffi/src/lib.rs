@@ -16,6 +16,7 @@ use std::ffi::{c_char, CStr};
 
 use boundary::guarded;
 pub use handle::PolicyHandle;
+use policy_runtime::Policy;
 pub use status::*;
 
 /// Version of this C ABI; it changes whenever a function, a struct or a status code changes
@@ -125,11 +126,7 @@ pub unsafe extern "C" fn policy_observation_size(
     size: *mut usize,
 ) -> policy_status {
     // SAFETY: the caller guarantees `size` is writable.
-    guarded(|| {
-        handle::with_live(handle, |policy| unsafe {
-            write_size(size, policy.observation_size())
-        })
-    })
+    unsafe { write_size(handle, size, |policy| policy.observation_size()) }
 }
 
 /// Writes the number of values in an action to `*size`.
@@ -142,21 +139,29 @@ pub unsafe extern "C" fn policy_action_size(
     size: *mut usize,
 ) -> policy_status {
     // SAFETY: the caller guarantees `size` is writable.
-    guarded(|| {
-        handle::with_live(handle, |policy| unsafe {
-            write_size(size, policy.action_size())
-        })
-    })
+    unsafe { write_size(handle, size, |policy| policy.action_size()) }
 }
 
-/// `*out = value`, or `POLICY_ERR_NULL_ARGUMENT` if `out` is NULL.
-unsafe fn write_size(out: *mut usize, value: usize) -> policy_status {
-    if out.is_null() {
-        return POLICY_ERR_NULL_ARGUMENT;
-    }
-    // SAFETY: non-NULL, and the caller guarantees it is writable.
-    unsafe { *out = value };
-    POLICY_OK
+/// The body of `policy_observation_size` and `policy_action_size`: `*out = size(policy)`, or
+/// `POLICY_ERR_NULL_ARGUMENT` if `out` is NULL.
+///
+/// # Safety
+/// `out` must be NULL or point to a writable `size_t`.
+unsafe fn write_size(
+    handle: *const PolicyHandle,
+    out: *mut usize,
+    size: fn(&Policy<'_>) -> usize,
+) -> policy_status {
+    guarded(|| {
+        handle::with_live(handle, |policy| {
+            if out.is_null() {
+                return POLICY_ERR_NULL_ARGUMENT;
+            }
+            // SAFETY: non-NULL, and the caller guarantees it is writable.
+            unsafe { *out = size(policy) };
+            POLICY_OK
+        })
+    })
 }
 
 /// Computes the action for an observation: `observation_len` must equal the observation size

@@ -337,41 +337,26 @@ fn render_names_what_it_cannot_do() {
     assert!(error.contains("100 is not in 400..=8192"), "{error}");
 }
 
-#[test]
-fn sweep_runs_the_grid_in_parallel_and_reports_failed_runs() {
-    let dir = scratch();
-    let (pendulum, out) = (fmu("pendulum.fmu"), dir.path().join("sweep"));
-    // 2 gammas x 2 taus x 1 seed; tau = 7 is outside [0, 1], so those two runs fail
-    let args = [
-        "sweep",
-        "--fmu",
-        pendulum.to_str().unwrap(),
-        "--grid",
-        "gamma=0.9,0.99",
-        "--grid",
-        "tau=0.01,7",
-        "--seeds",
-        "1",
-        "--steps",
-        "400",
-        "--parallel",
-        "2",
-        "--out",
-        out.to_str().unwrap(),
-        "--set",
+/// The short Pendulum sweep's arguments: 2 gammas x 2 taus x 1 seed; tau = 7 is outside [0, 1], so
+/// those two runs fail.
+fn short_sweep_args<'a>(pendulum: &'a str, out: &'a str) -> Vec<&'a str> {
+    let mut args = vec!["sweep", "--fmu", pendulum, "--out", out];
+    args.extend(["--grid", "gamma=0.9,0.99", "--grid", "tau=0.01,7"]);
+    args.extend(["--seeds", "1", "--steps", "400", "--parallel", "2"]);
+    for setting in [
         "warmup_steps=200",
-        "--set",
         "hidden=[32,32]",
-        "--set",
         "batch_size=32",
-        "--set",
         "eval_interval=400",
-        "--set",
         "eval_episodes=1",
-    ];
-    let printed = String::from_utf8(trainer(&args).stdout).unwrap();
-    let table = std::fs::read_to_string(out.join("table.md")).expect("table.md written");
-    assert!(printed.contains(&table), "the table is printed too");
+    ] {
+        args.extend(["--set", setting]);
+    }
+    args
+}
+
+/// The summary table has a full row for each finished point and names each failed run.
+fn check_sweep_table(table: &str) {
     for point in ["gamma=0.9 tau=0.01", "gamma=0.99 tau=0.01"] {
         let row = table
             .lines()
@@ -389,28 +374,45 @@ fn sweep_runs_the_grid_in_parallel_and_reports_failed_runs() {
             "{table}"
         );
     }
+}
+
+/// The run folders: the failed run's log says why, a finished run has its episodes and config.
+fn check_sweep_runs(out: &Path) {
     let log = std::fs::read_to_string(out.join("gamma-0.9_tau-7/seed0/fit.log")).unwrap();
     assert!(
         log.contains("tau and gamma must lie in [0, 1]"),
         "the failed run's log says why: {log}"
     );
-    let episodes =
-        std::fs::read_to_string(out.join("gamma-0.99_tau-0.01/seed0/episodes.csv")).unwrap();
+    let finished = out.join("gamma-0.99_tau-0.01/seed0");
+    let episodes = std::fs::read_to_string(finished.join("episodes.csv")).unwrap();
     assert_eq!(
         episodes.lines().count(),
         3,
         "two 200-step episodes: {episodes}"
     );
-    let config =
-        std::fs::read_to_string(out.join("gamma-0.99_tau-0.01/seed0/config.toml")).unwrap();
+    let config = std::fs::read_to_string(finished.join("config.toml")).unwrap();
     assert!(
         config.contains("hidden = [32, 32]") && config.contains("total_steps = 400"),
         "{config}"
     );
-    let args = [
+}
+
+#[test]
+fn sweep_runs_the_grid_in_parallel_and_reports_failed_runs() {
+    let dir = scratch();
+    let (pendulum, out) = (fmu("pendulum.fmu"), dir.path().join("sweep"));
+    let (fmu_arg, out_arg) = (pendulum.to_str().unwrap(), out.to_str().unwrap());
+    let printed = String::from_utf8(trainer(&short_sweep_args(fmu_arg, out_arg)).stdout).unwrap();
+    let table = std::fs::read_to_string(out.join("table.md")).expect("table.md written");
+    assert!(printed.contains(&table), "the table is printed too");
+    check_sweep_table(&table);
+    check_sweep_runs(&out);
+    let png = std::fs::read(out.join("curves.png")).expect("curves.png written");
+    assert_eq!(&png[..8], b"\x89PNG\r\n\x1a\n");
+    let repeated = [
         "sweep",
         "--fmu",
-        pendulum.to_str().unwrap(),
+        fmu_arg,
         "--grid",
         "gamma=0.9",
         "--grid",
@@ -418,9 +420,7 @@ fn sweep_runs_the_grid_in_parallel_and_reports_failed_runs() {
         "--steps",
         "400",
         "--out",
-        out.to_str().unwrap(),
+        out_arg,
     ];
-    assert!(failure(&args).contains("--grid repeats the key `gamma`"));
-    let png = std::fs::read(out.join("curves.png")).expect("curves.png written");
-    assert_eq!(&png[..8], b"\x89PNG\r\n\x1a\n");
+    assert!(failure(&repeated).contains("--grid repeats the key `gamma`"));
 }

@@ -222,7 +222,8 @@ impl Config {
         toml::to_string(self).expect("config serialises")
     }
 
-    /// Checks ranges and combinations.
+    /// Checks ranges and combinations (`threads` at most [`MAX_THREADS`]: the learner starts its pool
+    /// when it first updates, and a refused thread start there would end the run).
     pub fn validate(&self) -> Result<(), ConfigError> {
         let fail = |m: &str| Err(ConfigError::Invalid(m.to_string()));
         if !(self.critics == 1 || self.critics == 2) {
@@ -241,6 +242,9 @@ impl Config {
         if self.learning_rate <= 0.0 || self.target_update_interval == 0 || self.threads == 0 {
             return fail("learning_rate, target_update_interval and threads must be positive");
         }
+        if self.threads > MAX_THREADS {
+            return fail(&format!("threads must be at most {MAX_THREADS}"));
+        }
         if self.algorithm == Algorithm::Sac2018 && matches!(self.alpha, Alpha::Auto(_)) {
             return fail("sac2018 uses a fixed temperature: set alpha to a number (reward scale 5 is alpha = 0.2)");
         }
@@ -256,9 +260,20 @@ impl Config {
     }
 }
 
+/// The most threads a config may ask the learner for.
+pub const MAX_THREADS: usize = 256;
+
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn thread_counts_beyond_the_pool_limit_are_refused_by_name() {
+        let c = Config::from_toml("threads = 256").unwrap();
+        assert_eq!(c.threads, MAX_THREADS);
+        let e = Config::from_toml("threads = 257").unwrap_err().to_string();
+        assert!(e.contains("threads must be at most 256"), "{e}");
+    }
 
     #[test]
     fn defaults_round_trip_through_toml() {

@@ -1,8 +1,9 @@
 //! The local engine: runs a plan's entries as child processes on this machine, at most
 //! `parallel` at a time, each continuing from its checkpoint when its run folder holds one.
 //!
-//! The pool: `parallel` scoped worker threads take the next entry from one shared queue (in plan
-//! order) and send its outcome over a channel; this thread prints one line per finished run.
+//! The pool: `parallel` scoped worker threads take the next entry from one shared index (in plan
+//! order; no lock is held while a run goes on) and send its outcome over a channel; this thread
+//! prints one line per finished run.
 
 use super::plan::PlanEntry;
 use crate::run_dir::{RunDir, LOGS};
@@ -10,19 +11,20 @@ use anyhow::{bail, Context};
 use std::io::Write;
 use std::os::unix::process::ExitStatusExt;
 use std::process::{Command, Stdio};
-use std::sync::{mpsc, Mutex};
+use std::sync::atomic::{AtomicUsize, Ordering};
+use std::sync::mpsc;
 use std::time::Instant;
 
 /// Runs every entry of `plan`, `parallel` at a time, printing one line per finished run.
 pub fn run(plan: &[PlanEntry], parallel: usize) {
-    let queue = Mutex::new(plan.iter());
+    let next = AtomicUsize::new(0);
     let (outcomes, finished) = mpsc::channel();
     std::thread::scope(|scope| {
         for _ in 0..parallel.min(plan.len()) {
             let outcomes = outcomes.clone();
-            let queue = &queue;
+            let next = &next;
             scope.spawn(move || {
-                while let Some(entry) = queue.lock().expect("no worker panics").next() {
+                while let Some(entry) = plan.get(next.fetch_add(1, Ordering::Relaxed)) {
                     let start = Instant::now();
                     let outcome = run_entry(entry).map(|()| start.elapsed());
                     if outcomes.send((entry, outcome)).is_err() {

@@ -10,7 +10,7 @@ mod common;
 mod fixtures;
 
 use c_policy::{episode, CPolicy};
-use common::{failure, fit, scratch, trainer};
+use common::{failure, fit, scratch, trainer, SHORT_RUN};
 use fixtures::{episodes, eval_json, fmu, policy_bytes, shipped, write, PENDULUM};
 use fmu_env::model::ModelInfo;
 use fmu_env::{ActionBinding, Binding, FmuEnv};
@@ -107,15 +107,7 @@ fn hopper_closed_loop_with_our_master_equals_the_golden_evaluation_bit_for_bit()
 fn export_run_with_fmu_gives_a_pendulum_controller_equal_to_trainer_eval() {
     let dir = scratch();
     let run = dir.path().join("run");
-    let short = [
-        "--total-steps",
-        "600",
-        "--warmup-steps",
-        "300",
-        "--eval-interval",
-        "0",
-    ];
-    fit(&run, &short);
+    fit(&run, &[SHORT_RUN, &["--total-steps", "600"]].concat());
     let controller = dir.path().join("pendulum-controller.fmu");
     trainer(&[
         "export",

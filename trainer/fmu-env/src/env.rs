@@ -13,7 +13,6 @@ use crate::cosim::{CallError, Import, Instance};
 use crate::model::ModelInfo;
 use crate::roles::{seed_value, Inputs, Roles};
 use crate::EnvError;
-use policy_runtime::ActionRange;
 
 /// Path, inside an FMU, of the binding it carries for itself.
 pub const FMU_BINDING_PATH: &str = "resources/rl_binding.toml";
@@ -171,8 +170,8 @@ impl FmuEnv {
         let spec = EnvSpec {
             observation_names: roles.observation_names(),
             action_names: roles.actions.iter().map(|a| a.name.clone()).collect(),
-            action_low: roles.actions.iter().map(|a| a.low).collect(),
-            action_high: roles.actions.iter().map(|a| a.high).collect(),
+            action_low: roles.actions.iter().map(|a| a.range.low).collect(),
+            action_high: roles.actions.iter().map(|a| a.range.high).collect(),
             step_size: roles.step_size,
             start_time: roles.start_time,
             max_episode_steps: roles.max_episode_steps,
@@ -240,17 +239,14 @@ impl FmuEnv {
         observation
     }
 
-    /// One step: scale `action` from [-1, 1] onto the input ranges ([`ActionRange`]'s f64 map,
-    /// `a` clipped to [-1, 1] first), set them, advance by h, read.
+    /// One step: scale `action` from [-1, 1] onto the input ranges (the f64 map of
+    /// [`ActionRange`](policy_runtime::ActionRange), `a` clipped to [-1, 1] first), set them,
+    /// advance by h, read.
     pub fn step(&mut self, action: &[f32]) -> Result<Step, EnvError> {
         self.check_step(action.iter().map(|&a| f64::from(a)))?;
         let targets = self.inputs.targets.iter();
         for ((&(group, position), &a), variable) in targets.zip(action).zip(&self.roles.actions) {
-            let range = ActionRange {
-                low: variable.low,
-                high: variable.high,
-            };
-            self.inputs.groups[group].values[position] = range.to_input(f64::from(a));
+            self.inputs.groups[group].values[position] = variable.range.to_input(f64::from(a));
         }
         self.advance()
     }

@@ -131,7 +131,7 @@ fn describe_roles(env: &FmuEnv, lines: &mut Vec<String>) {
     for (i, action) in roles.actions.iter().enumerate() {
         lines.push(format!(
             "  action {i:<3}     {} in [{}, {}]  (agent's [-1, 1] scaled)",
-            action.name, action.low, action.high
+            action.name, action.range.low, action.range.high
         ));
     }
     for (i, name) in env.spec().observation_names.iter().enumerate() {

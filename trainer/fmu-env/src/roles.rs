@@ -13,6 +13,7 @@ use crate::binding::{ActionBinding, Binding, ParameterValue, ResetMode};
 use crate::cosim::ScalarValue;
 use crate::model::{Causality, ModelInfo, VarType, Variable};
 use crate::EnvError;
+use policy_runtime::ActionRange;
 
 /// Name of the output used as reward when the binding names none.
 pub const DEFAULT_REWARD: &str = "reward";
@@ -25,8 +26,7 @@ pub const DEFAULT_SEED_PARAMETER: &str = "seed";
 #[derive(Debug, Clone)]
 pub(crate) struct ActionVariable {
     pub name: String,
-    pub low: f64,
-    pub high: f64,
+    pub range: ActionRange<f64>,
 }
 
 /// The variables set before every step, grouped by type for one FMI call each: every element of
@@ -578,12 +578,11 @@ fn resolve_actions(
                     kind_of(variable)
                 )));
             }
-            let (low, high) = action_range(action, &element)?;
+            let range = action_range(action, &element)?;
             inputs.add_target(&element)?;
             actions.push(ActionVariable {
                 name: element.name,
-                low,
-                high,
+                range,
             });
         }
     }
@@ -633,7 +632,7 @@ impl InputsBuilder {
 }
 
 /// The range [-1, 1] maps to for one action: the binding's, else the input's declared min/max.
-fn action_range(action: &ActionBinding, element: &Element) -> Result<(f64, f64), EnvError> {
+fn action_range(action: &ActionBinding, element: &Element) -> Result<ActionRange<f64>, EnvError> {
     let variable = element.variable;
     let (min, max) = match action {
         ActionBinding::Name(_) => (None, None),
@@ -652,7 +651,7 @@ fn action_range(action: &ActionBinding, element: &Element) -> Result<(f64, f64),
             element.name
         )));
     }
-    Ok((low, high))
+    Ok(ActionRange { low, high })
 }
 
 /// The start values of an input's `count` elements as the model description gives them

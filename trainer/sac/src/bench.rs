@@ -56,8 +56,7 @@ pub fn update_throughput(
         run(updates, &mut rng);
         let updates_per_s = updates as f64 / start.elapsed().as_secs_f64();
         let updates_per_cpu_s = updates as f64 / (process_cpu_seconds() - cpu_start);
-        let flops_per_update =
-            Sac::new(config, obs_dim, action_dim, &mut rng).update_flops(config.batch_size);
+        let flops_per_update = sac.update_flops(config.batch_size);
         UpdateThroughput {
             updates_per_s,
             updates_per_cpu_s,
@@ -89,6 +88,7 @@ pub fn sgemm_gflops(kernel: Kernel, n: usize, batch: usize) -> f64 {
     products(reps);
     2.0 * (batch * n * n) as f64 * reps as f64 / (process_cpu_seconds() - start) / 1e9
 }
+
 /// CPU time used by this process so far, all threads, in seconds.
 pub fn process_cpu_seconds() -> f64 {
     let mut t = libc::timespec {

@@ -8,7 +8,7 @@ use sac::Config;
 
 /// What `--resume` allows for a config key.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
-pub enum OnResume {
+enum OnResume {
     /// The key shapes the learning: a resumed run keeps it.
     Kept,
     /// When to stop, evaluate or checkpoint: none of it touches the learning, so the run stays
@@ -28,7 +28,7 @@ const CHANGEABLE: [(&str, OnResume); 5] = [
 ];
 
 /// What `--resume` allows for `key`.
-pub fn on_resume(key: &str) -> OnResume {
+fn on_resume(key: &str) -> OnResume {
     CHANGEABLE
         .iter()
         .find(|(k, _)| *k == key)

@@ -62,11 +62,6 @@ pub fn describe(
     })
 }
 
-/// Checks that the policy file names its variables, each non-empty and unique.
-pub fn check_names(policy: &Policy) -> Result<(), String> {
-    named_variables(policy).map(|_| ())
-}
-
 /// The observation and action names of the policy file, checked non-empty and unique.
 fn named_variables(policy: &Policy) -> Result<(Vec<String>, Vec<String>), String> {
     let (Some(observations), Some(actions)) = (policy.observation_names(), policy.action_names())

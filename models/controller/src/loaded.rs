@@ -1,7 +1,7 @@
 //! The policy a library copy serves: loaded from `resources/` by the first fmi2Instantiate that
 //! succeeds, shared by every instance of that copy, freed when the library is unloaded.
 
-use crate::description::{check_names, describe, Strings};
+use crate::description::{describe, Strings};
 use crate::resources::{Resources, POLICY_FILE};
 use crate::MODEL_IDENTIFIER;
 use fmi2_export::ModelDescription;
@@ -19,7 +19,6 @@ pub struct Loaded {
     pub policy: Policy<'static>,
     /// modelDescription.xml of `description`, for `policy_controller_model_description`.
     pub xml: CString,
-    sample_period: f64,
     bytes: Box<[u8]>,
     _strings: Strings,
 }
@@ -27,32 +26,29 @@ pub struct Loaded {
 static LOADED: AtomicPtr<Loaded> = AtomicPtr::new(null_mut());
 
 impl Loaded {
-    /// Validates the policy and generates its description.
+    /// Validates the policy and generates its description (on an error nothing is kept).
     fn new(resources: Resources) -> Result<Box<Loaded>, String> {
-        // Checked before anything is kept.
-        let policy = Policy::parse(&resources.policy).map_err(invalid)?;
-        check_names(&policy).map_err(|e| format!("resources/{POLICY_FILE}: {e}"))?;
         let bytes = resources.policy.into_boxed_slice();
         // SAFETY: the bytes live on the heap and do not move while the box is in `Loaded`, which
-        // drops `policy` with them.
+        // drops `policy` with them (and on an error `policy` is dropped before `bytes`).
         let view: &'static [u8] = unsafe { &*(&*bytes as *const [u8]) };
         let policy = Policy::parse(view).map_err(invalid)?;
         let mut strings = Strings::default();
-        let description = describe(&policy, view, resources.sample_period, &mut strings)?;
+        let description = describe(&policy, view, resources.sample_period, &mut strings)
+            .map_err(|e| format!("resources/{POLICY_FILE}: {e}"))?;
         let xml = CString::new(fmi2_export::xml::render(&description))
             .map_err(|_| "the generated modelDescription.xml contains a NUL byte".to_string())?;
         Ok(Box::new(Loaded {
             description,
             policy,
             xml,
-            sample_period: resources.sample_period,
             bytes,
             _strings: strings,
         }))
     }
 
     fn serves(&self, resources: &Resources) -> bool {
-        *self.bytes == *resources.policy && self.sample_period == resources.sample_period
+        *self.bytes == *resources.policy && self.description.control_step == resources.sample_period
     }
 }
 

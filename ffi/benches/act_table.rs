@@ -6,6 +6,8 @@
 
 #[path = "../../runtime/tests/support/candle_actor.rs"]
 mod candle_actor;
+#[path = "../tests/support/compile.rs"]
+mod compile;
 #[path = "../tests/support/lib_dir.rs"]
 mod lib_dir;
 
@@ -76,17 +78,19 @@ fn line_aligned(bytes: &[u8]) -> (Vec<u8>, usize) {
 fn c_rows(policy_file: &Path) -> Vec<Row> {
     let manifest = Path::new(env!("CARGO_MANIFEST_DIR"));
     let binary = Path::new(env!("CARGO_TARGET_TMPDIR")).join("act_bench");
-    let status = Command::new("gcc")
-        .args(["-std=c11", "-O2", "-Wall", "-Wextra", "-Werror"])
-        .arg(format!("-I{}", manifest.join("include").display()))
-        .arg(manifest.join("benches/c/act_bench.c"))
-        .arg("-o")
-        .arg(&binary)
-        .arg(lib_dir::cargo_lib_dir().join("libpolicy_ffi.a"))
-        .args(["-lpthread", "-ldl", "-lm"])
-        .status()
-        .expect("gcc is installed");
-    assert!(status.success(), "compiling act_bench.c failed");
+    let path = |p: &Path| p.display().to_string();
+    let mut args: Vec<String> = ["-std=c11", "-O2", "-Wall", "-Wextra", "-Werror"]
+        .map(String::from)
+        .into();
+    args.push(format!("-I{}", manifest.join("include").display()));
+    args.extend([
+        path(&manifest.join("benches/c/act_bench.c")),
+        "-o".into(),
+        path(&binary),
+    ]);
+    args.push(path(&lib_dir::cargo_lib_dir().join("libpolicy_ffi.a")));
+    args.extend(["-lpthread", "-ldl", "-lm"].map(String::from));
+    compile::compile("gcc", &args);
     let output = Command::new(&binary).arg(policy_file).output().unwrap();
     assert!(output.status.success(), "act_bench failed");
     String::from_utf8(output.stdout)

@@ -67,10 +67,10 @@ fn the_best_is_the_argmax_of_the_validation_means_across_resumes_and_exports_as_
     let run = dir.path().join("run");
     let out = dir.path().join("best.fpol");
     fit(&run, &[RUN, &["--total-steps", "1200"]].concat());
-    let (mut best, mut bytes) = (argmax(&evaluations(&run)), vec![]);
+    let mut best = argmax(&evaluations(&run));
+    let mut bytes = std::fs::read(run.join("best.bin")).expect("best.bin written");
     // (with seed 4 here: the best stays at 300 through 1800 and is replaced at 2100)
     for total_steps in ["1800", "2100"] {
-        bytes = std::fs::read(run.join("best.bin")).expect("best.bin written");
         fit(&run, &["--resume", "--total-steps", total_steps]);
         let now = argmax(&evaluations(&run));
         let after = std::fs::read(run.join("best.bin")).unwrap();

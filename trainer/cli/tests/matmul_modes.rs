@@ -4,8 +4,9 @@
 //! overridden explicitly. `SAC_AMX=off` stands in for a machine without AMX.
 
 mod common;
-use common::{checkpoint, fit, fit_command, pendulum_fmu, scratch, SHORT_RUN};
+use common::{checkpoint, fails, fit, fit_command, pendulum_fmu, scratch, succeeds, SHORT_RUN};
 use std::path::Path;
+use std::process::Command;
 
 /// Seed 5 and every update's losses logged, without --total-steps (each run gives its own).
 const LOGGED: &[&str] = &["--seed", "5", "--log-interval", "1"];
@@ -29,12 +30,11 @@ fn logs(dir: &Path) -> (String, String) {
     (read("episodes.csv"), read("losses.csv"))
 }
 
-/// `trainer fit --resume` on a machine without AMX (`SAC_AMX=off`).
-fn resume(run: &Path, extra: &[&str]) -> std::process::Output {
-    fit_command(&pendulum_fmu(), run, &[&["--resume"][..], extra].concat())
-        .env("SAC_AMX", "off")
-        .output()
-        .expect("run trainer")
+/// `trainer fit --resume` on a machine without AMX (`SAC_AMX=off`), not yet run.
+fn resume(run: &Path, extra: &[&str]) -> Command {
+    let mut command = fit_command(&pendulum_fmu(), run, &[&["--resume"][..], extra].concat());
+    command.env("SAC_AMX", "off");
+    command
 }
 
 #[test]
@@ -94,13 +94,10 @@ fn auto_is_recorded_as_f32_for_now() {
 fn a_mode_the_machine_cannot_run_is_refused_and_named() {
     let dir = scratch();
     let run = dir.path().join("no-amx");
-    let output = fit_command(&pendulum_fmu(), &run, &["--set", "matmul=bf16"])
-        .env("SAC_AMX", "off")
-        .output()
-        .expect("run trainer");
-    let stderr = String::from_utf8_lossy(&output.stderr);
+    let stderr =
+        fails(fit_command(&pendulum_fmu(), &run, &["--set", "matmul=bf16"]).env("SAC_AMX", "off"));
     assert!(
-        !output.status.success() && stderr.contains("matmul = \"bf16\" needs AMX-BF16"),
+        stderr.contains("matmul = \"bf16\" needs AMX-BF16"),
         "{stderr}"
     );
     assert!(!run.join("checkpoint.bin").exists(), "nothing was trained");
@@ -115,9 +112,7 @@ fn a_run_trained_with_amx_resumes_without_it_only_when_told() {
     let run = dir.path().join("bf16");
     short(&run, &["--total-steps", "350", "--set", "matmul=bf16"]);
     let before = checkpoint(&run);
-    let refused = resume(&run, &["--total-steps", "400"]);
-    let stderr = String::from_utf8_lossy(&refused.stderr);
-    assert!(!refused.status.success(), "resumed without AMX: {stderr}");
+    let stderr = fails(&mut resume(&run, &["--total-steps", "400"]));
     assert!(
         stderr.contains("trained with matmul = \"bf16\"") && stderr.contains("--set matmul=f32"),
         "{stderr}"
@@ -126,12 +121,10 @@ fn a_run_trained_with_amx_resumes_without_it_only_when_told() {
         checkpoint(&run) == before,
         "the refused resume touched the checkpoint"
     );
-    let told = resume(&run, &["--total-steps", "400", "--set", "matmul=f32"]);
-    assert!(
-        told.status.success(),
-        "{}",
-        String::from_utf8_lossy(&told.stderr)
-    );
+    succeeds(&mut resume(
+        &run,
+        &["--total-steps", "400", "--set", "matmul=f32"],
+    ));
     let config = std::fs::read_to_string(run.join("config.toml")).unwrap();
     assert!(
         config.contains("matmul = \"f32\""),

@@ -107,25 +107,48 @@ fn read(path: &Path) -> anyhow::Result<Snapshot> {
     })
 }
 
-/// The kept best's score, if the run has one.
-pub fn kept(run_dir: &RunDir) -> anyhow::Result<Option<Validation>> {
-    let path = run_dir.best();
-    match path.exists() {
-        true => Ok(read(&path)?.validation),
-        false => Ok(None),
+/// A run's kept best: its score, read from best.bin once per session and updated by every
+/// evaluation that replaces it (only this process writes the file).
+#[derive(Debug)]
+pub struct KeptBest {
+    score: Option<Validation>,
+}
+
+impl KeptBest {
+    /// The score of the run's best.bin, if it has one (a damaged or foreign file is refused).
+    pub fn read(run_dir: &RunDir) -> anyhow::Result<KeptBest> {
+        let path = run_dir.best();
+        let score = match path.exists() {
+            true => read(&path)?.validation,
+            false => None,
+        };
+        Ok(KeptBest { score })
+    }
+
+    /// The kept best's score.
+    pub fn score(&self) -> Option<&Validation> {
+        self.score.as_ref()
+    }
+
+    /// Keeps `trainer`'s actor as the run's best when `validation` has a higher mean than the
+    /// kept one (a tie keeps the earlier); returns whether it did.
+    pub fn keep_if_better(
+        &mut self,
+        run_dir: &RunDir,
+        trainer: &Trainer,
+        validation: Validation,
+    ) -> anyhow::Result<bool> {
+        if self.score.is_some_and(|best| best.mean >= validation.mean) {
+            return Ok(false);
+        }
+        write(run_dir, trainer, validation)?;
+        self.score = Some(validation);
+        Ok(true)
     }
 }
 
-/// Keeps `trainer`'s actor as the run's best when `validation` has a higher mean than the kept
-/// one (a tie keeps the earlier); returns whether it did.
-pub fn keep_if_best(
-    run_dir: &RunDir,
-    trainer: &Trainer,
-    validation: Validation,
-) -> anyhow::Result<bool> {
-    if kept(run_dir)?.is_some_and(|best| best.mean >= validation.mean) {
-        return Ok(false);
-    }
+/// Writes `trainer`'s actor and `validation` as the run's best.bin, atomically.
+fn write(run_dir: &RunDir, trainer: &Trainer, validation: Validation) -> anyhow::Result<()> {
     let file = BestFile {
         validation,
         config: trainer.config.to_toml(),
@@ -141,8 +164,7 @@ pub fn keep_if_best(
         out.sync_all()?;
         std::fs::rename(&tmp, &path)
     };
-    write().with_context(|| format!("write {}", path.display()))?;
-    Ok(true)
+    write().with_context(|| format!("write {}", path.display()))
 }
 
 /// Refuses a new run in a folder whose best.bin came from a run with another config (left by a
@@ -176,12 +198,22 @@ mod tests {
             mean,
             std: 1.0,
         };
-        assert!(keep_if_best(&dir, &trainer, score(100, -5.0)).unwrap());
+        let mut kept = KeptBest::read(&dir).unwrap();
+        let mut keep = |v| kept.keep_if_better(&dir, &trainer, v).unwrap();
+        assert!(keep(score(100, -5.0)));
         let bytes = std::fs::read(dir.best()).unwrap();
-        assert!(!keep_if_best(&dir, &trainer, score(200, -7.0)).unwrap());
-        assert!(!keep_if_best(&dir, &trainer, score(300, -5.0)).unwrap());
+        assert!(!keep(score(200, -7.0)));
+        assert!(!keep(score(300, -5.0)));
         assert_eq!(std::fs::read(dir.best()).unwrap(), bytes);
-        assert!(keep_if_best(&dir, &trainer, score(400, -3.0)).unwrap());
+        // a later session reads the kept score from the file
+        let mut kept = KeptBest::read(&dir).unwrap();
+        assert_eq!(kept.score(), Some(&score(100, -5.0)));
+        assert!(!kept
+            .keep_if_better(&dir, &trainer, score(350, -6.0))
+            .unwrap());
+        assert!(kept
+            .keep_if_better(&dir, &trainer, score(400, -3.0))
+            .unwrap());
         let best = Snapshot::load(&dir, Checkpoint::Best).unwrap();
         assert_eq!((best.steps, best.validation), (400, Some(score(400, -3.0))));
         assert_eq!(
@@ -195,10 +227,10 @@ mod tests {
         let (_guard, dir) = crate::run_dir::scratch();
         let path = dir.best();
         std::fs::write(&path, b"SACBEST1\x01\x02").unwrap();
-        let error = format!("{:#}", kept(&dir).unwrap_err());
+        let error = format!("{:#}", KeptBest::read(&dir).unwrap_err());
         assert!(error.contains("best.bin: damaged"), "{error}");
         std::fs::write(&path, b"nonsense").unwrap();
-        let error = format!("{:#}", kept(&dir).unwrap_err());
+        let error = format!("{:#}", KeptBest::read(&dir).unwrap_err());
         assert!(error.contains("not a best checkpoint"), "{error}");
     }
 }

@@ -203,8 +203,6 @@ fn resumed_trainer(args: &FitArgs, env: &mut FmuEnvironment) -> anyhow::Result<(
     trainer
         .restore_environment(env)
         .map_err(|e| anyhow::anyhow!("resume: {e}"))?;
-    // a damaged best.bin is refused now, not at the first evaluation
-    best::kept(&dir)?;
     Ok((trainer, dir))
 }
 
@@ -302,6 +300,8 @@ struct Training {
     fmu: PathBuf,
     binding: Option<Binding>,
     dir: RunDir,
+    /// The run's best.bin score, read once (a damaged file is refused before training).
+    best: best::KeptBest,
     logs: RunLogs,
     progress: ProgressBar,
 }
@@ -324,9 +324,11 @@ impl Training {
             Session::Resumed => resumed_trainer(args, &mut env)?,
             Session::Fresh => new_trainer(args, &env, binding_file.as_deref())?,
         };
+        let best = best::KeptBest::read(&dir)?;
         write_records(&dir, args, &trainer.config, env.spec())?;
         let resume_step = args.resume.then(|| trainer.steps());
         Ok(Training {
+            best,
             logs: RunLogs::open(&dir, resume_step)?,
             progress: progress_bar(trainer.config.total_steps, trainer.steps()),
             trainer,
@@ -451,7 +453,10 @@ impl Training {
             mean,
             std,
         };
-        let kept = match best::keep_if_best(&self.dir, &self.trainer, validation)? {
+        let kept = match self
+            .best
+            .keep_if_better(&self.dir, &self.trainer, validation)?
+        {
             true => ", the best so far: kept as best.bin",
             false => "",
         };
@@ -487,7 +492,7 @@ impl Training {
             self.trainer.running_mean().unwrap_or(f64::NAN),
             self.dir.path().display()
         );
-        if let Some(best) = best::kept(&self.dir)? {
+        if let Some(best) = self.best.score() {
             println!(
                 "best: step {}, validation mean {:.2} (std {:.2}) over {} episodes, in {} (trainer export --checkpoint best)",
                 best.step,

@@ -90,6 +90,15 @@ impl FitArgs {
         }
     }
 
+    /// The folder of the run `--resume` continues.
+    fn resumed_dir(&self) -> anyhow::Result<RunDir> {
+        let path = self
+            .run_dir
+            .as_deref()
+            .context("--resume needs --run-dir")?;
+        Ok(RunDir::new(path))
+    }
+
     /// The config settings of the command line: the flags, each a shorthand for one config key,
     /// then the `--set`s in order (a later setting of a key wins).
     fn settings(&self) -> anyhow::Result<Vec<Setting>> {
@@ -175,12 +184,7 @@ fn session_binding(args: &FitArgs) -> anyhow::Result<Option<PathBuf>> {
     if !args.resume {
         return Ok(args.binding.clone());
     }
-    let run_dir = RunDir::new(
-        args.run_dir
-            .as_deref()
-            .context("--resume needs --run-dir")?,
-    );
-    match (&args.binding, run_dir.recorded_binding()) {
+    match (&args.binding, args.resumed_dir()?.recorded_binding()) {
         (None, recorded) => Ok(recorded),
         (Some(given), Some(recorded)) if same_contents(given, &recorded)? => Ok(Some(recorded)),
         (Some(given), Some(recorded)) => bail!(
@@ -197,7 +201,7 @@ fn session_binding(args: &FitArgs) -> anyhow::Result<Option<PathBuf>> {
 
 /// The trainer of a resumed run, from its checkpoint, with the environment where it stopped.
 fn resumed_trainer(args: &FitArgs, env: &mut FmuEnvironment) -> anyhow::Result<(Trainer, RunDir)> {
-    let dir = RunDir::new(args.run_dir.clone().context("--resume needs --run-dir")?);
+    let dir = args.resumed_dir()?;
     let mut trainer = Trainer::load(&dir.checkpoint())?;
     trainer.config = resumed_config(&trainer.config, args)?;
     trainer

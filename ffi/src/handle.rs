@@ -1,15 +1,22 @@
-//! The opaque handle: a never-reused id, not an address, and the registry of live policies it
-//! names. A freed id is never given out again, so use after free and double free are
+//! The opaque handle: a never-reused, sparse id, not an address, and the registry of live
+//! policies it names. A freed id is never given out again, so use after free and double free are
 //! `POLICY_ERR_INVALID_HANDLE` whatever the allocator does with the freed memory (a registry of
 //! addresses cannot tell a freed handle from a new one at the same address).
 //!
-//! Why ids and not generation-tagged slots: an id is one `u64` counter (2^64 loads before one
-//! could repeat; a 32-bit target refuses loads after 2^32 - 1 of them), needs no slot table
-//! and no generation arithmetic, and the C side sees the same opaque `PolicyHandle *`. The
-//! registry is a vector of `(id, policy)` sorted by id (ids only grow, so a load appends), read
-//! under a `RwLock`: a lookup is a binary search over the live policies, typically one or two.
-//! Every allocation in it is fallible (`try_reserve`), so running out of memory is
-//! `POLICY_ERR_OUT_OF_MEMORY`, never an abort.
+//! Why ids and not generation-tagged slots: an id is one counter (2^64 loads before one could
+//! repeat; a 32-bit target refuses loads after 2^32 - 1 of them), needs no slot table and no
+//! generation arithmetic, and the C side sees the same opaque `PolicyHandle *`.
+//!
+//! Why sparse: the k-th load's id is `mix(key + k)`, a bijection of the machine word (a
+//! multiply-xorshift finaliser) of a per-process random key plus the counter. Distinct loads get
+//! distinct ids, never 0 (NULL), and a corrupted handle (a neighbour of a live one, an offset
+//! pointer, a small integer, a random word) names a live policy with probability about
+//! live / 2^64, where sequential ids made `h + 1` the next policy.
+//!
+//! The registry is a vector of `(id, policy)` sorted by id, read under a `RwLock`: a lookup is a
+//! binary search over the live policies, typically one or two. Every allocation in it is
+//! fallible (`try_reserve`), so running out of memory is `POLICY_ERR_OUT_OF_MEMORY`, never an
+//! abort.
 
 use std::sync::RwLock;
 
@@ -45,16 +52,45 @@ impl Drop for Loaded {
     }
 }
 
-/// The live policies by id, and the next id to give out.
+/// The live policies sorted by id, and the loads counted so far.
 struct Registry {
-    next_id: u64,
-    live: Vec<(u64, Loaded)>,
+    loads: usize,
+    live: Vec<(usize, Loaded)>,
 }
 
 static REGISTRY: RwLock<Registry> = RwLock::new(Registry {
-    next_id: 1,
+    loads: 0,
     live: Vec::new(),
 });
+
+/// The per-process key of the ids: random (std's hasher keys come from the OS).
+fn key() -> usize {
+    use std::hash::{BuildHasher, Hasher};
+    static KEY: std::sync::OnceLock<usize> = std::sync::OnceLock::new();
+    *KEY.get_or_init(|| {
+        let random = std::collections::hash_map::RandomState::new().build_hasher().finish();
+        random as usize
+    })
+}
+
+/// A bijection of the machine word that scatters neighbours (splitmix64's finaliser; on 32-bit
+/// targets murmur3's fmix32): each step, an odd multiply or an xorshift, is invertible.
+fn mix(x: usize) -> usize {
+    #[cfg(target_pointer_width = "64")]
+    {
+        let mut z = x as u64;
+        z = (z ^ (z >> 30)).wrapping_mul(0xbf58_476d_1ce4_e5b9);
+        z = (z ^ (z >> 27)).wrapping_mul(0x94d0_49bb_1331_11eb);
+        (z ^ (z >> 31)) as usize
+    }
+    #[cfg(not(target_pointer_width = "64"))]
+    {
+        let mut z = x as u32;
+        z = (z ^ (z >> 16)).wrapping_mul(0x85eb_ca6b);
+        z = (z ^ (z >> 13)).wrapping_mul(0xc2b2_ae35);
+        (z ^ (z >> 16)) as usize
+    }
+}
 
 /// Validates `bytes[start..]` (the handle then owns `bytes`) and registers it under a new id.
 pub fn register(bytes: Vec<u8>, start: usize) -> Result<*mut PolicyHandle, policy_status> {
@@ -76,16 +112,19 @@ pub fn register(bytes: Vec<u8>, start: usize) -> Result<*mut PolicyHandle, polic
         }
     };
     let mut registry = REGISTRY.write().unwrap_or_else(|e| e.into_inner());
-    let id = registry.next_id;
-    let Ok(address) = usize::try_from(id) else {
+    // the one load count whose id would be NULL is skipped; the count never wraps
+    let mut loads = registry.loads.checked_add(1);
+    if loads.is_some_and(|k| mix(key().wrapping_add(k)) == 0) {
+        loads = loads.and_then(|k| k.checked_add(1));
+    }
+    let (Some(loads), Ok(())) = (loads, registry.live.try_reserve(1)) else {
         return Err(POLICY_ERR_OUT_OF_MEMORY);
     };
-    if registry.live.try_reserve(1).is_err() {
-        return Err(POLICY_ERR_OUT_OF_MEMORY);
-    }
-    registry.next_id = id + 1;
-    registry.live.push((id, loaded));
-    Ok(std::ptr::without_provenance_mut(address))
+    let id = mix(key().wrapping_add(loads));
+    registry.loads = loads;
+    let at = registry.live.partition_point(|(live, _)| *live < id);
+    registry.live.insert(at, (id, loaded));
+    Ok(std::ptr::without_provenance_mut(id))
 }
 
 /// Runs `f` on the handle's policy if it is live (holding it live until `f` returns), else an
@@ -127,7 +166,7 @@ pub fn release(handle: *mut PolicyHandle) -> policy_status {
 impl Registry {
     /// The index in `live` of the handle's id, if it is live.
     fn find(&self, handle: *const PolicyHandle) -> Option<usize> {
-        let id = u64::try_from(handle.addr()).ok()?;
+        let id = handle.addr();
         self.live.binary_search_by_key(&id, |(id, _)| *id).ok()
     }
 }

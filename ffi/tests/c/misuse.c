@@ -239,6 +239,50 @@ static void freed_handle_whose_memory_is_reused(const char *path, int require_re
     EXPECT(policy_free(a), POLICY_ERR_INVALID_HANDLE);
 }
 
+/* Sparse ids: with three policies loaded, every live handle +- 1 and +- 8 bytes and `randoms`
+ * random words are refused, and the three still act as before (nothing was freed or changed). */
+static void corrupted_handles(const char *path, long randoms) {
+    PolicyHandle *live[3] = {NULL, NULL, NULL};
+    float observation[7] = {0.5f, -0.25f, 0.0f, 1.0f, 2.0f, -3.0f, 0.125f}, before[3][3], after[3];
+    const ptrdiff_t offsets[4] = {-8, -1, 1, 8};
+    uint64_t state = 0x9e3779b97f4a7c15u;
+    size_t size = 0;
+    long refused = 0, r;
+    int i, j, o;
+    for (i = 0; i < 3; i++) {
+        EXPECT(policy_load_file(path, &live[i]), POLICY_OK);
+        EXPECT(policy_act(live[i], observation, 7, before[i], 3), POLICY_OK);
+    }
+    for (i = 0; i < 3; i++) {
+        for (o = 0; o < 4; o++) {
+            PolicyHandle *near = (PolicyHandle *)((uintptr_t)live[i] + (uintptr_t)offsets[o]);
+            EXPECT(policy_observation_size(near, &size), POLICY_ERR_INVALID_HANDLE);
+            EXPECT(policy_act(near, observation, 7, after, 3), POLICY_ERR_INVALID_HANDLE);
+            EXPECT(policy_free(near), POLICY_ERR_INVALID_HANDLE);
+        }
+    }
+    for (r = 0; r < randoms; r++) {
+        PolicyHandle *word;
+        state ^= state << 13;
+        state ^= state >> 7;
+        state ^= state << 17;
+        word = (PolicyHandle *)(uintptr_t)state;
+        if (word == NULL || word == live[0] || word == live[1] || word == live[2]) {
+            continue;
+        }
+        refused += policy_free(word) == POLICY_ERR_INVALID_HANDLE;
+    }
+    printf("random words refused by policy_free: %ld of %ld\n", refused, randoms);
+    CHECK(refused == randoms);
+    for (i = 0; i < 3; i++) {
+        EXPECT(policy_act(live[i], observation, 7, after, 3), POLICY_OK);
+        for (j = 0; j < 3; j++) {
+            CHECK(bits_of(after[j]) == bits_of(before[i][j]));
+        }
+        EXPECT(policy_free(live[i]), POLICY_OK);
+    }
+}
+
 /* 2: a huge, readable, legal buffer is judged without copying it. */
 static void huge_buffers(const uint8_t *golden, size_t golden_len) {
     PolicyHandle *out = SENTINEL;
@@ -529,6 +573,7 @@ int main(int argc, char **argv) {
     snprintf(scratch, sizeof scratch, "%s.big.fpol", argv[0]);
 
     freed_handle_whose_memory_is_reused(argv[1], plain);
+    corrupted_handles(argv[1], plain ? 1000000 : 10000);
     huge_buffers(golden, golden_len);
     if (plain) {
         out_of_memory(scratch);

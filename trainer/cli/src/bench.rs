@@ -28,6 +28,12 @@ pub struct BenchArgs {
     /// Product modes to measure (those this machine cannot run are reported as such).
     #[arg(long, value_delimiter = ',', default_value = "f32,bf16x3,bf16")]
     matmul: Vec<Matmul>,
+    /// Hidden widths of the update table's networks (two layers each; Table 1: 256).
+    #[arg(long, value_delimiter = ',', default_value = "256")]
+    widths: Vec<usize>,
+    /// Minibatch sizes of the update table (Table 1: 256).
+    #[arg(long, value_delimiter = ',', default_value = "256")]
+    batches: Vec<usize>,
     /// Timed training steps on the FMU, after the warm-up.
     #[arg(long, default_value_t = 2000)]
     steps: u64,
@@ -47,6 +53,7 @@ const SB3_SCRIPT: &str = concat!(env!("CARGO_MANIFEST_DIR"), "/benches/sb3_fmu.p
 
 /// Runs the benchmark and prints its tables.
 pub fn run(args: &BenchArgs) -> anyhow::Result<()> {
+    println!("CPU: {}", sac::matmul::cpu_description());
     if args.updates > 0 {
         updates_table(args);
     }
@@ -58,22 +65,24 @@ pub fn run(args: &BenchArgs) -> anyhow::Result<()> {
 
 fn updates_table(args: &BenchArgs) {
     let (obs_dim, action_dim) = (args.dims[0], args.dims[1]);
-    println!(
-        "SAC updates, Table 1 settings (2x256, batch 256), obs {obs_dim}, actions {action_dim}:"
-    );
-    println!("(per CPU-s: per second of this process's CPU time, all threads; robust to a shared machine; AMX GFLOP count the f32 product's operations)");
-    println!("| matmul | threads | kernel | updates/s | updates per CPU-s | MFLOP/update | update GFLOP per CPU-s | sgemm GFLOP per CPU-s (kernel) | update/sgemm | sgemm GFLOP per CPU-s (gemm crate) |");
-    println!("|---|---|---|---|---|---|---|---|---|---|");
-    for &matmul in &args.matmul {
+    println!("SAC updates, Table 1 settings but the width and batch, obs {obs_dim}, actions {action_dim}:");
+    println!("(per CPU-s: per second of this process's CPU time, all threads; robust to a shared machine; bf16 GFLOP count the f32 product's operations)");
+    println!("| matmul | width | batch | threads | kernel | updates/s | updates per CPU-s | MFLOP/update | update GFLOP per CPU-s | sgemm GFLOP per CPU-s (kernel) | update/sgemm | sgemm GFLOP per CPU-s (gemm crate) |");
+    println!("|---|---|---|---|---|---|---|---|---|---|---|---|");
+    let shapes = args.widths.iter().flat_map(|&w| args.batches.iter().map(move |&b| (w, b)));
+    for ((width, batch), &matmul) in shapes.flat_map(|s| args.matmul.iter().map(move |m| (s, m))) {
         for &threads in &args.threads {
             let config = Config {
                 threads,
                 matmul,
+                hidden: vec![width, width],
+                batch_size: batch,
                 ..Config::default()
             };
+            let row = format!("| {matmul} | {width} | {batch} | {threads}");
             match update_throughput(&config, obs_dim, action_dim, args.updates) {
                 Ok(t) => println!(
-                    "| {matmul} | {threads} | {:?} | {:.1} | {:.1} | {:.0} | {:.1} | {:.1} | {:.2} | {:.1} |",
+                    "{row} | {} | {:.1} | {:.1} | {:.0} | {:.1} | {:.1} | {:.2} | {:.1} |",
                     t.kernel,
                     t.updates_per_s,
                     t.updates_per_cpu_s,
@@ -83,15 +92,15 @@ fn updates_table(args: &BenchArgs) {
                     t.update_gflops / t.sgemm_gflops,
                     t.gemm_crate_gflops
                 ),
-                Err(e) => println!("| {matmul} | {threads} | not run: {e} | - | - | - | - | - | - | - |"),
+                Err(e) => println!("{row} | not run: {e} | - | - | - | - | - | - | - |"),
             }
         }
     }
     match sac::candle_sac::update_throughput(obs_dim, action_dim, args.updates) {
         Ok((wall, cpu)) => println!(
-            "| candle-nn 0.9 (the same update; `cargo bench -p sac --features candle`) | its own | gemm crate | {wall:.1} | {cpu:.1} | - | - | - | - | - |"
+            "| candle-nn 0.9 (the same update; `cargo bench -p sac --features candle`) | 256 | 256 | its own | gemm crate | {wall:.1} | {cpu:.1} | - | - | - | - | - |"
         ),
-        Err(e) => println!("| candle-nn | - | failed: {e} | - | - | - | - | - | - | - |"),
+        Err(e) => println!("| candle-nn | 256 | 256 | - | failed: {e} | - | - | - | - | - | - | - |"),
     }
 }
 
@@ -134,18 +143,21 @@ fn fmu_table(args: &BenchArgs, fmu: &PathBuf) -> anyhow::Result<()> {
         args.steps,
         args.warmup
     );
-    println!("| implementation | threads | training steps/s | steps per CPU-s | FMU steps/s (random actions) | vs SB3 (wall) | vs SB3 (CPU) |");
-    println!("|---|---|---|---|---|---|---|");
+    println!("| implementation | threads | kernel | training steps/s | steps per CPU-s | FMU steps/s (random actions) | vs SB3 (wall) | vs SB3 (CPU) |");
+    println!("|---|---|---|---|---|---|---|---|");
     for &threads in &args.threads {
         let sb3 = match args.no_sb3 {
             true => Err("skipped (--no-sb3)".to_string()),
             false => sb3(args, fmu, threads),
         };
         for &matmul in &args.matmul {
-            if let Err(e) = matmul.kernel() {
-                println!("| sac, matmul = {matmul} | {threads} | not run: {e} | - | - | - | - |");
-                continue;
-            }
+            let kernel = match matmul.kernel() {
+                Ok(kernel) => kernel,
+                Err(e) => {
+                    println!("| sac, matmul = {matmul} | {threads} | not run: {e} | - | - | - | - | - |");
+                    continue;
+                }
+            };
             let ours = train_rate(args, &mut env, threads, matmul, (obs_dim, action_dim))?;
             let (vs_wall, vs_cpu) = match &sb3 {
                 Ok((rate, _)) => (
@@ -155,16 +167,16 @@ fn fmu_table(args: &BenchArgs, fmu: &PathBuf) -> anyhow::Result<()> {
                 Err(_) => ("-".into(), "-".into()),
             };
             println!(
-                "| sac, matmul = {matmul} | {threads} | {:.1} | {:.1} | {raw:.0} | {vs_wall} | {vs_cpu} |",
+                "| sac, matmul = {matmul} | {threads} | {kernel} | {:.1} | {:.1} | {raw:.0} | {vs_wall} | {vs_cpu} |",
                 ours.wall, ours.cpu
             );
         }
         match &sb3 {
             Ok((rate, env_rate)) => println!(
-                "| Stable-Baselines3 (FMPy + gymnasium) | {threads} | {:.1} | {:.1} | {env_rate:.0} | 1.00x | 1.00x |",
+                "| Stable-Baselines3 (FMPy + gymnasium) | {threads} | torch | {:.1} | {:.1} | {env_rate:.0} | 1.00x | 1.00x |",
                 rate.wall, rate.cpu
             ),
-            Err(reason) => println!("| Stable-Baselines3 | {threads} | not measured: {reason} | - | - | - | - |"),
+            Err(reason) => println!("| Stable-Baselines3 | {threads} | not measured: {reason} | - | - | - | - | - |"),
         }
     }
     Ok(())

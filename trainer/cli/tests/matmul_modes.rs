@@ -1,7 +1,9 @@
-//! The product modes on the real Pendulum FMU: each mode this machine runs gives the same bits
-//! for the same seed, with 1 or 2 threads and across a resume; a mode the machine cannot run is
-//! refused up front, and a run trained with it refuses to resume (naming it) unless `matmul` is
-//! overridden explicitly. `SAC_AMX=off` stands in for a machine without AMX.
+//! The product modes on the real Pendulum FMU: each mode gives the same bits for the same seed,
+//! with 1 or 2 threads, across a resume, and whichever bf16 kernel runs it (a run started on
+//! one kernel and resumed on another ends in the same checkpoint bytes); a kernel forced where
+//! the machine lacks it is refused up front by name, and a resume that cannot run the run's mode
+//! refuses (naming it) unless `matmul` is overridden explicitly. `SAC_BF16_KERNEL` forces a
+//! kernel; `SAC_AMX=off` stands in for a machine without AMX.
 
 mod common;
 use common::{checkpoint, fails, fit, fit_command, pendulum_fmu, scratch, succeeds, SHORT_RUN};
@@ -16,13 +18,18 @@ fn short(run: &Path, extra: &[&str]) {
     fit(run, &[SHORT_RUN, LOGGED, extra].concat());
 }
 
-/// Whether this machine runs the AMX modes (else they are skipped, saying why).
-fn amx() -> bool {
-    let available = sac::amx::available();
-    if !available {
-        eprintln!("bf16 and bf16x3 not checked: this machine has no AMX-BF16");
+/// The bf16 kernels this machine runs (the ones it lacks are named on stderr).
+fn bf16_kernels() -> Vec<&'static str> {
+    let mut kernels = vec![];
+    match sac::fma::available() {
+        true => kernels.push("fma"),
+        false => eprintln!("the FMA bf16 kernel not checked: this CPU has no AVX2 and FMA"),
     }
-    available
+    match sac::amx::available() {
+        true => kernels.push("amx"),
+        false => eprintln!("the AMX bf16 kernel not checked: this machine has no AMX-BF16"),
+    }
+    kernels
 }
 
 fn logs(dir: &Path) -> (String, String) {
@@ -30,19 +37,23 @@ fn logs(dir: &Path) -> (String, String) {
     (read("episodes.csv"), read("losses.csv"))
 }
 
-/// `trainer fit --resume` on a machine without AMX (`SAC_AMX=off`), not yet run.
-fn resume(run: &Path, extra: &[&str]) -> Command {
-    let mut command = fit_command(&pendulum_fmu(), run, &[&["--resume"][..], extra].concat());
-    command.env("SAC_AMX", "off");
+/// `trainer fit` into `run` with `args` and the bf16 kernel `kernel` forced, not yet run.
+fn on_kernel(run: &Path, kernel: &str, args: &[&str]) -> Command {
+    let mut command = fit_command(&pendulum_fmu(), run, args);
+    command.env("SAC_BF16_KERNEL", kernel);
     command
+}
+
+/// The flags of a new short bf16 run to `steps` steps.
+fn new_bf16_run(steps: &str) -> Vec<&str> {
+    [SHORT_RUN, LOGGED, &["--set", "matmul=bf16", "--total-steps", steps]].concat()
 }
 
 #[test]
 fn each_mode_is_the_same_bits_across_runs_threads_and_resume() {
-    let modes: &[&str] = if amx() {
-        &["f32", "bf16", "bf16x3"]
-    } else {
-        &["f32"]
+    let modes: &[&str] = match bf16_kernels().is_empty() {
+        true => &["f32"],
+        false => &["f32", "bf16", "bf16x3"],
     };
     let dir = scratch();
     let mut losses = vec![];
@@ -91,28 +102,55 @@ fn auto_is_recorded_as_f32_for_now() {
 }
 
 #[test]
-fn a_mode_the_machine_cannot_run_is_refused_and_named() {
+fn a_bf16_run_resumed_on_another_kernel_ends_in_the_same_checkpoint_bytes() {
+    let kernels = bf16_kernels();
+    if kernels.len() < 2 {
+        eprintln!("skipped: one bf16 kernel on this machine ({kernels:?}); the kernel test in sac's matmul compares each with the reference");
+        return;
+    }
     let dir = scratch();
-    let run = dir.path().join("no-amx");
-    let stderr =
-        fails(fit_command(&pendulum_fmu(), &run, &["--set", "matmul=bf16"]).env("SAC_AMX", "off"));
+    let whole = dir.path().join("whole");
+    succeeds(&mut on_kernel(&whole, kernels[0], &new_bf16_run("500")));
+    let split = dir.path().join("split");
+    succeeds(&mut on_kernel(&split, kernels[1], &new_bf16_run("400")));
+    succeeds(&mut on_kernel(&split, kernels[0], &["--resume", "--total-steps", "500"]));
     assert!(
-        stderr.contains("matmul = \"bf16\" needs AMX-BF16"),
-        "{stderr}"
+        checkpoint(&whole) == checkpoint(&split),
+        "{kernels:?}: the kernel changed the bits"
     );
-    assert!(!run.join("checkpoint.bin").exists(), "nothing was trained");
 }
 
 #[test]
-fn a_run_trained_with_amx_resumes_without_it_only_when_told() {
-    if !amx() {
+fn a_forced_kernel_the_machine_lacks_is_refused_and_named() {
+    let dir = scratch();
+    let run = dir.path().join("no-amx");
+    let mut command = on_kernel(&run, "amx", &new_bf16_run("310"));
+    let stderr = fails(command.env("SAC_AMX", "off"));
+    assert!(
+        stderr.contains("matmul = \"bf16\": SAC_BF16_KERNEL=amx needs AMX-BF16"),
+        "{stderr}"
+    );
+    assert!(!run.join("checkpoint.bin").exists(), "nothing was trained");
+    let stderr = fails(&mut on_kernel(&run, "tiles", &new_bf16_run("310")));
+    assert!(stderr.contains("the bf16 kernels are amx and fma"), "{stderr}");
+}
+
+#[test]
+fn a_resume_the_machine_cannot_run_is_refused_unless_told() {
+    if !sac::fma::available() {
+        eprintln!("skipped: this CPU has no AVX2 and FMA (no bf16 kernel)");
         return;
     }
     let dir = scratch();
     let run = dir.path().join("bf16");
     short(&run, &["--total-steps", "350", "--set", "matmul=bf16"]);
     let before = checkpoint(&run);
-    let stderr = fails(&mut resume(&run, &["--total-steps", "400"]));
+    let resume = |extra: &[&str]| {
+        let mut command = on_kernel(&run, "amx", &[&["--resume", "--total-steps", "400"][..], extra].concat());
+        command.env("SAC_AMX", "off");
+        command
+    };
+    let stderr = fails(&mut resume(&[]));
     assert!(
         stderr.contains("trained with matmul = \"bf16\"") && stderr.contains("--set matmul=f32"),
         "{stderr}"
@@ -121,10 +159,7 @@ fn a_run_trained_with_amx_resumes_without_it_only_when_told() {
         checkpoint(&run) == before,
         "the refused resume touched the checkpoint"
     );
-    succeeds(&mut resume(
-        &run,
-        &["--total-steps", "400", "--set", "matmul=f32"],
-    ));
+    succeeds(&mut resume(&["--set", "matmul=f32"]));
     let config = std::fs::read_to_string(run.join("config.toml")).unwrap();
     assert!(
         config.contains("matmul = \"f32\""),

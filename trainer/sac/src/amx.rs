@@ -6,33 +6,13 @@
 //! thread count (threads split the blocks of C, never a sum), so results are bit-reproducible.
 //! Rust has no AMX intrinsics on stable: the tile instructions are inline `asm!`.
 
-use crate::bf16::{self, Packed, Part, Side, TILE};
+pub use crate::bf16::Precision;
+use crate::bf16::{self, Packed, Side, TILE};
+use crate::denormals::FlushToZero;
 use crate::matmul::{for_column_ranges, Mat, OutPtr, Output};
 use std::arch::asm;
 use std::cell::Cell;
 use std::sync::OnceLock;
-
-/// The two bf16 precisions.
-#[derive(Clone, Copy, Debug, PartialEq, Eq)]
-pub enum Precision {
-    /// One bf16 product per term (8 significant bits per operand).
-    Bf16,
-    /// hi·hi + hi·lo + lo·hi of the split x = hi + lo (about 16 significant bits).
-    Bf16x3,
-}
-
-impl Precision {
-    /// The k-segments of A and of B whose product is this precision's sum.
-    fn parts(self) -> (&'static [Part], &'static [Part]) {
-        match self {
-            Precision::Bf16 => (&[Part::Hi], &[Part::Hi]),
-            Precision::Bf16x3 => (
-                &[Part::Hi, Part::Hi, Part::Lo],
-                &[Part::Hi, Part::Lo, Part::Hi],
-            ),
-        }
-    }
-}
 
 /// Rows (and columns) of C per block: 2 x 2 tiles.
 const BLOCK: usize = 2 * TILE;
@@ -51,6 +31,52 @@ pub fn available() -> bool {
         let hidden = std::env::var_os("SAC_AMX").is_some_and(|v| v == "off");
         !hidden && cpu_has_amx() && bf16::available() && permission_granted()
     })
+}
+
+/// Whether this machine's tiles compute the arithmetic `bf16` defines (one rounded add per
+/// product, k in order), checked once per process: random products at both precisions, both
+/// outputs, subnormal operands among them, against the FMA kernel bit for bit. Intel's SDM
+/// gives TDPBF16PS's order in two forms (pair by pair; or even and odd lanes summed apart, then
+/// combined) and neither has been checked on hardware here, so tiles that sum in another
+/// order are not used for `bf16` at all: a run's bits never depend on the CPU it ran on.
+pub fn sums_in_the_defined_order() -> bool {
+    static FOLLOWS: OnceLock<bool> = OnceLock::new();
+    *FOLLOWS.get_or_init(|| available() && crate::fma::available() && same_bits_as_fma())
+}
+
+fn same_bits_as_fma() -> bool {
+    let mut state = 0x2545_f491_4f6c_dd1d_u64;
+    let mut random = move || {
+        state ^= state << 13;
+        state ^= state >> 7;
+        state ^= state << 17;
+        let unit = (state >> 40) as f32 / (1u64 << 24) as f32 * 2.0 - 1.0;
+        // magnitudes from 2^-136 to 2^2: subnormal and tiny products and sums among them
+        unit * 2f32.powi((state % 139) as i32 - 136)
+    };
+    let (m, k, n) = (40, 70, 36);
+    let (a, b): (Vec<f32>, Vec<f32>) = (
+        (0..m * k).map(|_| random()).collect(),
+        (0..k * n).map(|_| random()).collect(),
+    );
+    let c0: Vec<f32> = (0..m * n).map(|_| random()).collect();
+    let (a, b) = (Mat::new(&a, m, k), Mat::new(&b, k, n));
+    [Precision::Bf16, Precision::Bf16x3]
+        .into_iter()
+        .all(|precision| {
+            [Output::Overwrite, Output::Accumulate]
+                .into_iter()
+                .all(|output| {
+                    let (mut tiles, mut fma) = (c0.clone(), c0.clone());
+                    matmul(&mut tiles, output, a, b, precision, 1);
+                    let numerics = crate::fma::Numerics::Bf16(precision);
+                    crate::fma::matmul(&mut fma, output, a, b, numerics, 1);
+                    tiles
+                        .iter()
+                        .zip(&fma)
+                        .all(|(x, y)| x.to_bits() == y.to_bits())
+                })
+        })
 }
 
 fn cpu_has_amx() -> bool {
@@ -113,6 +139,8 @@ pub fn matmul(
         let (pa, pb) = (&*pa, &*pb);
         let out = OutPtr(out.as_mut_ptr());
         for_column_ranges(n_blocks, threads, |columns| {
+            // the tiles flush subnormals; so does the add into an accumulated output
+            let _flush = FlushToZero::enable();
             // SAFETY: each range writes only the columns of its own blocks; shapes were asserted.
             unsafe { blocks(out, output, m, n, pa, pb, columns) }
         });

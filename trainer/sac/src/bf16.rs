@@ -1,15 +1,25 @@
-//! f32 to bf16 (round to nearest even, AVX-512 BF16 `vcvtne2ps2bf16`) and the packing of one
-//! operand of a product `C = A B` into AMX tiles, converted on the fly from the f32 master copy.
+//! The bf16 arithmetic of `matmul = bf16 | bf16x3`, defined by its numbers and not by a kernel:
+//!
+//! - every operand is rounded to bf16 ([`round`]: nearest even, subnormals to signed zero, NaN
+//!   kept quiet), so every product of two operands is exact in f32;
+//! - each output element sums its products in f32 in one order, k = 0, 1, 2, ... from +0, each
+//!   add rounded to nearest even with subnormal results flushed to zero, and is then added to
+//!   the output once when the product accumulates;
+//! - `bf16x3` splits x = hi + lo (hi = bf16(x), lo = bf16(x - hi); x - hi is exact in f32) and
+//!   sums the three segments hi·hi, then hi·lo, then lo·hi, one after the other along k.
+//!
+//! Any kernel that produces that order gives the same bits: `fma` (a fused multiply-add on
+//! bf16-valued operands is one rounded add) on any CPU with AVX2 and FMA, and `amx`'s tiles.
+//!
+//! This file also packs one operand of a product `C = A B` into AMX tiles, converted on the fly
+//! from the f32 master copy (AVX-512 BF16 `vcvtne2ps2bf16`, the same rounding as [`round`]).
 //!
 //! A tile is 16 rows of 64 bytes; here always 16 x 16 `u32`, each `u32` a pair of bf16 that are
 //! neighbours along k (the lower half the even k). An A tile holds rows i, pair-columns q
 //! (16 rows x 32 k); a B tile holds pair-rows q, columns j (the VNNI layout). Both come from the
 //! same "pair block" P[o][q] of the operand seen as `outer x k` (A: outer = rows, B: outer =
-//! columns), stored as is for A and transposed for B.
-//!
-//! `bf16x3` splits x = hi + lo (hi = bf16(x), lo = bf16(x - hi); x - hi is exact in f32) and packs
-//! A as [hi | hi | lo] and B as [hi ; lo ; hi] along k, so that one bf16 product over 3k terms
-//! is hi·hi + hi·lo + lo·hi.
+//! columns), stored as is for A and transposed for B. For `bf16x3` A is packed as
+//! [hi | hi | lo] and B as [hi ; lo ; hi] along k.
 
 use crate::matmul::Mat;
 use std::arch::x86_64::*;
@@ -26,6 +36,63 @@ pub enum Part {
     Hi,
     /// bf16(x - bf16(x)).
     Lo,
+}
+
+/// The two bf16 precisions.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Precision {
+    /// One bf16 product per term (8 significant bits per operand).
+    Bf16,
+    /// hi·hi + hi·lo + lo·hi of the split x = hi + lo (about 16 significant bits).
+    Bf16x3,
+}
+
+impl Precision {
+    /// The k-segments of A and of B whose product is this precision's sum.
+    pub(crate) fn parts(self) -> (&'static [Part], &'static [Part]) {
+        match self {
+            Precision::Bf16 => (&[Part::Hi], &[Part::Hi]),
+            Precision::Bf16x3 => (
+                &[Part::Hi, Part::Hi, Part::Lo],
+                &[Part::Hi, Part::Lo, Part::Hi],
+            ),
+        }
+    }
+
+    /// [`Precision::parts`] as the segments of a kernel that also multiplies f32 (`fma`).
+    pub(crate) fn segments(self) -> (&'static [Option<Part>], &'static [Option<Part>]) {
+        const HI: Option<Part> = Some(Part::Hi);
+        const LO: Option<Part> = Some(Part::Lo);
+        match self {
+            Precision::Bf16 => (&[HI], &[HI]),
+            Precision::Bf16x3 => (&[HI, HI, LO], &[HI, LO, HI]),
+        }
+    }
+}
+
+/// bf16(x) as an f32: round to nearest even, subnormals to signed zero, NaN kept quiet (what
+/// AVX-512 BF16's `vcvtne2ps2bf16` does, whatever MXCSR says).
+pub fn round(x: f32) -> f32 {
+    let bits = x.to_bits();
+    // masks, not branches, so that conversion loops vectorise
+    let mask = |condition: bool| 0u32.wrapping_sub(condition as u32);
+    let nan = mask(bits & 0x7fff_ffff > 0x7f80_0000);
+    let zero_or_subnormal = mask(bits & 0x7f80_0000 == 0);
+    let nearest_even = bits.wrapping_add(0x7fff + ((bits >> 16) & 1));
+    let rounded = (nearest_even & !nan & !zero_or_subnormal)
+        | ((bits | 0x0040_0000) & nan)
+        | (bits & 0x8000_0000 & zero_or_subnormal);
+    f32::from_bits(rounded & 0xffff_0000)
+}
+
+/// The bf16 part `part` of x (x ≈ hi + lo).
+pub fn part(x: f32, part: Part) -> f32 {
+    let hi = round(x);
+    match part {
+        Part::Hi => hi,
+        // x - hi is exact for normal x; for subnormal x, hi = 0 and bf16(x) flushes
+        Part::Lo => round(x - hi),
+    }
 }
 
 /// The operand's role in `C = A B`: which way its tiles are laid out.
@@ -226,16 +293,16 @@ fn mask(valid: usize) -> __mmask16 {
     }
 }
 
-/// bf16(x) as an f32, round to nearest even (the conversion `pack` uses, one value at a time).
-pub fn round(x: f32) -> f32 {
-    let v = [x; 16];
-    // SAFETY: guarded by `available()`; loads 16 f32 from `v`.
+/// The AVX-512 BF16 conversion `pack` uses, applied to 16 values (for the test against [`round`]).
+#[cfg(test)]
+fn converted(x: [f32; 16]) -> [f32; 16] {
     assert!(available(), "this CPU has no AVX-512 BF16");
+    // SAFETY: guarded by `available()`; loads 16 f32 from `x`.
     let bits: [u16; 32] = unsafe {
-        let lanes = _mm512_loadu_ps(v.as_ptr());
+        let lanes = _mm512_loadu_ps(x.as_ptr());
         std::mem::transmute(convert(lanes, lanes, Part::Hi))
     };
-    f32::from_bits((bits[0] as u32) << 16)
+    std::array::from_fn(|i| f32::from_bits((bits[i] as u32) << 16))
 }
 
 #[cfg(test)]
@@ -243,22 +310,11 @@ mod tests {
     use super::*;
 
     #[test]
-    fn conversion_rounds_to_nearest_even() {
-        if !available() {
-            eprintln!("skipped: this CPU has no AVX-512 BF16");
-            return;
-        }
+    fn rounding_is_to_nearest_even_with_subnormals_flushed() {
         let ulp = 2f32.powi(-7); // bf16 spacing in [1, 2)
-        assert_eq!(
-            round(1.0 + ulp / 2.0),
-            1.0,
-            "tie goes to the even neighbour"
-        );
-        assert_eq!(
-            round(1.0 + 1.5 * ulp),
-            1.0 + 2.0 * ulp,
-            "tie goes to the even neighbour"
-        );
+        let tie = "tie goes to the even neighbour";
+        assert_eq!(round(1.0 + ulp / 2.0), 1.0, "{tie}");
+        assert_eq!(round(1.0 + 1.5 * ulp), 1.0 + 2.0 * ulp, "{tie}");
         assert_eq!(
             round(1.0 + ulp / 2.0 + 2f32.powi(-20)),
             1.0 + ulp,
@@ -266,7 +322,50 @@ mod tests {
         );
         assert_eq!(round(-3.0), -3.0);
         assert_eq!(round(f32::INFINITY), f32::INFINITY);
+        assert_eq!(
+            round(f32::MAX),
+            f32::INFINITY,
+            "rounds up past the largest bf16"
+        );
         assert!(round(f32::NAN).is_nan());
+        let subnormal = f32::MIN_POSITIVE / 4.0;
+        assert_eq!(round(-subnormal).to_bits(), (-0.0f32).to_bits());
+        assert_eq!(round(f32::MIN_POSITIVE), f32::MIN_POSITIVE);
+        assert_eq!(part(subnormal, Part::Lo), 0.0);
+        let x = 1.0 + 3.0 * 2f32.powi(-10);
+        assert_eq!(
+            part(x, Part::Hi) + part(x, Part::Lo),
+            x,
+            "hi + lo is x here"
+        );
+    }
+
+    #[test]
+    fn the_avx512_conversion_is_the_defined_rounding() {
+        if !available() {
+            eprintln!("skipped: this CPU has no AVX-512 BF16 (the AMX packing's conversion)");
+            return;
+        }
+        let mut state = 0x9e37_79b9_u32;
+        let mut specials = vec![
+            0.0,
+            -0.0,
+            f32::MIN_POSITIVE / 3.0,
+            f32::MAX,
+            f32::NAN,
+            -f32::INFINITY,
+        ];
+        for _ in 0..(1 << 16) {
+            state ^= state << 13;
+            state ^= state >> 17;
+            state ^= state << 5;
+            specials.push(f32::from_bits(state));
+        }
+        for chunk in specials.chunks_exact(16) {
+            let x: [f32; 16] = chunk.try_into().unwrap();
+            let ours = x.map(|v| round(v).to_bits());
+            assert_eq!(converted(x).map(f32::to_bits), ours, "{x:?}");
+        }
     }
 
     #[test]

@@ -1,7 +1,7 @@
 //! Hyperparameters: the report's Table 1 as defaults, plus the run's own settings. Read from
 //! TOML, overridable field by field, written back into the run folder as the effective config.
 
-use crate::matmul::{f32_kernel, Kernel, Precision};
+use crate::matmul::{bf16_kernel, f32_kernel, Kernel, Precision};
 use serde::{Deserialize, Serialize};
 use std::fmt;
 
@@ -64,11 +64,11 @@ pub enum Matmul {
     /// The default: f32 for now (no learning curves measured yet show bf16 learning as well).
     #[default]
     Auto,
-    /// f32: the AVX-512 kernel where the CPU has it, else the `gemm` crate.
+    /// f32: the AVX-512 kernel where the CPU has it, else the FMA kernel (the same bits).
     F32,
-    /// AMX-BF16 tiles, one bf16 product per term (PyTorch autocast's numerics).
+    /// bf16 operands, one product per term (PyTorch autocast's numerics; `bf16` defines the sums).
     Bf16,
-    /// AMX-BF16 tiles, hi·hi + hi·lo + lo·hi of x = hi + lo (about 16 significant bits).
+    /// hi·hi + hi·lo + lo·hi of the bf16 split x = hi + lo (about 16 significant bits).
     Bf16x3,
 }
 
@@ -83,17 +83,14 @@ impl Matmul {
 
     /// The product kernel of this mode on this machine, or why the machine cannot run it.
     pub fn kernel(self) -> Result<Kernel, ConfigError> {
-        let amx = |precision| {
-            match crate::amx::available() {
-            true => Ok(Kernel::Amx(precision)),
-            false => Err(ConfigError::Invalid(format!(
-                "matmul = \"{self}\" needs AMX-BF16 tiles (CPUID AMX-TILE and AMX-BF16, AVX-512 BF16, the tile state enabled by the OS and granted by Linux), which this machine does not give; use matmul = \"f32\""
-            ))),
-        }
+        let bf16 = |precision| {
+            bf16_kernel(precision).map_err(|e| {
+                ConfigError::Invalid(format!("matmul = \"{self}\": {e}; use matmul = \"f32\""))
+            })
         };
         match self.resolved() {
-            Matmul::Bf16 => amx(Precision::Bf16),
-            Matmul::Bf16x3 => amx(Precision::Bf16x3),
+            Matmul::Bf16 => bf16(Precision::Bf16),
+            Matmul::Bf16x3 => bf16(Precision::Bf16x3),
             _ => Ok(f32_kernel()),
         }
     }

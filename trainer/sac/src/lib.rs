@@ -1,8 +1,8 @@
 //! Soft Actor-Critic on the CPU, knowing nothing of FMI.
 //!
 //! The networks are hand-written MLPs (`mlp`) whose forward and backward passes are explicit
-//! matrix products (`matmul`: f32 on AVX-512 or the `gemm` crate, or bf16 on AMX tiles, as
-//! `Config::matmul` says), trained by Adam (`adam`). The SAC variants
+//! matrix products (`matmul`: f32 on AVX-512, 256-bit FMA or the `gemm` crate, or the bf16
+//! arithmetic of `bf16` on AMX tiles or FMA, as `Config::matmul` says), trained by Adam (`adam`). The SAC variants
 //! (`sac`: learned temperature, twin target Q, the default; `sac2018`: value network, fixed
 //! temperature) each show their equations top to bottom. `training` runs the loop against any
 //! [`Environment`]; `checkpoint` saves and restores all of it bit-exactly.
@@ -21,6 +21,7 @@ pub mod checkpoint;
 pub mod config;
 pub mod critics;
 pub mod denormals;
+pub mod fma;
 pub mod matmul;
 pub mod mlp;
 pub mod network;

@@ -1,11 +1,14 @@
 //! Dense row-major matrix products: in f32 the AVX-512 kernel of `avx512` where the CPU has it,
-//! else the `gemm` crate (the kernels candle uses on the CPU); in bf16 on AMX tiles (`amx`).
-//! Which kernel a thread's products use is chosen per thread ([`use_kernel`]), f32 by default.
+//! else the 256-bit FMA kernel of `fma` (the same bits), else the `gemm` crate (the kernels
+//! candle uses on the CPU); in bf16 (the arithmetic `bf16` defines) on AMX tiles (`amx`) or on
+//! the FMA kernel, the same bits either way. Which kernel a thread's products use is chosen per
+//! thread ([`use_kernel`]), f32 by default.
 //!
 //! Every matrix here is a row-major `f32` slice; a transposed operand is the same slice read
 //! with swapped strides, so no product ever copies or transposes a buffer.
 
-pub use crate::amx::Precision;
+pub use crate::bf16::Precision;
+pub use crate::fma::Numerics;
 use gemm::Parallelism;
 use std::cell::Cell;
 use std::sync::Arc;
@@ -150,19 +153,96 @@ impl<'a> Mat<'a> {
 pub enum Kernel {
     /// This crate's AVX-512 f32 kernel.
     Avx512,
-    /// The `gemm` crate (f32).
+    /// The `gemm` crate (f32; its own order of sums).
     Gemm,
+    /// This crate's 256-bit FMA kernel (`fma`), in f32 or bf16.
+    Fma(Numerics),
     /// AMX tiles with bf16 operands (`amx`), at the given precision.
     Amx(Precision),
 }
 
-/// The f32 kernel on this CPU: AVX-512 where the CPU has it, else the `gemm` crate.
+impl std::fmt::Display for Kernel {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        let precision = |p: &Precision| match p {
+            Precision::Bf16 => "bf16",
+            Precision::Bf16x3 => "bf16x3",
+        };
+        match self {
+            Kernel::Avx512 => f.write_str("AVX-512 f32"),
+            Kernel::Gemm => f.write_str("gemm crate f32"),
+            Kernel::Fma(Numerics::F32) => f.write_str("FMA f32"),
+            Kernel::Fma(Numerics::Bf16(p)) => write!(f, "FMA {}", precision(p)),
+            Kernel::Amx(p) => write!(f, "AMX {}", precision(p)),
+        }
+    }
+}
+
+/// This machine's CPU model as `/proc/cpuinfo` names it, and its vector features that decide
+/// the kernels (AVX-512F, AVX-512 BF16, AMX-BF16, AVX2 + FMA).
+pub fn cpu_description() -> String {
+    let model = std::fs::read_to_string("/proc/cpuinfo")
+        .ok()
+        .and_then(|info| {
+            let line = info.lines().find(|l| l.starts_with("model name"))?;
+            Some(line.split_once(':')?.1.trim().to_string())
+        })
+        .unwrap_or_else(|| "unknown CPU".into());
+    let features = [
+        ("AVX-512F", crate::avx512::available()),
+        ("AVX-512 BF16", crate::bf16::available()),
+        ("AMX-BF16", crate::amx::available()),
+        ("AVX2+FMA", crate::fma::available()),
+    ];
+    let has: Vec<&str> = features.iter().filter(|f| f.1).map(|f| f.0).collect();
+    format!("{model} ({})", has.join(", "))
+}
+
+/// The f32 kernel on this CPU: AVX-512 where the CPU has it, else the FMA kernel (the same
+/// bits), else the `gemm` crate.
 pub fn f32_kernel() -> Kernel {
     if crate::avx512::available() {
         Kernel::Avx512
+    } else if crate::fma::available() {
+        Kernel::Fma(Numerics::F32)
     } else {
         Kernel::Gemm
     }
+}
+
+/// The environment variable that forces the bf16 kernel: `amx` or `fma` (unset: the fastest).
+pub const BF16_KERNEL_VAR: &str = "SAC_BF16_KERNEL";
+
+/// The bf16 kernel at `precision` on this CPU: the fastest it has (AMX, else FMA), or the one
+/// [`BF16_KERNEL_VAR`] names; or why this machine cannot run it. Every one gives the same bits.
+pub fn bf16_kernel(precision: Precision) -> Result<Kernel, String> {
+    let amx = || {
+        match (crate::amx::available(), crate::amx::sums_in_the_defined_order()) {
+        (true, true) => Ok(Kernel::Amx(precision)),
+        (true, false) => Err("AMX tiles that sum in the order bf16 defines (this machine's tiles gave other bits than the FMA kernel on the check at start)"),
+        (false, _) => Err("AMX-BF16 tiles (CPUID AMX-TILE and AMX-BF16, AVX-512 BF16, the tile state enabled by the OS and granted by Linux)"),
+    }
+    };
+    let fma = || match crate::fma::available() {
+        true => Ok(Kernel::Fma(Numerics::Bf16(precision))),
+        false => Err("AVX2 and FMA"),
+    };
+    let forced = std::env::var(BF16_KERNEL_VAR).ok();
+    let chosen = match forced.as_deref() {
+        None | Some("") => amx().or_else(|_| fma()),
+        Some("amx") => amx(),
+        Some("fma") => fma(),
+        Some(other) => {
+            return Err(format!(
+                "{BF16_KERNEL_VAR}={other:?}: the bf16 kernels are amx and fma"
+            ))
+        }
+    };
+    chosen.map_err(|needs| match forced {
+        Some(name) => {
+            format!("{BF16_KERNEL_VAR}={name} needs {needs}, which this machine does not give")
+        }
+        None => format!("bf16 needs {needs}, which this machine does not give"),
+    })
 }
 
 thread_local! {
@@ -212,7 +292,7 @@ pub fn matmul(out: &mut [f32], output: Output, a: Mat<'_>, b: Mat<'_>) {
     matmul_with(kernel(), out, output, a, b)
 }
 
-/// [`matmul`] with a chosen kernel (`Avx512` and `Amx` only where the CPU has them).
+/// [`matmul`] with a chosen kernel (`Avx512`, `Fma` and `Amx` only where the CPU has them).
 pub fn matmul_with(kernel: Kernel, out: &mut [f32], output: Output, a: Mat<'_>, b: Mat<'_>) {
     let (m, k, n) = (a.rows, a.cols, b.cols);
     assert_eq!(k, b.rows, "inner dimensions differ");
@@ -225,6 +305,9 @@ pub fn matmul_with(kernel: Kernel, out: &mut [f32], output: Output, a: Mat<'_>, 
         }
         Kernel::Amx(precision) => {
             return crate::amx::matmul(out, output, a, b, precision, threads);
+        }
+        Kernel::Fma(numerics) => {
+            return crate::fma::matmul(out, output, a, b, numerics, threads);
         }
         Kernel::Gemm => {}
     }
@@ -269,13 +352,23 @@ mod tests {
     /// Every kernel this machine runs.
     fn kernels() -> Vec<Kernel> {
         let mut kernels = vec![Kernel::Gemm];
-        if crate::avx512::available() {
-            kernels.push(Kernel::Avx512);
+        match crate::avx512::available() {
+            true => kernels.push(Kernel::Avx512),
+            false => eprintln!("the AVX-512 f32 kernel not checked: this CPU has no AVX-512F"),
         }
-        if crate::amx::available() {
-            kernels.extend([Kernel::Amx(Precision::Bf16), Kernel::Amx(Precision::Bf16x3)]);
-        } else {
-            eprintln!("bf16 and bf16x3 not checked: this machine has no AMX-BF16");
+        let precisions = [Precision::Bf16, Precision::Bf16x3];
+        match crate::fma::available() {
+            true => kernels.extend(
+                [Numerics::F32]
+                    .into_iter()
+                    .chain(precisions.map(Numerics::Bf16))
+                    .map(Kernel::Fma),
+            ),
+            false => eprintln!("the FMA kernel not checked: this CPU has no AVX2 and FMA"),
+        }
+        match crate::amx::available() {
+            true => kernels.extend(precisions.map(Kernel::Amx)),
+            false => eprintln!("the AMX bf16 kernel not checked: this machine has no AMX-BF16"),
         }
         kernels
     }
@@ -301,12 +394,12 @@ mod tests {
         let (u, v) = (2f64.powi(-24), 2f64.powi(-8));
         let reference = gamma(k + 1, 2f64.powi(-53)) * (s + c0);
         let flushes = (3 * k + 1) as f64 * 2f64.powi(-126);
-        let own = match kernel {
-            Kernel::Gemm | Kernel::Avx512 => gamma(k + 1, u) * (s + c0),
-            Kernel::Amx(Precision::Bf16) => {
+        let own = match numerics(kernel) {
+            Numerics::F32 => gamma(k + 1, u) * (s + c0),
+            Numerics::Bf16(Precision::Bf16) => {
                 (2.0 * v + v * v) * s + gamma(k + 1, u) * ((1.0 + v).powi(2) * s + c0)
             }
-            Kernel::Amx(Precision::Bf16x3) => {
+            Numerics::Bf16(Precision::Bf16x3) => {
                 let dropped = v * v * ((1.0 + v) + (1.0 + v).powi(2) + v * (1.0 + v) + 1.0);
                 let terms = (1.0 + v).powi(2) * (1.0 + 2.0 * v);
                 dropped * s + gamma(3 * k + 1, u) * (terms * s + c0)
@@ -321,6 +414,8 @@ mod tests {
     enum Values {
         Random,
         Biased,
+        /// Random magnitudes from 2^-140 to 2^4 (subnormal operands, products and sums among them).
+        Tiny,
     }
 
     /// A `rows x cols` operand stored row-major, or stored transposed and viewed back (`t`).
@@ -335,6 +430,10 @@ mod tests {
             .map(|_| match values {
                 Values::Random => rng.random_range(-1.0..1.0),
                 Values::Biased => 1.0 + 3.0 * 2f32.powi(-10),
+                Values::Tiny => {
+                    let x: f32 = rng.random_range(-1.0..1.0);
+                    x * 2f32.powi(rng.random_range(-70..2)) * 2f32.powi(rng.random_range(-70..2))
+                }
             })
             .collect();
         (data, transposed)
@@ -413,24 +512,106 @@ mod tests {
         }
     }
 
+    /// The arithmetic a kernel computes.
+    fn numerics(kernel: Kernel) -> Numerics {
+        match kernel {
+            Kernel::Gemm | Kernel::Avx512 => Numerics::F32,
+            Kernel::Fma(numerics) => numerics,
+            Kernel::Amx(precision) => Numerics::Bf16(precision),
+        }
+    }
+
+    /// The defined arithmetic one element at a time (`bf16`'s module docs): over the segments of
+    /// k in order, c = fma(a_p, b_p, c) from +0 (one rounding), bf16 flushing subnormal sums;
+    /// then added to the output once when accumulating.
+    fn reference(numerics: Numerics, out: &mut [f32], output: Output, a: Mat<'_>, b: Mat<'_>) {
+        let (segments_a, segments_b) = match numerics {
+            Numerics::F32 => (&[None][..], &[None][..]),
+            Numerics::Bf16(precision) => precision.segments(),
+        };
+        let value =
+            |x: f32, part: Option<crate::bf16::Part>| part.map_or(x, |p| crate::bf16::part(x, p));
+        let flush = |x: f32| match numerics != Numerics::F32 && x.is_subnormal() {
+            true => 0.0f32.copysign(x),
+            false => x,
+        };
+        for i in 0..a.rows {
+            for j in 0..b.cols {
+                let mut c = 0.0f32;
+                for (&sa, &sb) in segments_a.iter().zip(segments_b) {
+                    for p in 0..a.cols {
+                        c = flush(value(a.at(i, p), sa).mul_add(value(b.at(p, j), sb), c));
+                    }
+                }
+                let o = &mut out[i * b.cols + j];
+                *o = match output {
+                    Output::Accumulate => flush(*o + c),
+                    Output::Overwrite => c,
+                };
+            }
+        }
+    }
+
+    #[test]
+    fn every_kernel_but_gemm_gives_the_reference_bits_on_the_updates_shapes() {
+        let shapes = [
+            (256, 18, 256),
+            (256, 256, 256),
+            (256, 256, 1),
+            (256, 256, 6),
+            (6, 256, 256),
+            (256, 6, 256),
+            (37, 70, 45),
+            (1, 15, 256),
+        ];
+        let layouts = [(false, true), (true, false), (false, false), (true, true)];
+        let mut workers = Workers::default();
+        if crate::amx::available() && !crate::amx::sums_in_the_defined_order() {
+            eprintln!("AMX's tiles do not sum in the defined order on this machine: bf16 runs on the FMA kernel here (see amx::sums_in_the_defined_order)");
+        }
+        let interchangeable = |k: &Kernel| match k {
+            Kernel::Gemm => false,
+            Kernel::Amx(_) => crate::amx::sums_in_the_defined_order(),
+            _ => true,
+        };
+        let kernels = kernels().into_iter().filter(interchangeable);
+        for (kernel, threads) in kernels.flat_map(|k| [(k, 1), (k, 2)]) {
+            workers.install(threads, || {
+                for (shape @ (m, k, n), layout) in shapes.iter().flat_map(|s| layouts.map(|l| (*s, l))) {
+                    for values in [Values::Random, Values::Tiny] {
+                        let mut rng = ChaCha8Rng::seed_from_u64((m * 7 + k * 13 + n) as u64);
+                        let (a, ta) = operand(m, k, layout.0, values, &mut rng);
+                        let (b, tb) = operand(k, n, layout.1, values, &mut rng);
+                        let (a, b) = (view(&a, m, k, ta), view(&b, k, n, tb));
+                        let c0: Vec<f32> = operand(m, n, false, values, &mut rng).0;
+                        for output in [Output::Overwrite, Output::Accumulate] {
+                            let (mut ours, mut theirs) = (c0.clone(), c0.clone());
+                            matmul_with(kernel, &mut ours, output, a, b);
+                            reference(numerics(kernel), &mut theirs, output, a, b);
+                            let bits = |c: &[f32]| c.iter().map(|x| x.to_bits()).collect::<Vec<_>>();
+                            assert!(bits(&ours) == bits(&theirs), "{kernel:?} {threads} threads {shape:?} {layout:?} {values:?} {output:?}");
+                        }
+                    }
+                }
+            });
+        }
+    }
+
     #[test]
     fn the_bounds_tell_the_precisions_apart() {
-        if !crate::amx::available() {
-            eprintln!("skipped: this machine has no AMX-BF16");
-            return;
-        }
+        let kernel = |precision| bf16_kernel(precision).expect("a bf16 kernel on this CPU");
         // bf16's error on biased operands is far outside bf16x3's bound (and f32's), so the
         // bound test above would catch a bf16x3 that dropped its low parts.
         let shape = (64, 256, 64);
         let bf16 = worst_ratio(
-            Kernel::Amx(Precision::Bf16),
+            kernel(Precision::Bf16),
             shape,
             (false, true),
             Output::Overwrite,
             Values::Biased,
         );
-        let as_x3 = bf16 * bound(Kernel::Amx(Precision::Bf16), 256, 256.0, 0.0)
-            / bound(Kernel::Amx(Precision::Bf16x3), 256, 256.0, 0.0);
+        let as_x3 = bf16 * bound(kernel(Precision::Bf16), 256, 256.0, 0.0)
+            / bound(kernel(Precision::Bf16x3), 256, 256.0, 0.0);
         assert!(
             bf16 > 0.1 && as_x3 > 10.0,
             "bf16 error {bf16:.3} of its bound, {as_x3:.1} of bf16x3's"

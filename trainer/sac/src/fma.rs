@@ -1,0 +1,225 @@
+//! Matrix products on 256-bit fused multiply-adds (AVX2 + FMA, which every x86-64 CPU this
+//! project lands on has): a 6 x 16 register-blocked kernel over packed operands.
+//!
+//! Each output element is one chain c = fma(a_p, b_p, c) over p = 0, 1, ..., k - 1 from c = +0,
+//! added to the output once when accumulating. In f32 that is the sum the AVX-512 kernel
+//! computes, so f32 products have the same bits on CPUs with and without AVX-512. In bf16 the
+//! operands are rounded while packing (`bf16::part`), every product is exact, and each fused
+//! multiply-add is one rounded f32 add: the arithmetic `bf16` defines, the AMX kernel's bits.
+//! Threads split the 16-column panels of the output, never a sum.
+
+use crate::bf16::{self, Part, Precision};
+use crate::denormals::FlushToZero;
+use crate::matmul::{for_column_ranges, Mat, OutPtr, Output};
+use std::arch::x86_64::*;
+use std::cell::RefCell;
+
+/// Rows of A per register block.
+const MR: usize = 6;
+/// Columns of B per register block (two 8-lane registers).
+const NR: usize = 16;
+
+/// What the kernel multiplies: the f32 operands as they are, or their bf16 parts.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Numerics {
+    /// f32 operands (the AVX-512 kernel's bits).
+    F32,
+    /// bf16 operands at the given precision (the AMX kernel's bits), subnormals flushed.
+    Bf16(Precision),
+}
+
+impl Numerics {
+    /// The k-segments of A and of B (none: the f32 value itself).
+    fn segments(self) -> (&'static [Option<Part>], &'static [Option<Part>]) {
+        match self {
+            Numerics::F32 => (&[None], &[None]),
+            Numerics::Bf16(precision) => precision.segments(),
+        }
+    }
+}
+
+/// Whether this CPU runs the kernel (AVX2 and FMA).
+pub fn available() -> bool {
+    is_x86_feature_detected!("avx2") && is_x86_feature_detected!("fma")
+}
+
+thread_local! {
+    /// The packed operands of the last product on this thread (reused buffers).
+    static PACKED: RefCell<(Vec<f32>, Vec<f32>)> = Default::default();
+}
+
+/// `out (+)= a b`, `out` dense row-major `a.rows x b.cols`. Caller checks `available()`.
+pub fn matmul(
+    out: &mut [f32],
+    output: Output,
+    a: Mat<'_>,
+    b: Mat<'_>,
+    numerics: Numerics,
+    threads: usize,
+) {
+    let (m, n) = (a.rows, b.cols);
+    assert!(
+        out.len() >= m * n && b.rows == a.cols,
+        "shapes checked by matmul_with"
+    );
+    assert!(available(), "this CPU has no AVX2 and FMA");
+    let (segments_a, segments_b) = numerics.segments();
+    PACKED.with_borrow_mut(|(pa, pb)| {
+        let depth = pack(a, Side::A, segments_a, pa);
+        pack(b, Side::B, segments_b, pb);
+        let (pa, pb) = (&*pa, &*pb);
+        let out = OutPtr(out.as_mut_ptr());
+        for_column_ranges(n.div_ceil(NR), threads, |panels| {
+            // bf16 flushes subnormals whatever the thread's mode, as the tiles do
+            let _flush = (numerics != Numerics::F32).then(FlushToZero::enable);
+            for panel in panels {
+                // SAFETY: each range writes only its own panels' columns; shapes were asserted.
+                unsafe { panel_of(out, output, (m, n, depth), pa, pb, panel) }
+            }
+        });
+    });
+}
+
+/// Which operand is packed: A in bands of MR rows, B in panels of NR columns.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+enum Side {
+    A,
+    B,
+}
+
+/// An operand seen as `outer x k` lines: A's rows or B's columns.
+#[derive(Clone, Copy)]
+struct Lines<'a> {
+    data: &'a [f32],
+    outer: usize,
+    k: usize,
+    outer_stride: usize,
+    k_stride: usize,
+}
+
+/// Packs A (bands of MR rows, each `depth x MR`) or B (panels of NR columns, each `depth x NR`)
+/// with the k-segments `segments` one after the other, zero-padded to whole bands or panels.
+/// Returns the packed depth (segments x k).
+fn pack(m: Mat<'_>, side: Side, segments: &[Option<Part>], packed: &mut Vec<f32>) -> usize {
+    let (lines, width) = match side {
+        Side::A => (
+            Lines {
+                data: m.data,
+                outer: m.rows,
+                k: m.cols,
+                outer_stride: m.row_stride,
+                k_stride: m.col_stride,
+            },
+            MR,
+        ),
+        Side::B => (
+            Lines {
+                data: m.data,
+                outer: m.cols,
+                k: m.rows,
+                outer_stride: m.col_stride,
+                k_stride: m.row_stride,
+            },
+            NR,
+        ),
+    };
+    let depth = segments.len() * lines.k;
+    packed.clear();
+    packed.resize(lines.outer.div_ceil(width) * width * depth, 0.0);
+    if lines.outer == 0 || lines.k == 0 {
+        return depth;
+    }
+    let span = (lines.outer - 1) * lines.outer_stride + (lines.k - 1) * lines.k_stride + 1;
+    CONVERTED.with_borrow_mut(|converted| {
+        for (s, &segment) in segments.iter().enumerate() {
+            // a bf16 part is converted first in the operand's own layout (one contiguous,
+            // vectorised pass), then laid out like f32
+            let data = match segment {
+                None => &lines.data[..span],
+                Some(part) => {
+                    converted.clear();
+                    converted.extend(lines.data[..span].iter().map(|&x| bf16::part(x, part)));
+                    &converted[..]
+                }
+            };
+            // SAFETY: `available()` was checked by `matmul`.
+            unsafe { fill(Lines { data, ..lines }, width, (depth, s), packed) };
+        }
+    });
+    depth
+}
+
+thread_local! {
+    /// One operand's bf16 part in its own layout (a reused buffer).
+    static CONVERTED: RefCell<Vec<f32>> = Default::default();
+}
+
+/// Segment `s` of every block: each element at [block][s k + p][lane].
+#[target_feature(enable = "avx2,fma")]
+unsafe fn fill(lines: Lines<'_>, width: usize, (depth, s): (usize, usize), packed: &mut [f32]) {
+    let (k, data) = (lines.k, lines.data);
+    for block in 0..lines.outer.div_ceil(width) {
+        let lanes = width.min(lines.outer - block * width);
+        let dst = &mut packed[(block * depth + s * k) * width..][..k * width];
+        let first = block * width * lines.outer_stride;
+        if lines.outer_stride == 1 {
+            // the block's lanes are neighbours in memory: one short run per p
+            for (p, row) in dst.chunks_exact_mut(width).enumerate() {
+                let src = &data[first + p * lines.k_stride..][..lanes];
+                row[..lanes].copy_from_slice(src);
+            }
+            continue;
+        }
+        for lane in 0..lanes {
+            let line = first + lane * lines.outer_stride;
+            let rows = dst.chunks_exact_mut(width);
+            let src = (0..k).map(|p| data[line + p * lines.k_stride]);
+            rows.zip(src).for_each(|(row, x)| row[lane] = x);
+        }
+    }
+}
+
+/// Output columns of panel `panel`, over all row bands.
+unsafe fn panel_of(
+    out: OutPtr,
+    output: Output,
+    (m, n, depth): (usize, usize, usize),
+    pa: &[f32],
+    pb: &[f32],
+    panel: usize,
+) {
+    let mut c = [0.0f32; MR * NR];
+    let b = pb[panel * depth * NR..].as_ptr();
+    let cols = NR.min(n - panel * NR);
+    for band in 0..m.div_ceil(MR) {
+        block(depth, pa[band * depth * MR..].as_ptr(), b, &mut c);
+        let rows = MR.min(m - band * MR);
+        for (i, c_row) in c.chunks_exact(NR).take(rows).enumerate() {
+            let start = (band * MR + i) * n + panel * NR;
+            let dst = std::slice::from_raw_parts_mut(out.0.add(start), cols);
+            match output {
+                Output::Accumulate => dst.iter_mut().zip(c_row).for_each(|(d, &v)| *d += v),
+                Output::Overwrite => dst.copy_from_slice(&c_row[..cols]),
+            }
+        }
+    }
+}
+
+/// c (MR x NR) = Σ_p a[p] ⊗ b[p] over `depth` packed steps, one fused chain per element.
+#[target_feature(enable = "avx2,fma")]
+unsafe fn block(depth: usize, a: *const f32, b: *const f32, c: &mut [f32; MR * NR]) {
+    let mut acc = [[_mm256_setzero_ps(); 2]; MR];
+    for p in 0..depth {
+        let b0 = _mm256_loadu_ps(b.add(p * NR));
+        let b1 = _mm256_loadu_ps(b.add(p * NR + 8));
+        for (i, row) in acc.iter_mut().enumerate() {
+            let ai = _mm256_broadcast_ss(&*a.add(p * MR + i));
+            row[0] = _mm256_fmadd_ps(ai, b0, row[0]);
+            row[1] = _mm256_fmadd_ps(ai, b1, row[1]);
+        }
+    }
+    for (i, row) in acc.iter().enumerate() {
+        _mm256_storeu_ps(c.as_mut_ptr().add(i * NR), row[0]);
+        _mm256_storeu_ps(c.as_mut_ptr().add(i * NR + 8), row[1]);
+    }
+}

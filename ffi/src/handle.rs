@@ -68,7 +68,9 @@ fn key() -> usize {
     use std::hash::{BuildHasher, Hasher};
     static KEY: std::sync::OnceLock<usize> = std::sync::OnceLock::new();
     *KEY.get_or_init(|| {
-        let random = std::collections::hash_map::RandomState::new().build_hasher().finish();
+        let random = std::collections::hash_map::RandomState::new()
+            .build_hasher()
+            .finish();
         random as usize
     })
 }

@@ -69,7 +69,10 @@ fn updates_table(args: &BenchArgs) {
     println!("(per CPU-s: per second of this process's CPU time, all threads; robust to a shared machine; bf16 GFLOP count the f32 product's operations)");
     println!("| matmul | width | batch | threads | kernel | updates/s | updates per CPU-s | MFLOP/update | update GFLOP per CPU-s | sgemm GFLOP per CPU-s (kernel) | update/sgemm | sgemm GFLOP per CPU-s (gemm crate) |");
     println!("|---|---|---|---|---|---|---|---|---|---|---|---|");
-    let shapes = args.widths.iter().flat_map(|&w| args.batches.iter().map(move |&b| (w, b)));
+    let shapes = args
+        .widths
+        .iter()
+        .flat_map(|&w| args.batches.iter().map(move |&b| (w, b)));
     for ((width, batch), &matmul) in shapes.flat_map(|s| args.matmul.iter().map(move |m| (s, m))) {
         for &threads in &args.threads {
             let config = Config {
@@ -154,7 +157,9 @@ fn fmu_table(args: &BenchArgs, fmu: &PathBuf) -> anyhow::Result<()> {
             let kernel = match matmul.kernel() {
                 Ok(kernel) => kernel,
                 Err(e) => {
-                    println!("| sac, matmul = {matmul} | {threads} | not run: {e} | - | - | - | - | - |");
+                    println!(
+                        "| sac, matmul = {matmul} | {threads} | not run: {e} | - | - | - | - | - |"
+                    );
                     continue;
                 }
             };

@@ -46,7 +46,12 @@ fn on_kernel(run: &Path, kernel: &str, args: &[&str]) -> Command {
 
 /// The flags of a new short bf16 run to `steps` steps.
 fn new_bf16_run(steps: &str) -> Vec<&str> {
-    [SHORT_RUN, LOGGED, &["--set", "matmul=bf16", "--total-steps", steps]].concat()
+    [
+        SHORT_RUN,
+        LOGGED,
+        &["--set", "matmul=bf16", "--total-steps", steps],
+    ]
+    .concat()
 }
 
 #[test]
@@ -113,7 +118,11 @@ fn a_bf16_run_resumed_on_another_kernel_ends_in_the_same_checkpoint_bytes() {
     succeeds(&mut on_kernel(&whole, kernels[0], &new_bf16_run("500")));
     let split = dir.path().join("split");
     succeeds(&mut on_kernel(&split, kernels[1], &new_bf16_run("400")));
-    succeeds(&mut on_kernel(&split, kernels[0], &["--resume", "--total-steps", "500"]));
+    succeeds(&mut on_kernel(
+        &split,
+        kernels[0],
+        &["--resume", "--total-steps", "500"],
+    ));
     assert!(
         checkpoint(&whole) == checkpoint(&split),
         "{kernels:?}: the kernel changed the bits"
@@ -132,7 +141,10 @@ fn a_forced_kernel_the_machine_lacks_is_refused_and_named() {
     );
     assert!(!run.join("checkpoint.bin").exists(), "nothing was trained");
     let stderr = fails(&mut on_kernel(&run, "tiles", &new_bf16_run("310")));
-    assert!(stderr.contains("the bf16 kernels are amx and fma"), "{stderr}");
+    assert!(
+        stderr.contains("the bf16 kernels are amx and fma"),
+        "{stderr}"
+    );
 }
 
 #[test]
@@ -146,7 +158,11 @@ fn a_resume_the_machine_cannot_run_is_refused_unless_told() {
     short(&run, &["--total-steps", "350", "--set", "matmul=bf16"]);
     let before = checkpoint(&run);
     let resume = |extra: &[&str]| {
-        let mut command = on_kernel(&run, "amx", &[&["--resume", "--total-steps", "400"][..], extra].concat());
+        let mut command = on_kernel(
+            &run,
+            "amx",
+            &[&["--resume", "--total-steps", "400"][..], extra].concat(),
+        );
         command.env("SAC_AMX", "off");
         command
     };

@@ -207,6 +207,22 @@ fn test(root: &Path) -> Result<()> {
     fmu(root, &[])?;
     check_bullet_reuse(root)?;
     cargo_reusing_bullet(root, &["test", "--release", "--workspace"])?;
+    // the Python package, as a user installs it (its tests in tests/python import it)
+    let status = Command::new("python3")
+        .args([
+            "-m",
+            "pip",
+            "install",
+            "-q",
+            "--disable-pip-version-check",
+            "./python",
+        ])
+        .current_dir(root)
+        .status()
+        .context("running pip install ./python")?;
+    if !status.success() {
+        bail!("pip install ./python failed");
+    }
     let status = Command::new("python3")
         .args(["-m", "pytest", "-q", "tests/python"])
         .current_dir(root)

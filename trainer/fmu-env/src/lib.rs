@@ -21,4 +21,4 @@ pub use env::{BindingSource, EnvSpec, EnvStats, FmuEnv, Step, FMU_BINDING_PATH};
 pub use error::{EnvError, FmiStatus};
 pub use inspect::{inspect, Inspection, INSPECT_STEPS};
 pub use roles::{DEFAULT_REWARD, DEFAULT_SEED_PARAMETER, DEFAULT_TERMINATED};
-pub use vec_env::VecEnv;
+pub use vec_env::{Order, VecEnv};

@@ -20,8 +20,25 @@ use crate::EnvError;
 
 enum Command {
     Reset(u64),
-    Step(Vec<f32>),
+    Step(Action),
     Stats,
+}
+
+/// What one instance does in [`VecEnv::advance`].
+#[derive(Debug, Clone, PartialEq)]
+pub enum Order {
+    /// A step with these input values, in FMU units.
+    Step(Vec<f64>),
+    /// A reset with this seed.
+    Reset(u64),
+}
+
+/// What one instance is stepped with.
+enum Action {
+    /// In [-1, 1], scaled onto the input ranges ([`FmuEnv::step`]).
+    Normalised(Vec<f32>),
+    /// In FMU units, set as given ([`FmuEnv::step_inputs`]).
+    Inputs(Vec<f64>),
 }
 
 enum Reply {
@@ -154,10 +171,37 @@ impl VecEnv {
         self.check_idle()?;
         self.check_len(actions.len(), "actions")?;
         for (worker, action) in self.workers.iter().zip(actions) {
-            worker.send(Command::Step(action.clone()));
+            worker.send(Command::Step(Action::Normalised(action.clone())));
         }
         self.stepping = true;
         Ok(())
+    }
+
+    /// Instance i steps with `orders[i]`'s input values in FMU units (set as given, as
+    /// [`FmuEnv::step_inputs`] does) or resets with its seed, all at once, and waits for all. A
+    /// reset comes back as a step with the episode's first observation, reward 0 and both flags
+    /// false (gymnasium's next-step autoreset).
+    pub fn advance(&mut self, orders: Vec<Order>) -> Result<Vec<Step>, EnvError> {
+        self.check_idle()?;
+        self.check_len(orders.len(), "orders")?;
+        for (worker, order) in self.workers.iter().zip(orders) {
+            worker.send(match order {
+                Order::Step(inputs) => Command::Step(Action::Inputs(inputs)),
+                Order::Reset(seed) => Command::Reset(seed),
+            });
+        }
+        let first_step = |observation| Step {
+            observation,
+            reward: 0.0,
+            terminated: false,
+            truncated: false,
+            failure: None,
+        };
+        self.collect(|reply| match reply {
+            Reply::Step(result) => Some(result),
+            Reply::Observation(result) => Some(result.map(first_step)),
+            Reply::Stats(_) => None,
+        })
     }
 
     /// Waits for the step started by [`VecEnv::step_async`].
@@ -263,8 +307,12 @@ fn serve(mut env: FmuEnv, commands: Receiver<Command>, replies: Sender<Reply>) {
 }
 
 /// A step; a recoverable failure re-creates the instance and becomes a flagged, truncated step.
-fn step_or_recover(env: &mut FmuEnv, action: &[f32]) -> Result<Step, EnvError> {
-    match env.step(action) {
+fn step_or_recover(env: &mut FmuEnv, action: &Action) -> Result<Step, EnvError> {
+    let step = match action {
+        Action::Normalised(action) => env.step(action),
+        Action::Inputs(inputs) => env.step_inputs(inputs),
+    };
+    match step {
         Err(failure) if failure.is_recoverable() => {
             env.recover()?;
             Ok(Step {

@@ -1,5 +1,5 @@
 //! Test FMUs built at run time: the C models in tests/c compiled with `cc`, zipped with a
-//! model description written here, in a temporary folder.
+//! model description written here (or beside the C source), in a temporary folder.
 #![allow(dead_code)] // each test file uses a different part of this module
 
 use std::io::Write;
@@ -7,7 +7,6 @@ use std::path::{Path, PathBuf};
 use std::process::Command;
 
 pub const GUID2: &str = "{fmu-env-first-order-2}";
-pub const TOKEN3: &str = "{fmu-env-first-order-3}";
 
 /// Compiles `tests/c/<source>` into a shared library with the given `-D` defines.
 pub fn compile(source: &str, defines: &[&str], out: &Path) -> Vec<u8> {
@@ -108,29 +107,13 @@ pub fn package(
 
 /// The FMI 3.0 first-order FMU, with `resources/rl_binding.toml` = `binding` when given.
 pub fn first_order3(dir: &Path, binding: Option<&str>) -> PathBuf {
-    let description = format!(
-        r#"<?xml version="1.0" encoding="UTF-8"?>
-<fmiModelDescription fmiVersion="3.0" modelName="FirstOrder3" instantiationToken="{TOKEN3}" generationTool="fmu-env tests">
-  <CoSimulation modelIdentifier="first_order3" canHandleVariableCommunicationStepSize="true"/>
-  <DefaultExperiment startTime="0.5" stopTime="1.5" stepSize="0.25"/>
-  <ModelVariables>
-    <Float64 name="u" valueReference="0" causality="input" variability="continuous" start="0" min="-3" max="1"/>
-    <Float64 name="x" valueReference="1" causality="output" variability="continuous" initial="calculated"/>
-    <Float64 name="tau" valueReference="6" causality="parameter" variability="fixed" initial="exact" start="1"/>
-    <UInt64 name="seed" valueReference="7" causality="parameter" variability="fixed" initial="exact" start="0"/>
-    <Float64 name="history" valueReference="9" causality="local" variability="continuous"><Dimension start="3"/></Float64>
-  </ModelVariables>
-  <ModelStructure>
-    <Output valueReference="1"/>
-  </ModelStructure>
-</fmiModelDescription>
-"#
-    );
+    // the XML is a file of its own: the Python package's tests build the same FMU
+    let description = include_str!("../c/first_order_fmi3.xml");
     fmi3_fmu(
         dir,
         "first_order3",
         "first_order_fmi3.c",
-        &description,
+        description,
         binding,
     )
 }

@@ -7,7 +7,8 @@ use std::path::Path;
 
 use fmu_env::{Binding, EnvSpec, Order, Step};
 use numpy::ndarray::Array2;
-use numpy::{PyArray1, PyArray2, PyArrayMethods, PyReadonlyArray1, PyReadonlyArray2};
+use numpy::{PyArray1, PyArray2, PyReadonlyArray1, PyReadonlyArray2};
+use std::sync::{Mutex, MutexGuard};
 use pyo3::create_exception;
 use pyo3::exceptions::{PyRuntimeError, PyValueError};
 use pyo3::prelude::*;
@@ -139,7 +140,15 @@ impl Env {
 /// GIL released.
 #[pyclass(module = "fmu_sac._native")]
 struct VecEnv {
-    env: Option<fmu_env::VecEnv>,
+    /// Behind a lock: Python threads may share the object; the instances step on their own threads.
+    env: Mutex<Option<fmu_env::VecEnv>>,
+}
+
+impl VecEnv {
+    /// The open vector env (a panicked holder of the lock left nothing half-done that matters here).
+    fn lock(&self) -> MutexGuard<'_, Option<fmu_env::VecEnv>> {
+        self.env.lock().unwrap_or_else(|e| e.into_inner())
+    }
 }
 
 /// The steps of every instance as arrays: observations (n, obs), rewards, terminated, truncated,
@@ -178,21 +187,22 @@ impl VecEnv {
         let binding = binding(binding_path)?;
         let load = || fmu_env::VecEnv::new(Path::new(path), binding.as_ref(), num_envs);
         let env = py.allow_threads(load).map_err(fmu_error)?;
-        Ok(VecEnv { env: Some(env) })
+        Ok(VecEnv { env: Mutex::new(Some(env)) })
     }
 
     /// The shape shared by every instance (as `Env.spec`).
     fn spec<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyDict>> {
-        spec_dict(py, self.env.as_ref().ok_or_else(closed)?.spec())
+        spec_dict(py, self.lock().as_ref().ok_or_else(closed)?.spec())
     }
 
     /// Resets instance i with `seeds[i]`; the observations as one (n, obs) float32 array.
     fn reset<'py>(
-        &mut self,
+        &self,
         py: Python<'py>,
         seeds: Vec<u64>,
     ) -> PyResult<Bound<'py, PyArray2<f32>>> {
-        let env = self.env.as_mut().ok_or_else(closed)?;
+        let mut guard = self.lock();
+        let env = guard.as_mut().ok_or_else(closed)?;
         let width = env.spec().observation_names.len();
         let observations = py.allow_threads(|| env.reset(&seeds)).map_err(fmu_error)?;
         stacked(py, observations, width)
@@ -202,14 +212,16 @@ impl VecEnv {
     /// `reset_seeds[i]` where that is not None (a reset shows as a first observation, reward 0,
     /// both flags false), all at once.
     fn step<'py>(
-        &mut self,
+        &self,
         py: Python<'py>,
         inputs: PyReadonlyArray2<'py, f64>,
         reset_seeds: Vec<Option<u64>>,
     ) -> PyResult<VecStep<'py>> {
-        let env = self.env.as_mut().ok_or_else(closed)?;
+        let mut guard = self.lock();
+        let env = guard.as_mut().ok_or_else(closed)?;
         let width = env.spec().observation_names.len();
-        let rows = inputs.as_array().rows().into_iter().map(|r| r.to_vec());
+        let inputs = inputs.as_array();
+        let rows = inputs.rows().into_iter().map(|r| r.to_vec());
         let order = |(inputs, reset): (Vec<f64>, Option<u64>)| {
             reset.map_or(Order::Step(inputs), Order::Reset)
         };
@@ -237,8 +249,8 @@ impl VecEnv {
     }
 
     /// Stops the worker threads and frees every instance; later calls raise `FmuError`.
-    fn close(&mut self, py: Python<'_>) {
-        let env = self.env.take();
+    fn close(&self, py: Python<'_>) {
+        let env = self.lock().take();
         py.allow_threads(move || drop(env));
     }
 }

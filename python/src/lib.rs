@@ -8,11 +8,11 @@ use std::path::Path;
 use fmu_env::{Binding, EnvSpec, Order, Step};
 use numpy::ndarray::Array2;
 use numpy::{PyArray1, PyArray2, PyReadonlyArray1, PyReadonlyArray2};
-use std::sync::{Mutex, MutexGuard};
 use pyo3::create_exception;
 use pyo3::exceptions::{PyRuntimeError, PyValueError};
 use pyo3::prelude::*;
 use pyo3::types::PyDict;
+use std::sync::{Mutex, MutexGuard};
 
 create_exception!(
     _native,
@@ -187,7 +187,9 @@ impl VecEnv {
         let binding = binding(binding_path)?;
         let load = || fmu_env::VecEnv::new(Path::new(path), binding.as_ref(), num_envs);
         let env = py.allow_threads(load).map_err(fmu_error)?;
-        Ok(VecEnv { env: Mutex::new(Some(env)) })
+        Ok(VecEnv {
+            env: Mutex::new(Some(env)),
+        })
     }
 
     /// The shape shared by every instance (as `Env.spec`).
@@ -196,11 +198,7 @@ impl VecEnv {
     }
 
     /// Resets instance i with `seeds[i]`; the observations as one (n, obs) float32 array.
-    fn reset<'py>(
-        &self,
-        py: Python<'py>,
-        seeds: Vec<u64>,
-    ) -> PyResult<Bound<'py, PyArray2<f32>>> {
+    fn reset<'py>(&self, py: Python<'py>, seeds: Vec<u64>) -> PyResult<Bound<'py, PyArray2<f32>>> {
         let mut guard = self.lock();
         let env = guard.as_mut().ok_or_else(closed)?;
         let width = env.spec().observation_names.len();

@@ -5,7 +5,7 @@
 mod common;
 
 use common::{first_order3, lag, x0};
-use fmu_env::{BindingSource, FmuEnv, VecEnv};
+use fmu_env::{BindingSource, FmuEnv, Order, VecEnv};
 
 const CARRIED_BINDING: &str = r#"
 observations = ["x"]
@@ -67,6 +67,36 @@ fn fmi3_vec_env_matches_single_instances() {
             assert_eq!(env.step(&actions[i]).unwrap(), row[i]);
         }
     }
+}
+
+#[test]
+fn advance_steps_in_fmu_units_and_resets_where_asked() {
+    let dir = tempfile::tempdir().unwrap();
+    let fmu = first_order3(dir.path(), Some(CARRIED_BINDING));
+    let mut vec_env = VecEnv::new(&fmu, None, 2).unwrap();
+    vec_env.reset(&[3, 400]).unwrap();
+    let mut single = FmuEnv::load(&fmu, None).unwrap();
+    single.reset(3).unwrap();
+    // instance 0 steps with u = -2.2 (FMU units, as step_inputs sets them); instance 1 resets
+    let orders = vec![Order::Step(vec![-2.2]), Order::Reset(9)];
+    let steps = vec_env.advance(orders).unwrap();
+    assert_eq!(steps[0], single.step_inputs(&[-2.2]).unwrap());
+    let first = FmuEnv::load(&fmu, None).unwrap().reset(9).unwrap();
+    assert_eq!(
+        (
+            steps[1].observation.clone(),
+            steps[1].reward,
+            steps[1].terminated,
+            steps[1].truncated
+        ),
+        (first, 0.0, false, false),
+        "a reset shows as a first observation, reward 0, no flags"
+    );
+    let wrong = vec_env.advance(vec![Order::Reset(1)]).unwrap_err();
+    assert!(
+        wrong.to_string().contains("1 orders for a VecEnv of 2"),
+        "{wrong}"
+    );
 }
 
 #[test]

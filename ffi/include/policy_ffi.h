@@ -250,6 +250,28 @@ policy_status policy_act(const struct PolicyHandle *handle,
                          size_t action_len);
 
 /**
+ * Computes the actions of `rows` observations at once, the bits of `policy_act` on each:
+ * observation i is read from `observations + i * observation_stride`, its action written to
+ * `actions + i * action_stride` (strides in floats, at least the observation and action sizes).
+ * Each layer's weights are read once per block of rows for 8 observations, which is what makes
+ * a batch faster than a loop of `policy_act`. On an error, `*failed_row` (when not NULL) is
+ * the first row `policy_act` would refuse, and the status is its error; the rows before it
+ * hold their actions. `rows` 0 is `POLICY_OK`.
+ *
+ * # Safety
+ * `observations` must point to `(rows - 1) * observation_stride + observation size` readable
+ * floats and `actions` to `(rows - 1) * action_stride + action size` writable floats (when
+ * `rows` > 0); `failed_row` must be NULL or point to a writable `size_t`.
+ */
+policy_status policy_act_batch(const struct PolicyHandle *handle,
+                               const float *observations,
+                               size_t rows,
+                               size_t observation_stride,
+                               float *actions,
+                               size_t action_stride,
+                               size_t *failed_row);
+
+/**
  * Copies the name of observation `index` (its FMU variable) into `buffer` as a NUL-terminated
  * UTF-8 string and writes its length in bytes, without the NUL, to `*name_len`. If
  * `buffer_len` is too small, returns `POLICY_ERR_BUFFER_TOO_SMALL` with `*name_len` set, so a

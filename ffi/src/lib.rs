@@ -204,6 +204,79 @@ pub unsafe extern "C" fn policy_act(
     })
 }
 
+/// Computes the actions of `rows` observations at once, the bits of `policy_act` on each:
+/// observation i is read from `observations + i * observation_stride`, its action written to
+/// `actions + i * action_stride` (strides in floats, at least the observation and action sizes).
+/// Each layer's weights are read once per block of rows for 8 observations, which is what makes
+/// a batch faster than a loop of `policy_act`. On an error, `*failed_row` (when not NULL) is
+/// the first row `policy_act` would refuse, and the status is its error; the rows before it
+/// hold their actions. `rows` 0 is `POLICY_OK`.
+///
+/// # Safety
+/// `observations` must point to `(rows - 1) * observation_stride + observation size` readable
+/// floats and `actions` to `(rows - 1) * action_stride + action size` writable floats (when
+/// `rows` > 0); `failed_row` must be NULL or point to a writable `size_t`.
+#[no_mangle]
+pub unsafe extern "C" fn policy_act_batch(
+    handle: *const PolicyHandle,
+    observations: *const f32,
+    rows: usize,
+    observation_stride: usize,
+    actions: *mut f32,
+    action_stride: usize,
+    failed_row: *mut usize,
+) -> policy_status {
+    guarded(|| {
+        handle::with_live(handle, |policy| {
+            if observations.is_null() || actions.is_null() {
+                return POLICY_ERR_NULL_ARGUMENT;
+            }
+            let (observation_size, action_size) = (policy.observation_size(), policy.action_size());
+            let refuse = |status: policy_status| {
+                if !failed_row.is_null() {
+                    // SAFETY: non-NULL, and the caller guarantees it is writable.
+                    unsafe { *failed_row = 0 };
+                }
+                status
+            };
+            // the strides are checked before a slice is formed, so no slice reaches past a buffer
+            let span = |stride: usize, size: usize| match (stride >= size, rows.checked_sub(1)) {
+                (false, _) => None,
+                (true, None) => Some(0),
+                (true, Some(last)) => last.checked_mul(stride)?.checked_add(size),
+            };
+            let Some(observations_len) = span(observation_stride, observation_size) else {
+                return refuse(POLICY_ERR_OBSERVATION_LENGTH);
+            };
+            let Some(actions_len) = span(action_stride, action_size) else {
+                return refuse(POLICY_ERR_ACTION_LENGTH);
+            };
+            let batch = policy_runtime::Batch {
+                rows,
+                observation_stride,
+                action_stride,
+            };
+            // SAFETY: non-NULL, and the caller guarantees these lengths readable and writable.
+            let (observations, actions) = unsafe {
+                (
+                    std::slice::from_raw_parts(observations, observations_len),
+                    std::slice::from_raw_parts_mut(actions, actions_len),
+                )
+            };
+            match policy.act_batch(observations, actions, batch) {
+                Ok(()) => POLICY_OK,
+                Err(error) => {
+                    if !failed_row.is_null() {
+                        // SAFETY: non-NULL, and the caller guarantees it is writable.
+                        unsafe { *failed_row = error.row };
+                    }
+                    error.error.code()
+                }
+            }
+        })
+    })
+}
+
 /// Copies the name of observation `index` (its FMU variable) into `buffer` as a NUL-terminated
 /// UTF-8 string and writes its length in bytes, without the NUL, to `*name_len`. If
 /// `buffer_len` is too small, returns `POLICY_ERR_BUFFER_TOO_SMALL` with `*name_len` set, so a

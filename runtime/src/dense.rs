@@ -65,6 +65,21 @@ impl<'a> Dense<'a> {
         overflow.result()
     }
 
+    /// The layer of outputs `start..end` only (clamped to the layer): the same rows, weights
+    /// and bias, so each output's bits are the whole layer's.
+    #[inline(always)]
+    pub fn rows(&self, start: usize, end: usize) -> Dense<'a> {
+        let end = end.min(self.outputs);
+        let start = start.min(end);
+        let weights = self.weights.get(start * self.inputs..end * self.inputs);
+        Dense {
+            outputs: end - start,
+            weights: weights.unwrap_or(&[]),
+            bias: self.bias.get(start..end).unwrap_or(&[]),
+            ..*self
+        }
+    }
+
     /// Row `o` of `W` (the last row for `o >= outputs`; empty if the slice is short).
     #[inline(always)]
     pub fn row(&self, o: usize) -> &'a [LeF32] {

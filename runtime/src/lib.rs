@@ -25,6 +25,7 @@
 extern crate alloc;
 
 mod action_range;
+mod batch;
 pub mod dense;
 #[cfg(feature = "alloc")]
 mod encode;
@@ -39,6 +40,7 @@ mod reader;
 mod simd;
 
 pub use action_range::ActionRange;
+pub use batch::{Batch, BatchError, BATCH_BLOCK};
 #[cfg(feature = "alloc")]
 pub use encode::{EncodeError, LayerDef, NamesDef, NormalisationDef, PolicyDef};
 pub use error::{ActError, LoadError};

@@ -162,6 +162,12 @@ impl<'a> Policy<'a> {
                 .map_err(|index| ActError::Overflow { stage, index })?;
             core::mem::swap(&mut x, &mut y);
         }
+        self.scale_actions(x, action)
+    }
+
+    /// `action = ActionRange::to_input(x_L)` per action, or the first that is not finite.
+    #[inline(always)]
+    pub(crate) fn scale_actions(&self, x: &[f32], action: &mut [f32]) -> Result<(), ActError> {
         let ranges = self.action_ranges();
         for (index, ((a, &x), (low, high))) in
             action.iter_mut().zip(x.iter()).zip(ranges).enumerate()
@@ -193,7 +199,7 @@ impl<'a> Policy<'a> {
     }
 
     /// `x_0`: the observation, normalised if the file says so (stage 0 of `Overflow`).
-    fn normalise(&self, observation: &[f32], x: &mut [f32]) -> Result<(), ActError> {
+    pub(crate) fn normalise(&self, observation: &[f32], x: &mut [f32]) -> Result<(), ActError> {
         let Some(n) = self.normalisation else {
             for (x, obs) in x.iter_mut().zip(observation) {
                 *x = *obs;

@@ -2,7 +2,8 @@
  * Rust side: per-call time of 2000 batches of 20 calls, min and median. Rows: the host's default
  * floating-point mode; a host running FTZ+DAZ (policy_act then switches MXCSR twice per call);
  * one read of the policy's bytes with AVX loads and adds, no multiplies (the memory floor); and
- * policy_observation_size, which is the ABI's own cost per call (lookup, guard, MXCSR read).
+ * policy_observation_size, which is the ABI's own cost per call (lookup, guard, MXCSR read);
+ * and policy_act_batch over 16 and 256 observations, per observation.
  * Usage: act_bench <policy file>; prints "name|min_us|median_us" lines. */
 #define _POSIX_C_SOURCE 200112L
 #include <immintrin.h>
@@ -54,7 +55,8 @@ __attribute__((target("avx"))) static float read_once(const float *data, size_t 
 }
 
 int main(int argc, char **argv) {
-    static double plain[BATCHES], ftz[BATCHES], floor_[BATCHES], lookup[BATCHES];
+    static double plain[BATCHES], ftz[BATCHES], floor_[BATCHES], lookup[BATCHES], batch16[BATCHES], batch256[BATCHES];
+    static float observations[256 * 15], actions[256 * 3];
     float observation[15], action[3];
     volatile float sink = 0.0f;
     PolicyHandle *policy = NULL;
@@ -77,6 +79,9 @@ int main(int argc, char **argv) {
     }
     for (i = 0; i < 15; i++) {
         observation[i] = 0.1f * (float)i - 0.7f;
+    }
+    for (i = 0; i < 256 * 15; i++) {
+        observations[i] = observation[i % 15] + 0.001f * (float)(i / 15);
     }
     for (b = 0; b < BATCHES; b++) { /* interleaved, so that load bursts hit every row alike */
         double t = seconds();
@@ -103,11 +108,23 @@ int main(int argc, char **argv) {
             policy_observation_size(policy, &n_obs);
         }
         lookup[b] = (seconds() - t) / CALLS;
+        t = seconds();
+        for (c = 0; c < CALLS; c++) {
+            policy_act_batch(policy, observations, 16, 15, actions, 3, NULL);
+        }
+        batch16[b] = (seconds() - t) / (CALLS * 16);
+        t = seconds();
+        if (policy_act_batch(policy, observations, 256, 15, actions, 3, NULL) != POLICY_OK) {
+            return 1;
+        }
+        batch256[b] = (seconds() - t) / 256;
     }
     report("C: policy_act", plain);
     report("C: policy_act, host in FTZ+DAZ (MXCSR switched)", ftz);
     report("C: read the policy's bytes once (AVX adds)", floor_);
     report("C: policy_observation_size (handle lookup, guard, MXCSR read)", lookup);
+    report("C: policy_act_batch, 16 observations (per observation)", batch16);
+    report("C: policy_act_batch, 256 observations (per observation)", batch256);
     policy_free(policy);
     free(bytes);
     return sink == 12345.0f;

@@ -1,6 +1,8 @@
 /* policy_demo: loads a policy file twice (from its path and from its bytes), then reads
  * observations from stdin, one per line as hex IEEE-754 bit patterns, and prints each action
- * the same way. Both handles must give the same bits.
+ * the same way. The actions come from one policy_act_batch call over all observations through
+ * the first handle, and from one policy_act call per observation through the second: both
+ * must give the same bits.
  *
  *   cc policy_demo.c $(pkg-config --cflags --libs policy-ffi) -o policy_demo
  *   ./policy_demo policy.fpol < observations.txt
@@ -88,21 +90,21 @@ int main(int argc, char **argv) {
     print_names(from_file, observation_size, 0);
     print_names(from_file, action_size, 1);
 
-    float *observation = calloc(observation_size, sizeof(float));
-    float *action = calloc(action_size, sizeof(float));
-    float *again = calloc(action_size, sizeof(float));
-    if (observation == NULL || action == NULL || again == NULL) {
-        fputs("out of memory\n", stderr);
-        return 1;
-    }
+    /* all observations, row after row (observation_size floats apart) */
+    size_t rows = 0, capacity = 16;
+    float *observations = malloc(capacity * observation_size * sizeof(float));
     for (;;) {
+        if (observations == NULL) {
+            fputs("out of memory\n", stderr);
+            return 1;
+        }
         size_t i = 0;
         for (; i < observation_size; i++) {
             uint32_t bits;
             if (scanf("%" SCNx32, &bits) != 1) {
                 break;
             }
-            memcpy(&observation[i], &bits, sizeof bits);
+            memcpy(&observations[rows * observation_size + i], &bits, sizeof bits);
         }
         if (i == 0) {
             break;
@@ -111,10 +113,28 @@ int main(int argc, char **argv) {
             fprintf(stderr, "incomplete observation line\n");
             return 1;
         }
-        CHECK(policy_act(from_file, observation, observation_size, action, action_size));
-        CHECK(policy_act(from_bytes, observation, observation_size, again, action_size));
+        if (++rows == capacity) {
+            capacity *= 2;
+            float *grown = realloc(observations, capacity * observation_size * sizeof(float));
+            if (grown == NULL) {
+                free(observations);
+            }
+            observations = grown;
+        }
+    }
+    float *actions = calloc(rows + 1, action_size * sizeof(float));
+    float *again = calloc(action_size, sizeof(float));
+    if (actions == NULL || again == NULL) {
+        fputs("out of memory\n", stderr);
+        return 1;
+    }
+    size_t failed_row = 0;
+    CHECK(policy_act_batch(from_file, observations, rows, observation_size, actions, action_size, &failed_row));
+    for (size_t row = 0; row < rows; row++) {
+        float *action = &actions[row * action_size];
+        CHECK(policy_act(from_bytes, &observations[row * observation_size], observation_size, again, action_size));
         if (memcmp(action, again, action_size * sizeof(float)) != 0) {
-            fprintf(stderr, "the two handles disagree\n");
+            fprintf(stderr, "the batch and the single call disagree on row %zu\n", row);
             return 1;
         }
         for (size_t a = 0; a < action_size; a++) {
@@ -123,8 +143,8 @@ int main(int argc, char **argv) {
             printf(a + 1 < action_size ? "%08" PRIx32 " " : "%08" PRIx32 "\n", bits);
         }
     }
-    free(observation);
-    free(action);
+    free(observations);
+    free(actions);
     free(again);
     CHECK(policy_free(from_file));
     CHECK(policy_free(from_bytes));

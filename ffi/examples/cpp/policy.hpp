@@ -61,6 +61,20 @@ class Policy {
         check(policy_act(handle_.get(), observation.data(), observation.size(), action.data(), action.size()));
     }
 
+    // Writes the actions of `rows` observations (laid out one after the other in `observations`)
+    // into `actions` (resized to rows x the action size): one batch call, the bits of `act`.
+    void act_batch(const std::vector<float> &observations, std::size_t rows, std::vector<float> &actions) const {
+        std::size_t observation_size = 0;
+        check(policy_observation_size(handle_.get(), &observation_size));
+        if (observations.size() != rows * observation_size) {
+            throw Error(POLICY_ERR_OBSERVATION_LENGTH);
+        }
+        actions.resize(rows * action_size());
+        std::size_t failed_row = 0;
+        check(policy_act_batch(handle_.get(), observations.data(), rows, observation_size, actions.data(),
+                               action_size(), &failed_row));
+    }
+
     // Whether the file names its observations and actions.
     bool has_names() const {
         std::size_t len = 0;

@@ -1,5 +1,6 @@
 // policy_demo (C++): the C demo's protocol through the RAII wrapper: observations from stdin
-// as hex bit patterns, one per line; actions to stdout the same way.
+// as hex bit patterns, one per line; actions to stdout the same way, all computed by one
+// `act_batch` call.
 //
 //   c++ -std=c++17 policy_demo.cpp $(pkg-config --cflags --libs policy-ffi) -o policy_demo_cpp
 //   ./policy_demo_cpp policy.fpol < observations.txt
@@ -39,23 +40,29 @@ int main(int argc, char **argv) {
         }
     }
 
-    std::vector<float> observation, action;
+    // every observation, then their actions in one batch call
+    std::vector<float> observations, actions;
+    std::size_t rows = 0;
     std::string line;
     while (std::getline(std::cin, line)) {
         std::istringstream words(line);
-        observation.clear();
         std::string word;
+        const std::size_t before = observations.size();
         while (words >> word) {
             uint32_t bits = static_cast<uint32_t>(std::stoul(word, nullptr, 16));
             float value;
             std::memcpy(&value, &bits, sizeof value);
-            observation.push_back(value);
+            observations.push_back(value);
         }
-        policy.act(observation, action);
-        for (std::size_t a = 0; a < action.size(); a++) {
+        rows += observations.size() > before;
+    }
+    policy.act_batch(observations, rows, actions);
+    const std::size_t size = policy.action_size();
+    for (std::size_t row = 0; row < rows; row++) {
+        for (std::size_t a = 0; a < size; a++) {
             uint32_t bits;
-            std::memcpy(&bits, &action[a], sizeof bits);
-            std::printf(a + 1 < action.size() ? "%08" PRIx32 " " : "%08" PRIx32 "\n", bits);
+            std::memcpy(&bits, &actions[row * size + a], sizeof bits);
+            std::printf(a + 1 < size ? "%08" PRIx32 " " : "%08" PRIx32 "\n", bits);
         }
     }
     return 0;

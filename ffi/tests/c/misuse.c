@@ -283,6 +283,34 @@ static void corrupted_handles(const char *path, long randoms) {
     }
 }
 
+/* The batch entry point: its refusals, and a NaN row reported by its index. */
+static void batch_arguments(PolicyHandle *policy) {
+    float observations[4 * 9] = {0}, actions[4 * 4] = {0}, single[3];
+    size_t failed = 99, i;
+    for (i = 0; i < 4 * 9; i++) {
+        observations[i] = (float)i * 0.01f;
+    }
+    EXPECT(policy_act_batch(NULL, observations, 4, 9, actions, 4, &failed), POLICY_ERR_NULL_HANDLE);
+    EXPECT(policy_act_batch(policy, NULL, 4, 9, actions, 4, &failed), POLICY_ERR_NULL_ARGUMENT);
+    EXPECT(policy_act_batch(policy, observations, 4, 9, NULL, 4, &failed), POLICY_ERR_NULL_ARGUMENT);
+    EXPECT(policy_act_batch(policy, observations, 4, 6, actions, 4, &failed), POLICY_ERR_OBSERVATION_LENGTH);
+    CHECK(failed == 0);
+    EXPECT(policy_act_batch(policy, observations, 4, 9, actions, 2, NULL), POLICY_ERR_ACTION_LENGTH);
+    EXPECT(policy_act_batch(policy, observations, SIZE_MAX, 9, actions, 4, &failed), POLICY_ERR_OBSERVATION_LENGTH);
+    EXPECT(policy_act_batch(policy, observations, 0, 9, actions, 4, &failed), POLICY_OK);
+    EXPECT(policy_act_batch(policy, observations, 4, 9, actions, 4, NULL), POLICY_OK);
+    for (i = 0; i < 4; i++) {
+        int a;
+        EXPECT(policy_act(policy, &observations[i * 9], 7, single, 3), POLICY_OK);
+        for (a = 0; a < 3; a++) {
+            CHECK(bits_of(single[a]) == bits_of(actions[i * 4 + a]));
+        }
+    }
+    observations[2 * 9 + 3] = NAN;
+    EXPECT(policy_act_batch(policy, observations, 4, 9, actions, 4, &failed), POLICY_ERR_NON_FINITE_OBSERVATION);
+    CHECK(failed == 2);
+}
+
 /* 2: a huge, readable, legal buffer is judged without copying it. */
 static void huge_buffers(const uint8_t *golden, size_t golden_len) {
     PolicyHandle *out = SENTINEL;
@@ -588,6 +616,7 @@ int main(int argc, char **argv) {
     floating_point_mode(policy, valgrind);
 #endif
     arguments(policy);
+    batch_arguments(policy);
     EXPECT(policy_free(policy), POLICY_OK);
     EXPECT(policy_free(policy), POLICY_ERR_INVALID_HANDLE);
     free(golden);

@@ -3,6 +3,7 @@
 mod bench;
 mod best;
 mod csv_log;
+mod curves;
 mod environment;
 mod eval;
 mod export;
@@ -50,6 +51,8 @@ enum Command {
     Render(render::RenderArgs),
     /// Runs `fit` over a grid of config values x seeds in parallel and compares the runs.
     Sweep(sweep::SweepArgs),
+    /// Compares run folders: evaluations and running means at chosen steps, and a PNG of both.
+    Curves(curves::CurvesArgs),
 }
 
 /// Runs the command; an error is printed once as `error: ` and its chain of causes (each cause
@@ -94,5 +97,6 @@ fn dispatch(command: Command) -> anyhow::Result<()> {
         Command::Eval(args) => eval::run(&args),
         Command::Render(args) => render::run(&args),
         Command::Sweep(args) => sweep::run(&args),
+        Command::Curves(args) => curves::run(&args),
     }
 }

@@ -7,9 +7,9 @@
 //! Rust has no AMX intrinsics on stable: the tile instructions are inline `asm!`.
 
 pub use crate::bf16::Precision;
-use crate::bf16::{self, Packed, Side, TILE};
+use crate::bf16::{self, Packed, TILE};
 use crate::denormals::FlushToZero;
-use crate::matmul::{for_column_ranges, Mat, OutPtr, Output};
+use crate::matmul::{for_column_ranges, Mat, OutPtr, Output, Side};
 use std::arch::asm;
 use std::cell::Cell;
 use std::sync::OnceLock;

@@ -21,7 +21,7 @@
 //! columns), stored as is for A and transposed for B. For `bf16x3` A is packed as
 //! [hi | hi | lo] and B as [hi ; lo ; hi] along k.
 
-use crate::matmul::Mat;
+use crate::matmul::{Lines, Mat, Side};
 use std::arch::x86_64::*;
 
 /// `u32` pairs per tile row, and rows per tile.
@@ -95,31 +95,6 @@ pub fn part(x: f32, part: Part) -> f32 {
     }
 }
 
-/// The operand's role in `C = A B`: which way its tiles are laid out.
-#[derive(Clone, Copy, Debug, PartialEq, Eq)]
-pub enum Side {
-    /// Rows of A are tile rows.
-    A,
-    /// Columns of B are tile columns (VNNI).
-    B,
-}
-
-/// An operand viewed as `outer x k`: A's rows, or B's columns, each a sequence over k.
-#[derive(Clone, Copy)]
-struct Lines<'a> {
-    data: &'a [f32],
-    outer: usize,
-    k: usize,
-    outer_stride: usize,
-    k_stride: usize,
-}
-
-impl Lines<'_> {
-    fn at(&self, o: usize, p: usize) -> f32 {
-        self.data[o * self.outer_stride + p * self.k_stride]
-    }
-}
-
 /// An operand converted to bf16 tiles, ordered [outer block][k block], each `TILE x TILE` u32.
 #[derive(Clone, Debug, Default)]
 pub struct Packed {
@@ -143,22 +118,7 @@ pub fn available() -> bool {
 /// Packs `m` (A or B of a product) with the k-segments `parts` into `packed`, padding the outer
 /// dimension to `outer_blocks` tiles and k to whole tiles with zeros. Caller checks `available()`.
 pub fn pack(m: Mat<'_>, side: Side, parts: &[Part], outer_blocks: usize, packed: &mut Packed) {
-    let lines = match side {
-        Side::A => Lines {
-            data: m.data,
-            outer: m.rows,
-            k: m.cols,
-            outer_stride: m.row_stride,
-            k_stride: m.col_stride,
-        },
-        Side::B => Lines {
-            data: m.data,
-            outer: m.cols,
-            k: m.rows,
-            outer_stride: m.col_stride,
-            k_stride: m.row_stride,
-        },
-    };
+    let lines = Lines::of(m, side);
     assert!(outer_blocks * TILE >= lines.outer, "too few outer blocks");
     let k_blocks = lines.k.div_ceil(TILE_K);
     packed.k_tiles = parts.len() * k_blocks;

@@ -10,7 +10,7 @@
 
 use crate::bf16::{self, Part, Precision};
 use crate::denormals::FlushToZero;
-use crate::matmul::{for_column_ranges, Mat, OutPtr, Output};
+use crate::matmul::{for_column_ranges, Lines, Mat, OutPtr, Output, Side};
 use std::arch::x86_64::*;
 use std::cell::RefCell;
 
@@ -80,48 +80,14 @@ pub fn matmul(
     });
 }
 
-/// Which operand is packed: A in bands of MR rows, B in panels of NR columns.
-#[derive(Clone, Copy, Debug, PartialEq, Eq)]
-enum Side {
-    A,
-    B,
-}
-
-/// An operand seen as `outer x k` lines: A's rows or B's columns.
-#[derive(Clone, Copy)]
-struct Lines<'a> {
-    data: &'a [f32],
-    outer: usize,
-    k: usize,
-    outer_stride: usize,
-    k_stride: usize,
-}
-
 /// Packs A (bands of MR rows, each `depth x MR`) or B (panels of NR columns, each `depth x NR`)
 /// with the k-segments `segments` one after the other, zero-padded to whole bands or panels.
 /// Returns the packed depth (segments x k).
 fn pack(m: Mat<'_>, side: Side, segments: &[Option<Part>], packed: &mut Vec<f32>) -> usize {
-    let (lines, width) = match side {
-        Side::A => (
-            Lines {
-                data: m.data,
-                outer: m.rows,
-                k: m.cols,
-                outer_stride: m.row_stride,
-                k_stride: m.col_stride,
-            },
-            MR,
-        ),
-        Side::B => (
-            Lines {
-                data: m.data,
-                outer: m.cols,
-                k: m.rows,
-                outer_stride: m.col_stride,
-                k_stride: m.row_stride,
-            },
-            NR,
-        ),
+    let lines = Lines::of(m, side);
+    let width = match side {
+        Side::A => MR,
+        Side::B => NR,
     };
     let depth = segments.len() * lines.k;
     packed.clear();

@@ -148,6 +148,47 @@ impl<'a> Mat<'a> {
     }
 }
 
+/// An operand's role in `C = A B`, which decides how a kernel lays it out when packing.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Side {
+    /// A: its rows are the lines.
+    A,
+    /// B: its columns are the lines.
+    B,
+}
+
+/// An operand seen as `outer x k` lines: A's rows, or B's columns, each a sequence over k.
+#[derive(Clone, Copy)]
+pub(crate) struct Lines<'a> {
+    pub(crate) data: &'a [f32],
+    pub(crate) outer: usize,
+    pub(crate) k: usize,
+    pub(crate) outer_stride: usize,
+    pub(crate) k_stride: usize,
+}
+
+impl<'a> Lines<'a> {
+    /// `m` as the lines of its role `side`.
+    pub(crate) fn of(m: Mat<'a>, side: Side) -> Lines<'a> {
+        let (outer, k, outer_stride, k_stride) = match side {
+            Side::A => (m.rows, m.cols, m.row_stride, m.col_stride),
+            Side::B => (m.cols, m.rows, m.col_stride, m.row_stride),
+        };
+        Lines {
+            data: m.data,
+            outer,
+            k,
+            outer_stride,
+            k_stride,
+        }
+    }
+
+    /// Element p of line o.
+    pub(crate) fn at(&self, o: usize, p: usize) -> f32 {
+        self.data[o * self.outer_stride + p * self.k_stride]
+    }
+}
+
 /// The product kernels.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum Kernel {
@@ -479,27 +520,36 @@ mod tests {
     }
 
     /// The shapes of an update (batch 256, hidden 256, Hopper's 15 + 3 inputs, 6 actor outputs,
-    /// 1 critic output) in the layouts `mlp` uses, plus odd sizes; 1 and 2 threads.
+    /// 1 critic output), plus odd sizes.
+    const SHAPES: [(usize, usize, usize); 9] = [
+        (256, 18, 256),
+        (256, 256, 256),
+        (256, 256, 1),
+        (256, 256, 6),
+        (6, 256, 256),
+        (256, 6, 256),
+        (5, 7, 3),
+        (37, 70, 45),
+        (1, 15, 256),
+    ];
+
+    /// (A transposed, B transposed) as `mlp` multiplies: forward x W^T, weight gradient dz^T x,
+    /// input gradient dz W, both.
+    const LAYOUTS: [(bool, bool); 4] = [(false, true), (true, false), (false, false), (true, true)];
+
+    /// Every shape in every layout.
+    fn cases() -> impl Iterator<Item = ((usize, usize, usize), (bool, bool))> {
+        SHAPES.into_iter().flat_map(|s| LAYOUTS.map(|l| (s, l)))
+    }
+
+    /// [`SHAPES`] in [`LAYOUTS`], 1 and 2 threads.
     #[test]
     fn every_kernel_is_within_its_derived_error_bound_of_an_f64_reference() {
-        let shapes = [
-            (256, 18, 256),
-            (256, 256, 256),
-            (256, 256, 1),
-            (256, 256, 6),
-            (6, 256, 256),
-            (256, 6, 256),
-            (5, 7, 3),
-            (37, 70, 45),
-            (1, 15, 256),
-        ];
-        // (A transposed, B transposed): forward x W^T, weight gradient dz^T x, input gradient dz W, both
-        let layouts = [(false, true), (true, false), (false, false), (true, true)];
         let mut workers = Workers::default();
         for kernel in kernels() {
             for threads in [1, 2] {
                 workers.install(threads, || {
-                    for (shape, layout) in shapes.iter().flat_map(|s| layouts.map(|l| (*s, l))) {
+                    for (shape, layout) in cases() {
                         for output in [Output::Overwrite, Output::Accumulate] {
                             for values in [Values::Random, Values::Biased] {
                                 let ratio = worst_ratio(kernel, shape, layout, output, values);
@@ -554,17 +604,6 @@ mod tests {
 
     #[test]
     fn every_kernel_but_gemm_gives_the_reference_bits_on_the_updates_shapes() {
-        let shapes = [
-            (256, 18, 256),
-            (256, 256, 256),
-            (256, 256, 1),
-            (256, 256, 6),
-            (6, 256, 256),
-            (256, 6, 256),
-            (37, 70, 45),
-            (1, 15, 256),
-        ];
-        let layouts = [(false, true), (true, false), (false, false), (true, true)];
         let mut workers = Workers::default();
         if crate::amx::available() && !crate::amx::sums_in_the_defined_order() {
             eprintln!("AMX's tiles do not sum in the defined order on this machine: bf16 runs on the FMA kernel here (see amx::sums_in_the_defined_order)");
@@ -577,7 +616,7 @@ mod tests {
         let kernels = kernels().into_iter().filter(interchangeable);
         for (kernel, threads) in kernels.flat_map(|k| [(k, 1), (k, 2)]) {
             workers.install(threads, || {
-                for (shape @ (m, k, n), layout) in shapes.iter().flat_map(|s| layouts.map(|l| (*s, l))) {
+                for (shape @ (m, k, n), layout) in cases() {
                     for values in [Values::Random, Values::Tiny] {
                         let mut rng = ChaCha8Rng::seed_from_u64((m * 7 + k * 13 + n) as u64);
                         let (a, ta) = operand(m, k, layout.0, values, &mut rng);

@@ -60,18 +60,16 @@ impl RunCurves {
     /// "mean ± std / running mean" at `step` (blank where the run has not got there).
     fn cell(&self, step: u64) -> String {
         let step = step as f64;
-        let eval = self.evals.iter().find(|e| e.0 == step);
-        let mean = self
-            .running_mean
-            .iter()
-            .rev()
-            .find(|m| m.0 <= step)
-            .filter(|_| self.running_mean.last().is_some_and(|l| l.0 >= step));
-        match (eval, mean) {
-            (Some(&(_, m, s)), Some(&(_, r))) => format!("{m:.1} ± {s:.1} / {r:.1}"),
-            (Some(&(_, m, s)), None) => format!("{m:.1} ± {s:.1} / -"),
-            _ => String::new(),
+        let last_eval = self.evals.last().map_or(0.0, |e| e.0);
+        let last_episode = self.running_mean.last().map_or(0.0, |m| m.0);
+        if last_eval.max(last_episode) < step {
+            return String::new();
         }
+        let eval = self.evals.iter().find(|e| e.0 == step);
+        let mean = self.running_mean.iter().rev().find(|m| m.0 <= step);
+        let show = |v: Option<f64>| v.map_or("-".to_string(), |v| format!("{v:.1}"));
+        let eval = eval.map_or("-".to_string(), |&(_, m, s)| format!("{m:.1} ± {s:.1}"));
+        format!("{eval} / {}", show(mean.map(|m| m.1)))
     }
 }
 
@@ -83,11 +81,10 @@ pub fn run(args: &CurvesArgs) -> anyhow::Result<()> {
         .map(|p| RunCurves::read(p).with_context(|| format!("run folder {}", p.display())))
         .collect::<anyhow::Result<_>>()?;
     let steps: Vec<String> = args.at.iter().map(|s| format!("{}k", s / 1000)).collect();
+    println!("Each cell: validation evaluation mean ± std / running mean of 30 training episodes.");
+    println!();
     println!("| run | {} |", steps.join(" | "));
     println!("|---|{}", "---|".repeat(steps.len()));
-    println!(
-        "(each cell: validation evaluation mean ± std / running mean of 30 training episodes)"
-    );
     for run in &runs {
         let cells: Vec<String> = args.at.iter().map(|&s| run.cell(s)).collect();
         println!("| {} | {} |", run.label, cells.join(" | "));

@@ -105,71 +105,35 @@ fn the_first_refused_row_and_its_error_are_acts() {
     check(&policy, &rows, 0);
 }
 
+/// The error of row `row`: an observation (or action, `action`) of `found` floats, not the Hopper's.
+fn short_row(row: usize, found: usize, action: bool) -> Result<(), BatchError> {
+    let error = match action {
+        false => ActError::ObservationLength {
+            expected: 15,
+            found,
+        },
+        true => ActError::ActionLength { expected: 3, found },
+    };
+    Err(BatchError { row, error })
+}
+
 #[test]
 fn strides_and_buffers_too_small_are_length_errors() {
     let bytes = hopper_def().encode().unwrap();
     let policy = Policy::parse(&bytes).unwrap();
     let mut actions = vec![0.0; 9];
-    let short = Batch {
-        rows: 3,
-        observation_stride: 14,
+    let batch = |rows, observation_stride| Batch {
+        rows,
+        observation_stride,
         action_stride: 3,
     };
-    let error = policy
-        .act_batch(&[0.0; 45], &mut actions, short)
-        .unwrap_err();
-    assert_eq!(
-        error,
-        BatchError {
-            row: 0,
-            error: ActError::ObservationLength {
-                expected: 15,
-                found: 14
-            }
-        }
-    );
-    let fits_two = Batch {
-        rows: 3,
-        observation_stride: 15,
-        action_stride: 3,
-    };
-    let error = policy
-        .act_batch(&[0.0; 44], &mut actions, fits_two)
-        .unwrap_err();
-    assert_eq!(
-        error,
-        BatchError {
-            row: 2,
-            error: ActError::ObservationLength {
-                expected: 15,
-                found: 14
-            }
-        }
-    );
-    let error = policy
-        .act_batch(&[0.0; 45], &mut actions[..8], fits_two)
-        .unwrap_err();
-    assert_eq!(
-        error,
-        BatchError {
-            row: 2,
-            error: ActError::ActionLength {
-                expected: 3,
-                found: 2
-            }
-        }
-    );
-    assert_eq!(
-        policy.act_batch(
-            &[],
-            &mut [],
-            Batch {
-                rows: 0,
-                ..fits_two
-            }
-        ),
-        Ok(())
-    );
+    let stride_14 = policy.act_batch(&[0.0; 45], &mut actions, batch(3, 14));
+    assert_eq!(stride_14, short_row(0, 14, false));
+    let fits_two = policy.act_batch(&[0.0; 44], &mut actions, batch(3, 15));
+    assert_eq!(fits_two, short_row(2, 14, false));
+    let two_actions = policy.act_batch(&[0.0; 45], &mut actions[..8], batch(3, 15));
+    assert_eq!(two_actions, short_row(2, 2, true));
+    assert_eq!(policy.act_batch(&[], &mut [], batch(0, 15)), Ok(()));
 }
 
 proptest! {

@@ -323,8 +323,16 @@ mod tests {
         }
         for chunk in specials.chunks_exact(16) {
             let x: [f32; 16] = chunk.try_into().unwrap();
-            let ours = x.map(|v| round(v).to_bits());
-            assert_eq!(converted(x).map(f32::to_bits), ours, "{x:?}");
+            // NaN's payload is no part of the arithmetic: a NaN need only stay a NaN
+            let bits = |v: f32| {
+                if v.is_nan() {
+                    f32::NAN.to_bits()
+                } else {
+                    v.to_bits()
+                }
+            };
+            let ours = x.map(|v| bits(round(v)));
+            assert_eq!(converted(x).map(bits), ours, "{x:?}");
         }
     }
 

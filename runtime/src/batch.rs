@@ -138,7 +138,7 @@ impl Policy<'_> {
         Ok(())
     }
 
-    /// `x_0` of one observation (`None`: the buffer does not hold it), as `act` checks it.
+    /// `x_0` of one observation (`Err(found)`: the buffer holds only `found` of its floats), as `act` checks it.
     fn input(&self, observation: Result<&[f32], usize>, x: &mut [f32]) -> Result<(), ActError> {
         let expected = self.observation_size();
         let observation =

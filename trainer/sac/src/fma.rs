@@ -5,7 +5,8 @@
 //! added to the output once when accumulating. In f32 that is the sum the AVX-512 kernel
 //! computes, so f32 products have the same bits on CPUs with and without AVX-512. In bf16 the
 //! operands are rounded while packing (`bf16::part`), every product is exact, and each fused
-//! multiply-add is one rounded f32 add: the arithmetic `bf16` defines, the AMX kernel's bits.
+//! multiply-add is one rounded f32 add: the arithmetic `bf16` defines (AMX's tiles are used for
+//! it only where a check shows they give these bits).
 //! Threads split the 16-column panels of the output, never a sum.
 
 use crate::bf16::{self, Part, Precision};
@@ -24,7 +25,7 @@ const NR: usize = 16;
 pub enum Numerics {
     /// f32 operands (the AVX-512 kernel's bits).
     F32,
-    /// bf16 operands at the given precision (the AMX kernel's bits), subnormals flushed.
+    /// bf16 operands at the given precision (the arithmetic of `bf16`), subnormals flushed.
     Bf16(Precision),
 }
 

@@ -58,16 +58,6 @@ impl Precision {
             ),
         }
     }
-
-    /// [`Precision::parts`] as the segments of a kernel that also multiplies f32 (`fma`).
-    pub(crate) fn segments(self) -> (&'static [Option<Part>], &'static [Option<Part>]) {
-        const HI: Option<Part> = Some(Part::Hi);
-        const LO: Option<Part> = Some(Part::Lo);
-        match self {
-            Precision::Bf16 => (&[HI], &[HI]),
-            Precision::Bf16x3 => (&[HI, HI, LO], &[HI, LO, HI]),
-        }
-    }
 }
 
 /// bf16(x) as an f32: round to nearest even, subnormals to signed zero, NaN kept quiet (what

@@ -30,13 +30,27 @@ pub enum Numerics {
 }
 
 impl Numerics {
-    /// The k-segments of A and of B (none: the f32 value itself).
-    fn segments(self) -> (&'static [Option<Part>], &'static [Option<Part>]) {
+    /// The k-segments of A and of B: bf16 parts ([`Precision::parts`]), or None for the f32
+    /// values themselves (one segment).
+    pub(crate) fn parts(self) -> (Option<&'static [Part]>, Option<&'static [Part]>) {
         match self {
-            Numerics::F32 => (&[None], &[None]),
-            Numerics::Bf16(precision) => precision.segments(),
+            Numerics::F32 => (None, None),
+            Numerics::Bf16(precision) => {
+                let (a, b) = precision.parts();
+                (Some(a), Some(b))
+            }
         }
     }
+}
+
+/// Segment `s` of an operand with k-segments `parts` (see [`Numerics::parts`]).
+pub(crate) fn segment(parts: Option<&[Part]>, s: usize) -> Option<Part> {
+    parts.map(|parts| parts[s])
+}
+
+/// How many k-segments an operand with `parts` has.
+pub(crate) fn segment_count(parts: Option<&[Part]>) -> usize {
+    parts.map_or(1, <[Part]>::len)
 }
 
 /// Whether this CPU runs the kernel (AVX2 and FMA).
@@ -64,10 +78,10 @@ pub fn matmul(
         "shapes checked by matmul_with"
     );
     assert!(available(), "this CPU has no AVX2 and FMA");
-    let (segments_a, segments_b) = numerics.segments();
+    let (parts_a, parts_b) = numerics.parts();
     PACKED.with_borrow_mut(|(pa, pb)| {
-        let depth = pack(a, Side::A, segments_a, pa);
-        pack(b, Side::B, segments_b, pb);
+        let depth = pack(a, Side::A, parts_a, pa);
+        pack(b, Side::B, parts_b, pb);
         let (pa, pb) = (&*pa, &*pb);
         let out = OutPtr(out.as_mut_ptr());
         for_column_ranges(n.div_ceil(NR), threads, |panels| {
@@ -82,15 +96,15 @@ pub fn matmul(
 }
 
 /// Packs A (bands of MR rows, each `depth x MR`) or B (panels of NR columns, each `depth x NR`)
-/// with the k-segments `segments` one after the other, zero-padded to whole bands or panels.
+/// with the k-segments `parts` one after the other, zero-padded to whole bands or panels.
 /// Returns the packed depth (segments x k).
-fn pack(m: Mat<'_>, side: Side, segments: &[Option<Part>], packed: &mut Vec<f32>) -> usize {
+fn pack(m: Mat<'_>, side: Side, parts: Option<&[Part]>, packed: &mut Vec<f32>) -> usize {
     let lines = Lines::of(m, side);
     let width = match side {
         Side::A => MR,
         Side::B => NR,
     };
-    let depth = segments.len() * lines.k;
+    let depth = segment_count(parts) * lines.k;
     packed.clear();
     packed.resize(lines.outer.div_ceil(width) * width * depth, 0.0);
     if lines.outer == 0 || lines.k == 0 {
@@ -98,10 +112,10 @@ fn pack(m: Mat<'_>, side: Side, segments: &[Option<Part>], packed: &mut Vec<f32>
     }
     let span = (lines.outer - 1) * lines.outer_stride + (lines.k - 1) * lines.k_stride + 1;
     CONVERTED.with_borrow_mut(|converted| {
-        for (s, &segment) in segments.iter().enumerate() {
+        for s in 0..segment_count(parts) {
             // a bf16 part is converted first in the operand's own layout (one contiguous,
             // vectorised pass), then laid out like f32
-            let data = match segment {
+            let data = match segment(parts, s) {
                 None => &lines.data[..span],
                 Some(part) => {
                     converted.clear();

@@ -575,10 +575,8 @@ mod tests {
     /// k in order, c = fma(a_p, b_p, c) from +0 (one rounding), bf16 flushing subnormal sums;
     /// then added to the output once when accumulating.
     fn reference(numerics: Numerics, out: &mut [f32], output: Output, a: Mat<'_>, b: Mat<'_>) {
-        let (segments_a, segments_b) = match numerics {
-            Numerics::F32 => (&[None][..], &[None][..]),
-            Numerics::Bf16(precision) => precision.segments(),
-        };
+        use crate::fma::{segment, segment_count};
+        let (parts_a, parts_b) = numerics.parts();
         let value =
             |x: f32, part: Option<crate::bf16::Part>| part.map_or(x, |p| crate::bf16::part(x, p));
         let flush = |x: f32| match numerics != Numerics::F32 && x.is_subnormal() {
@@ -588,7 +586,8 @@ mod tests {
         for i in 0..a.rows {
             for j in 0..b.cols {
                 let mut c = 0.0f32;
-                for (&sa, &sb) in segments_a.iter().zip(segments_b) {
+                for s in 0..segment_count(parts_a) {
+                    let (sa, sb) = (segment(parts_a, s), segment(parts_b, s));
                     for p in 0..a.cols {
                         c = flush(value(a.at(i, p), sa).mul_add(value(b.at(p, j), sb), c));
                     }

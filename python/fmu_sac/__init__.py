@@ -79,6 +79,11 @@ class FmuEnv(gym.Env):
         )
         return observation, float(reward), bool(terminated), bool(truncated), {}
 
+    def solver_stats(self):
+        """Model Exchange only (else None): the ODE solver's counters since loading (steps,
+        derivative_calls, state_events, time_events, step_events) and last_event_time."""
+        return self._env.solver_stats()
+
     def close(self):
         self._env.close()
 

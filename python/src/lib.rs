@@ -130,6 +130,23 @@ impl Env {
         ))
     }
 
+    /// Model Exchange only (else None): the solver's counters since the FMU was loaded (steps,
+    /// derivative_calls, state_events, time_events, step_events) and last_event_time.
+    fn solver_stats<'py>(&self, py: Python<'py>) -> PyResult<Option<Bound<'py, PyDict>>> {
+        let env = self.env.as_ref().ok_or_else(closed)?;
+        let Some(stats) = env.solver_stats() else {
+            return Ok(None);
+        };
+        let dict = PyDict::new(py);
+        dict.set_item("steps", stats.steps)?;
+        dict.set_item("derivative_calls", stats.derivative_calls)?;
+        dict.set_item("state_events", stats.state_events)?;
+        dict.set_item("time_events", stats.time_events)?;
+        dict.set_item("step_events", stats.step_events)?;
+        dict.set_item("last_event_time", stats.last_event_time)?;
+        Ok(Some(dict))
+    }
+
     /// Frees the FMU instance and its extracted files; later calls raise `FmuError`.
     fn close(&mut self) {
         self.env = None;

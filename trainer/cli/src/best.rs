@@ -29,17 +29,6 @@ pub struct Validation {
     pub std: f64,
 }
 
-/// Which of a run's checkpoints `trainer export` reads.
-#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, clap::ValueEnum, Serialize)]
-#[serde(rename_all = "lowercase")]
-pub enum Checkpoint {
-    /// checkpoint.bin: the run's last step.
-    #[default]
-    Latest,
-    /// best.bin: the step with the highest validation mean.
-    Best,
-}
-
 /// An actor to export, the config it was trained with, its step, and its score when it is the best.
 pub struct Snapshot {
     /// The policy network.
@@ -65,25 +54,20 @@ fn bincode_config() -> impl bincode::config::Config {
 }
 
 impl Snapshot {
-    /// The run's checkpoint `which`.
-    pub fn load(run_dir: &RunDir, which: Checkpoint) -> anyhow::Result<Snapshot> {
-        match which {
-            Checkpoint::Latest => {
-                let trainer = Trainer::load(&run_dir.checkpoint())?;
-                Ok(Snapshot {
-                    actor: trainer.agent().actor().clone(),
-                    steps: trainer.steps(),
-                    config: trainer.config,
-                    validation: None,
-                })
-            }
-            Checkpoint::Best => read(&run_dir.best()),
-        }
+    /// checkpoint.bin's actor: the run's last step.
+    pub fn latest(run_dir: &RunDir) -> anyhow::Result<Snapshot> {
+        let trainer = Trainer::load(&run_dir.checkpoint())?;
+        Ok(Snapshot {
+            actor: trainer.agent().actor().clone(),
+            steps: trainer.steps(),
+            config: trainer.config,
+            validation: None,
+        })
     }
 }
 
-/// Reads a best.bin.
-fn read(path: &Path) -> anyhow::Result<Snapshot> {
+/// Reads a best.bin or an actors/STEP.bin.
+pub fn read(path: &Path) -> anyhow::Result<Snapshot> {
     let bytes = std::fs::read(path).with_context(|| match path.exists() {
         true => format!("read {}", path.display()),
         false => format!(
@@ -141,28 +125,42 @@ impl KeptBest {
         if self.score.is_some_and(|best| best.mean >= validation.mean) {
             return Ok(false);
         }
-        write(run_dir, trainer, validation)?;
+        write(&run_dir.best(), trainer, validation)?;
         self.score = Some(validation);
         Ok(true)
     }
 }
 
-/// Writes `trainer`'s actor and `validation` as the run's best.bin, atomically.
-fn write(run_dir: &RunDir, trainer: &Trainer, validation: Validation) -> anyhow::Result<()> {
+/// Keeps `trainer`'s actor as actors/STEP.bin of the run, with its `validation`.
+pub fn keep_evaluated(
+    run_dir: &RunDir,
+    trainer: &Trainer,
+    validation: Validation,
+) -> anyhow::Result<()> {
+    std::fs::create_dir_all(run_dir.actors())
+        .with_context(|| format!("create {}", run_dir.actors().display()))?;
+    write(
+        &run_dir.evaluated_actor(validation.step),
+        trainer,
+        validation,
+    )
+}
+
+/// Writes `trainer`'s actor and `validation` to `path` in best.bin's format, atomically.
+fn write(path: &Path, trainer: &Trainer, validation: Validation) -> anyhow::Result<()> {
     let file = BestFile {
         validation,
         config: trainer.config.to_toml(),
         actor: trainer.agent().actor().clone(),
     };
     let body = bincode::serde::encode_to_vec(&file, bincode_config())?;
-    let path = run_dir.best();
     let tmp = path.with_extension("tmp");
     let write = || -> std::io::Result<()> {
         let mut out = std::fs::File::create(&tmp)?;
         out.write_all(MAGIC)?;
         out.write_all(&body)?;
         out.sync_all()?;
-        std::fs::rename(&tmp, &path)
+        std::fs::rename(&tmp, path)
     };
     write().with_context(|| format!("write {}", path.display()))
 }
@@ -214,7 +212,7 @@ mod tests {
         assert!(kept
             .keep_if_better(&dir, &trainer, score(400, -3.0))
             .unwrap());
-        let best = Snapshot::load(&dir, Checkpoint::Best).unwrap();
+        let best = read(&dir.best()).unwrap();
         assert_eq!((best.steps, best.validation), (400, Some(score(400, -3.0))));
         assert_eq!(
             best.actor.network().params,

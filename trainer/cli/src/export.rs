@@ -3,9 +3,9 @@
 //! encoder, then loaded back and checked against the trainer's own forward pass; a JSON sidecar
 //! records where it came from.
 
-use crate::best::{Checkpoint, Snapshot};
 use crate::eval::Evaluation;
 use crate::run_dir::RunDir;
+use crate::selection::{self, Selection};
 use crate::sidecar::Sidecar;
 use anyhow::{bail, Context};
 use clap::Args;
@@ -35,10 +35,8 @@ pub struct EnvironmentRecord {
 pub struct ExportArgs {
     /// The run folder (written by `trainer fit`).
     pub run_dir: PathBuf,
-    /// latest: checkpoint.bin, the last step; best: best.bin, the step with the highest mean on
-    /// the validation episodes of `trainer fit`.
-    #[arg(long, value_enum, default_value_t = Checkpoint::Latest)]
-    pub checkpoint: Checkpoint,
+    #[command(flatten)]
+    pub selection: Selection,
     /// The policy file to write (default: <run_dir>/policy.bin).
     #[arg(long, short)]
     pub out: Option<PathBuf>,
@@ -103,7 +101,7 @@ pub fn run(args: &ExportArgs) -> anyhow::Result<()> {
         crate::export_fmu::refuse_existing(fmu)?;
     }
     let run_dir = RunDir::new(&args.run_dir);
-    let snapshot = Snapshot::load(&run_dir, args.checkpoint)?;
+    let (snapshot, chosen) = selection::choose(&run_dir, &args.selection)?;
     let env = read_record(&run_dir)?;
     let mut def = policy_def(&snapshot.actor, &env);
     if args.no_names {
@@ -122,7 +120,15 @@ pub fn run(args: &ExportArgs) -> anyhow::Result<()> {
         Some(fmu) => Some(evaluate_on(fmu, &run_dir, &bytes, args.eval_episodes)?),
         None => None,
     };
-    let sidecar = Sidecar::new(&snapshot, &run_dir, &env, &out, bytes.len(), evaluation)?;
+    let sidecar = Sidecar::new(
+        &snapshot,
+        chosen,
+        &run_dir,
+        &env,
+        &out,
+        bytes.len(),
+        evaluation,
+    )?;
     let tmp = out.with_extension("tmp");
     std::fs::write(&tmp, &bytes).with_context(|| format!("write {}", tmp.display()))?;
     std::fs::rename(&tmp, &out).with_context(|| format!("write {}", out.display()))?;

@@ -457,6 +457,7 @@ impl Training {
             mean,
             std,
         };
+        best::keep_evaluated(&self.dir, &self.trainer, validation)?;
         let kept = match self
             .best
             .keep_if_better(&self.dir, &self.trainer, validation)?

@@ -13,6 +13,7 @@ mod inspect;
 mod plot;
 mod render;
 mod run_dir;
+mod selection;
 mod settings;
 mod shell;
 mod sidecar;

@@ -102,7 +102,7 @@ pub fn run(args: &RenderArgs) -> anyhow::Result<()> {
         policy_binding(&args.policy, args.binding.as_deref()).as_deref(),
     )?;
     let spec = base.spec().clone();
-    let drawing = Drawing::of(&base.model().model_identifier);
+    let drawing = Drawing::of(&base.interface().model_identifier);
     let extra = drawing.as_ref().map_or(&[][..], Drawing::outputs);
     let mut env = observing(base, extra, &args.fmu)?;
     let mut controller = Controller::new(&bytes, &spec)?;
@@ -143,7 +143,7 @@ fn observing(base: FmuEnv, extra: &[&str], fmu: &Path) -> anyhow::Result<FmuEnv>
         bail!(
             "{} (modelIdentifier `{}`) has no output `{missing}`: its drawing reads {}",
             fmu.display(),
-            model.model_identifier,
+            base.interface().model_identifier,
             extra.join(", ")
         );
     }

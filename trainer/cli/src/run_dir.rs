@@ -7,6 +7,7 @@
 //! environment.toml    the FMU and its observation and action variables, for export
 //! checkpoint.bin      the whole training state (written atomically)
 //! best.bin            the actor of the best validation (see `best`)
+//! actors/STEP.bin     the actor of every evaluation, in best.bin's format (for the levers of `export`)
 //! episodes.csv, losses.csv, evals.csv    the logs, appended to
 //! learning_curve.png  training and evaluation returns over steps
 //! policy.bin          what `trainer export` writes unless told otherwise
@@ -58,6 +59,16 @@ impl RunDir {
     /// best.bin: the actor of the best validation.
     pub fn best(&self) -> PathBuf {
         self.path.join("best.bin")
+    }
+
+    /// actors/: one file per evaluation, the actor evaluated at that step.
+    pub fn actors(&self) -> PathBuf {
+        self.path.join("actors")
+    }
+
+    /// actors/STEP.bin: the actor evaluated at `step` (zero-padded, so names sort by step).
+    pub fn evaluated_actor(&self, step: u64) -> PathBuf {
+        self.actors().join(format!("{step:010}.bin"))
     }
 
     /// config.toml: the effective configuration.

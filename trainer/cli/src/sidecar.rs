@@ -1,11 +1,12 @@
 //! The JSON record `trainer export` writes beside a policy file: where the policy came from (the
 //! effective config, seed, steps, training wall-clock) and how it scored.
 
-use crate::best::{Checkpoint, Snapshot, Validation};
+use crate::best::{Snapshot, Validation};
 use crate::csv_log::read_columns;
 use crate::eval::Evaluation;
 use crate::export::EnvironmentRecord;
 use crate::run_dir::RunDir;
+use crate::selection::{Checkpoint, Chosen};
 use anyhow::Context;
 use serde::Serialize;
 use std::path::{Path, PathBuf};
@@ -42,9 +43,14 @@ pub struct Sidecar {
     pub seed: u64,
     /// Environment steps the policy was trained for.
     pub steps: u64,
-    /// The run's checkpoint it was exported from: latest, or best (on the validation episodes).
+    /// The run's checkpoint it was exported from: latest, best or robust (on the validation episodes).
     pub checkpoint: Checkpoint,
-    /// The best's validation score (seeds 1_000_000_000 + i); null for the latest checkpoint.
+    /// The k of the robust score, validation mean − k · std (robust only).
+    pub spread: Option<f64>,
+    /// The steps of the evaluated actors whose weight average it is (empty: no average).
+    pub averaged_steps: Vec<u64>,
+    /// The chosen actor's validation score (seeds 1_000_000_000 + i); null for the latest
+    /// checkpoint and for an average.
     pub validation: Option<Validation>,
     /// Training seconds up to the exported step, when evals.csv recorded them at that step.
     pub wall_clock_s: Option<f64>,
@@ -60,6 +66,7 @@ impl Sidecar {
     /// The record of `snapshot`'s policy written as `policy_file` (`bytes` long) from `run_dir`.
     pub fn new(
         snapshot: &Snapshot,
+        chosen: Chosen,
         run_dir: &RunDir,
         environment: &EnvironmentRecord,
         policy_file: &Path,
@@ -85,10 +92,9 @@ impl Sidecar {
             config: snapshot.config.clone(),
             seed: snapshot.config.seed,
             steps,
-            checkpoint: match snapshot.validation {
-                Some(_) => Checkpoint::Best,
-                None => Checkpoint::Latest,
-            },
+            checkpoint: chosen.checkpoint,
+            spread: chosen.spread,
+            averaged_steps: chosen.averaged_steps,
             validation: snapshot.validation,
             wall_clock_s,
             environment: environment.clone(),

@@ -8,6 +8,8 @@ use std::path::Path;
 
 use serde::Deserialize;
 
+use crate::model::InterfaceKind;
+use crate::solver::Method;
 use crate::EnvError;
 
 /// A binding, as read from TOML. `Binding::default()` means "default rules everywhere".
@@ -35,6 +37,28 @@ pub struct Binding {
     /// Parameters set before every initialisation.
     #[serde(default)]
     pub parameters: BTreeMap<String, ParameterValue>,
+    /// Which interface drives the FMU (default: co-simulation where it has one).
+    pub interface: Option<InterfaceKind>,
+    /// The ODE solver of a Model Exchange FMU.
+    pub solver: Option<SolverBinding>,
+}
+
+/// `[solver]`: how a Model Exchange FMU is integrated; each key left out takes its default.
+#[derive(Debug, Clone, Default, PartialEq, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct SolverBinding {
+    /// The method (default `esdirk34`).
+    pub method: Option<Method>,
+    /// Relative tolerance of the step-size control (default 1e-6).
+    pub rtol: Option<f64>,
+    /// Absolute tolerance, scaled by each state's nominal value (default 1e-8).
+    pub atol: Option<f64>,
+    /// Most solver steps within one RL step (default 100000).
+    pub max_steps: Option<usize>,
+    /// Width of the time interval that locates a state event (default 1e-10, relative to max(1, |t|)).
+    pub event_tolerance: Option<f64>,
+    /// Most event iterations at one time instant (default 100).
+    pub max_event_iterations: Option<usize>,
 }
 
 /// One action variable: a bare name, or a table with a range override.

@@ -9,8 +9,9 @@ use std::path::{Path, PathBuf};
 
 use crate::archive;
 use crate::binding::{Binding, ResetMode};
-use crate::cosim::{CallError, Import, Instance};
-use crate::model::ModelInfo;
+use crate::instance::{Import, Instance};
+use crate::model::{Interface, ModelInfo};
+use crate::model_exchange::SolverStats;
 use crate::roles::{seed_value, Inputs, Roles};
 use crate::EnvError;
 
@@ -164,7 +165,14 @@ impl FmuEnv {
         let fmu = fmu.as_path();
         let (binding, binding_source) = choose_binding(binding, dir.path())?;
         let roles = Roles::resolve(&model, &binding)?;
-        let import = Import::open(dir, &xml, &model, &roles.typed_functions())?;
+        let import = Import::open(
+            dir,
+            &xml,
+            &model,
+            &roles.typed_functions(),
+            &roles.interface,
+            roles.solver,
+        )?;
         let instance_name = instance_name(fmu, &model);
         let instance = import.instantiate(&instance_name, &model)?;
         let spec = EnvSpec {
@@ -206,6 +214,17 @@ impl FmuEnv {
     /// The parsed model description.
     pub fn model(&self) -> &ModelInfo {
         &self.model
+    }
+
+    /// The interface that drives the FMU (the binding's `interface`, else co-simulation where
+    /// the FMU has it).
+    pub fn interface(&self) -> &Interface {
+        &self.roles.interface
+    }
+
+    /// The Model Exchange solver's counters (None for co-simulation).
+    pub fn solver_stats(&self) -> Option<SolverStats> {
+        self.instance.as_ref().and_then(Instance::solver_stats)
     }
 
     /// The binding in use (the caller's, the FMU's own, or the default one).
@@ -343,20 +362,23 @@ impl FmuEnv {
         for (variable, value) in &self.roles.parameters {
             instance
                 .set_scalar(variable.value_reference, *value)
-                .map_err(|e| fmi_error(e, time))?;
+                .map_err(|e| e.at(time))?;
         }
         if let Some(variable) = &self.roles.seed {
             let value = seed_value(&variable.var_type, seed);
             instance
                 .set_scalar(variable.value_reference, value)
-                .map_err(|e| fmi_error(e, time))?;
+                .map_err(|e| e.at(time))?;
         }
         instance
             .enter_initialization(time)
-            .map_err(|e| fmi_error(e, time))?;
-        instance
-            .exit_initialization()
-            .map_err(|e| fmi_error(e, time))?;
+            .map_err(|e| e.at(time))?;
+        if instance.exit_initialization(time)? {
+            return Err(EnvError::Solver {
+                reason: "the FMU asked to terminate during initialisation".into(),
+                time,
+            });
+        }
         self.steps_done = 0;
         self.read_outputs()?;
         self.stats.resets += 1;
@@ -370,11 +392,9 @@ impl FmuEnv {
         for group in &self.inputs.groups {
             instance
                 .set_floats(&group.var_type, &group.vrs, &group.values)
-                .map_err(|e| fmi_error(e, time))?;
+                .map_err(|e| e.at(time))?;
         }
-        let fmu_terminates = instance
-            .do_step(time, step_size)
-            .map_err(|e| fmi_error(e, time))?;
+        let fmu_terminates = instance.advance(time, step_size)?;
         self.steps_done += 1;
         self.read_outputs()?;
         let reward = self.roles.reward.number(&self.numbers, &self.booleans)?;
@@ -413,14 +433,14 @@ impl FmuEnv {
             self.read_buffer.resize(group.slots.len(), 0.0);
             instance
                 .get_numbers(&group.var_type, &group.vrs, &mut self.read_buffer)
-                .map_err(|e| fmi_error(e, time))?;
+                .map_err(|e| e.at(time))?;
             for (&slot, &value) in group.slots.iter().zip(&self.read_buffer) {
                 self.numbers[slot] = value;
             }
         }
         instance
             .get_booleans(&readout.boolean_vrs, &mut self.booleans)
-            .map_err(|e| fmi_error(e, time))?;
+            .map_err(|e| e.at(time))?;
         if let Some(i) = self.numbers.iter().position(|v| !v.is_finite()) {
             return Err(EnvError::NonFinite {
                 variable: readout.number_names[i].clone(),
@@ -476,14 +496,6 @@ fn live(instance: &mut Option<Instance>) -> Result<&mut Instance, EnvError> {
     instance
         .as_mut()
         .ok_or_else(|| usage("the FMU instance could not be re-created: call recover"))
-}
-
-fn fmi_error(e: CallError, time: f64) -> EnvError {
-    EnvError::FmiCall {
-        function: e.function,
-        status: e.status,
-        time,
-    }
 }
 
 fn usage(message: &str) -> EnvError {

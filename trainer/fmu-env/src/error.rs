@@ -72,14 +72,16 @@ pub enum EnvError {
     /// FMI 1.0, or a version this crate does not know.
     #[error("unsupported FMI version `{0}`: fmu-env loads FMI 2.0 and FMI 3.0 FMUs")]
     UnsupportedFmiVersion(String),
-    /// The FMU offers no co-simulation interface (model exchange only).
-    #[error(
-        "the FMU has no CoSimulation interface{}: fmu-env needs a co-simulation FMU",
-        if *.model_exchange { " (it is model-exchange only)" } else { "" }
-    )]
-    NotCoSimulation {
-        /// Whether it offers model exchange instead.
-        model_exchange: bool,
+    /// The model description offers neither interface.
+    #[error("the FMU has neither a CoSimulation nor a ModelExchange interface")]
+    NoInterface,
+    /// The ODE solver of a Model Exchange FMU could not integrate over a step.
+    #[error("Model Exchange at t = {time}: {reason}")]
+    Solver {
+        /// What went wrong, and what to change.
+        reason: String,
+        /// Simulation time where it stopped.
+        time: f64,
     },
     /// The FMU has no shared library for the platform we run on.
     #[error("no binary for this platform: expected {expected} in the FMU; binaries it has: [{}]", .found.join(", "))]
@@ -162,7 +164,7 @@ impl EnvError {
     pub fn is_recoverable(&self) -> bool {
         match self {
             EnvError::FmiCall { status, .. } => *status != FmiStatus::Fatal,
-            EnvError::NonFinite { .. } => true,
+            EnvError::NonFinite { .. } | EnvError::Solver { .. } => true,
             EnvError::Worker { error, .. } => error.is_recoverable(),
             _ => false,
         }

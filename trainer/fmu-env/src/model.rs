@@ -100,6 +100,46 @@ pub struct Variable {
     pub start: Option<String>,
 }
 
+/// Which FMI interface an environment drives.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, serde::Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum InterfaceKind {
+    /// Co-simulation: the FMU integrates itself over a communication step (`fmi2DoStep`).
+    CoSimulation,
+    /// Model Exchange: the host integrates the FMU's continuous states with an ODE solver.
+    ModelExchange,
+}
+
+impl InterfaceKind {
+    /// The binding's name for it.
+    pub fn key(self) -> &'static str {
+        match self {
+            InterfaceKind::CoSimulation => "co-simulation",
+            InterfaceKind::ModelExchange => "model-exchange",
+        }
+    }
+}
+
+impl std::fmt::Display for InterfaceKind {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(match self {
+            InterfaceKind::CoSimulation => "CoSimulation",
+            InterfaceKind::ModelExchange => "ModelExchange",
+        })
+    }
+}
+
+/// One interface element (`<CoSimulation>` or `<ModelExchange>`) of a model description.
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub struct Interface {
+    /// Which one.
+    pub kind: InterfaceKind,
+    /// `modelIdentifier`: the shared library's name.
+    pub model_identifier: String,
+    /// `canBeInstantiatedOnlyOncePerProcess`.
+    pub only_one_instance: bool,
+}
+
 /// `DefaultExperiment` of the model description.
 #[derive(Debug, Clone, Copy, Default)]
 pub struct DefaultExperiment {
@@ -124,10 +164,12 @@ pub struct ModelInfo {
     pub guid: String,
     /// `generationTool`.
     pub generation_tool: Option<String>,
-    /// `modelIdentifier` of the CoSimulation interface (the shared library's name).
-    pub model_identifier: String,
-    /// `canBeInstantiatedOnlyOncePerProcess`.
-    pub only_one_instance: bool,
+    /// The interfaces it offers: co-simulation first, then model exchange (at least one).
+    pub interfaces: Vec<Interface>,
+    /// `numberOfEventIndicators` (FMI 2.0) or the `<EventIndicator>` count (FMI 3.0).
+    pub event_indicators: usize,
+    /// Continuous states: the `<Derivatives>` (FMI 2.0) / `<ContinuousStateDerivative>` count.
+    pub continuous_states: usize,
     /// `DefaultExperiment`.
     pub default_experiment: DefaultExperiment,
     /// All variables, in declaration order.
@@ -156,11 +198,8 @@ impl ModelInfo {
             FmiVersion::V2 => "guid",
             FmiVersion::V3 => "instantiationToken",
         };
-        let Some(co_simulation) = child(root, "CoSimulation") else {
-            return Err(EnvError::NotCoSimulation {
-                model_exchange: child(root, "ModelExchange").is_some(),
-            });
-        };
+        let interfaces = read_interfaces(root)?;
+        let (event_indicators, continuous_states) = count_model_structure(fmi_version, root)?;
         let default_experiment = child(root, "DefaultExperiment")
             .map(|node| -> Result<DefaultExperiment, EnvError> {
                 Ok(DefaultExperiment {
@@ -187,12 +226,22 @@ impl ModelInfo {
             model_name: required_attribute(root, "modelName")?.to_owned(),
             guid: required_attribute(root, guid_attribute)?.to_owned(),
             generation_tool: root.attribute("generationTool").map(str::to_owned),
-            model_identifier: required_attribute(co_simulation, "modelIdentifier")?.to_owned(),
-            only_one_instance: co_simulation.attribute("canBeInstantiatedOnlyOncePerProcess")
-                == Some("true"),
+            interfaces,
+            event_indicators,
+            continuous_states,
             default_experiment,
             variables,
         })
+    }
+
+    /// The interface of kind `kind`, if the FMU offers it.
+    pub fn interface(&self, kind: InterfaceKind) -> Option<&Interface> {
+        self.interfaces.iter().find(|i| i.kind == kind)
+    }
+
+    /// The interface used unless a binding chooses: co-simulation where offered, else model exchange.
+    pub fn default_interface(&self) -> &Interface {
+        &self.interfaces[0]
     }
 
     /// The variable called `name`.
@@ -202,6 +251,58 @@ impl ModelInfo {
 }
 
 /// Reads a `<ScalarVariable>` (FMI 2.0) or a typed variable element such as `<Float64>` (FMI 3.0).
+/// `<CoSimulation>` then `<ModelExchange>`, whichever the description has (one at least).
+fn read_interfaces(root: Node) -> Result<Vec<Interface>, EnvError> {
+    let mut interfaces = Vec::new();
+    for (tag, kind) in [
+        ("CoSimulation", InterfaceKind::CoSimulation),
+        ("ModelExchange", InterfaceKind::ModelExchange),
+    ] {
+        if let Some(node) = child(root, tag) {
+            interfaces.push(Interface {
+                kind,
+                model_identifier: required_attribute(node, "modelIdentifier")?.to_owned(),
+                only_one_instance: node.attribute("canBeInstantiatedOnlyOncePerProcess")
+                    == Some("true"),
+            });
+        }
+    }
+    if interfaces.is_empty() {
+        return Err(EnvError::NoInterface);
+    }
+    Ok(interfaces)
+}
+
+/// (event indicators, continuous states) as the description declares them.
+fn count_model_structure(version: FmiVersion, root: Node) -> Result<(usize, usize), EnvError> {
+    let structure = child(root, "ModelStructure");
+    let count = |parent: Option<Node>, tag: &str| {
+        parent.map_or(0, |p| {
+            p.children()
+                .filter(|n| n.is_element() && n.tag_name().name() == tag)
+                .count()
+        })
+    };
+    Ok(match version {
+        FmiVersion::V2 => {
+            let indicators = match root.attribute("numberOfEventIndicators") {
+                Some(text) => text.trim().parse().map_err(|_| {
+                    EnvError::MalformedModelDescription(format!(
+                        "numberOfEventIndicators=\"{text}\" is not a count"
+                    ))
+                })?,
+                None => 0,
+            };
+            let derivatives = structure.and_then(|s| child(s, "Derivatives"));
+            (indicators, count(derivatives, "Unknown"))
+        }
+        FmiVersion::V3 => (
+            count(structure, "EventIndicator"),
+            count(structure, "ContinuousStateDerivative"),
+        ),
+    })
+}
+
 fn read_variable(
     version: FmiVersion,
     node: Node,

@@ -10,8 +10,9 @@
 use evalexpr::{ContextWithMutableVariables, HashMapContext, Node, Value};
 
 use crate::binding::{ActionBinding, Binding, ParameterValue, ResetMode};
-use crate::cosim::ScalarValue;
-use crate::model::{Causality, ModelInfo, VarType, Variable};
+use crate::instance::ScalarValue;
+use crate::model::{Causality, Interface, InterfaceKind, ModelInfo, VarType, Variable};
+use crate::solver::SolverSettings;
 use crate::EnvError;
 use policy_runtime::ActionRange;
 
@@ -102,6 +103,10 @@ pub(crate) struct Roles {
     pub start_time: f64,
     pub max_episode_steps: Option<usize>,
     pub reset_mode: ResetMode,
+    /// The interface that drives the FMU.
+    pub interface: Interface,
+    /// How a model-exchange FMU is integrated (the defaults for co-simulation, unused).
+    pub solver: SolverSettings,
 }
 
 impl Roles {
@@ -121,7 +126,10 @@ impl Roles {
             signal.validate_boolean(&readout)?;
         }
         let time = TimeGrid::resolve(model, binding)?;
+        let (interface, solver) = resolve_interface(model, binding)?;
         Ok(Roles {
+            interface,
+            solver,
             actions,
             inputs,
             observations,
@@ -159,6 +167,33 @@ impl Roles {
             .map(|g| (g.var_type.clone(), Access::Set));
         reads.chain(writes).collect()
     }
+}
+
+/// The binding's interface (else the FMU's default one) and, for model exchange, its solver.
+fn resolve_interface(
+    model: &ModelInfo,
+    binding: &Binding,
+) -> Result<(Interface, SolverSettings), EnvError> {
+    let interface = match binding.interface {
+        None => model.default_interface(),
+        Some(kind) => model.interface(kind).ok_or_else(|| {
+            EnvError::Binding(format!(
+                "interface = \"{}\": the FMU has no {} interface",
+                kind.key(),
+                kind
+            ))
+        })?,
+    };
+    let solver = match (interface.kind, &binding.solver) {
+        (InterfaceKind::ModelExchange, solver) => SolverSettings::resolve(solver.as_ref())?,
+        (InterfaceKind::CoSimulation, Some(_)) => {
+            return Err(EnvError::Binding(
+                "[solver] applies to model exchange; this FMU runs as co-simulation (interface = \"model-exchange\" chooses its ModelExchange interface)".into(),
+            ))
+        }
+        (InterfaceKind::CoSimulation, None) => SolverSettings::default(),
+    };
+    Ok((interface.clone(), solver))
 }
 
 /// What reward and termination are read from: the binding's texts, else the default outputs.

@@ -132,17 +132,27 @@ fn unknown_fmi_version() {
 }
 
 #[test]
-fn model_exchange_only() {
+fn neither_interface() {
+    let dir = tempfile::tempdir().unwrap();
+    let description = description2("2.0", GUID2).replace(COSIMULATION2, "");
+    let fmu = described(dir.path(), "none", &description);
+    refused!(
+        &fmu,
+        EnvError::NoInterface,
+        "neither a CoSimulation nor a ModelExchange interface"
+    );
+}
+
+#[test]
+fn a_model_exchange_claim_over_a_co_simulation_binary() {
     let dir = tempfile::tempdir().unwrap();
     let model_exchange = r#"<ModelExchange modelIdentifier="first_order"/>"#;
     let description = description2("2.0", GUID2).replace(COSIMULATION2, model_exchange);
     let fmu = described(dir.path(), "me", &description);
     refused!(
         &fmu,
-        EnvError::NotCoSimulation {
-            model_exchange: true
-        },
-        "model-exchange only"
+        EnvError::MissingFunction { .. },
+        "does not export fmi2SetTime"
     );
 }
 

@@ -449,7 +449,9 @@ fn inspect_prints_model_binding_and_a_zero_action_run() {
     let fmu = first_order2(dir.path(), "plain", &[]);
     let text = fmu_env::inspect(&fmu, None).unwrap().text;
     for expected in [
-        "FMI version    2.0 (co-simulation)",
+        "FMI version    2.0\n",
+        "interface      CoSimulation (modelIdentifier first_order)",
+        "  interface      CoSimulation\n",
         "model          FirstOrder",
         "variables (8)",
         "binding (default rules)",

@@ -124,7 +124,9 @@ fn fmi3_array_elements_out_of_range_are_refused_by_name() {
     );
     let text = fmu_env::inspect(&fmu, None).unwrap().text;
     assert!(
-        text.contains("FMI version    3.0 (co-simulation)"),
+        text.contains(
+            "FMI version    3.0\nmodel          FirstOrder3\ninterface      CoSimulation"
+        ),
         "{text}"
     );
     assert!(text.contains("Float64[3]"), "{text}");

@@ -36,7 +36,9 @@ fn pendulum_inspect() {
         .unwrap()
         .text;
     for expected in [
-        "FMI version    2.0 (co-simulation)",
+        "FMI version    2.0\n",
+        "interface      CoSimulation (modelIdentifier pendulum)",
+        "  interface      CoSimulation\n",
         "model          Pendulum",
         "binding (default rules)",
         "action 0       torque in [-2, 2]",

@@ -76,6 +76,24 @@ impl Actor {
         self.action_dim
     }
 
+    /// The weight average φ̄ = (1/N) Σ_i φ_i of `actors` (of one shape), summed in f64 in the
+    /// given order; the first actor's optimiser state comes along. None for an empty list or
+    /// actors of different shapes.
+    pub fn averaged(actors: &[Actor]) -> Option<Actor> {
+        let first = actors.first()?;
+        let shape = |a: &Actor| (a.net.mlp.sizes().to_vec(), a.action_dim);
+        if actors.iter().any(|a| shape(a) != shape(first)) {
+            return None;
+        }
+        let mut average = first.clone();
+        let n = actors.len() as f64;
+        for (i, p) in average.net.params.iter_mut().enumerate() {
+            let sum: f64 = actors.iter().map(|a| f64::from(a.net.params[i])).sum();
+            *p = (sum / n) as f32;
+        }
+        Some(average)
+    }
+
     /// ã = tanh(μ(s) + σ(s) ε), ε ~ N(0, I) drawn from `rng`, for each of the `batch` rows of
     /// `obs`, into `draw`.
     pub fn sample(&self, obs: &[f32], batch: usize, rng: &mut impl Rng, draw: &mut Draw) {

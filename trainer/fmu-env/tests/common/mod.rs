@@ -198,3 +198,31 @@ pub fn workspace_fmu(name: &str) -> PathBuf {
     );
     path
 }
+
+/// `dir/<name>.fmu`: the FMI 2.0 Model Exchange test model tests/c/`model`.c compiled with
+/// `defines`, with its description tests/c/`model`.xml and `binding` as its
+/// `resources/rl_binding.toml` when given.
+pub fn model_exchange2(
+    dir: &Path,
+    model: &str,
+    name: &str,
+    defines: &[&str],
+    binding: Option<&str>,
+) -> PathBuf {
+    let c = Path::new(env!("CARGO_MANIFEST_DIR")).join("../fmu-env/tests/c");
+    let description = std::fs::read_to_string(c.join(format!("{model}.xml"))).unwrap();
+    let library = compile(
+        &format!("{model}.c"),
+        defines,
+        &dir.join(format!("{name}.so")),
+    );
+    let binary = format!("binaries/linux64/{model}.so");
+    let carried = binding.map(|b| ("resources/rl_binding.toml", b.as_bytes()));
+    let extra: Vec<(&str, &[u8])> = carried.into_iter().collect();
+    package(
+        &dir.join(format!("{name}.fmu")),
+        &description,
+        (&binary, &library),
+        &extra,
+    )
+}

@@ -1,23 +1,29 @@
-//! The FMI calls the environment makes, through the `fmi` crate, for FMI 2.0 and 3.0 alike.
+//! The FMI calls the environment makes, through the `fmi` crate, for FMI 2.0 and 3.0 and both
+//! interfaces alike.
 //!
 //! [`Import`] owns the extracted FMU (its temporary folder) and checks, before the first
-//! instantiation, that the binary for this platform exists and exports every function the
+//! instantiation, that the binary of the interface in use exists and exports every function the
 //! environment calls (the `fmi` crate would panic on a missing one). [`Instance`] is one
-//! co-simulation instance; its methods return [`CallError`] naming the failing FMI function.
+//! instance: co-simulation, or model exchange with the host's solver ([`Simulated`]); its
+//! methods return [`CallError`] naming the failing FMI function.
 
 use std::path::Path;
 
 use fmi::fmi2::import::Fmi2Import;
-use fmi::fmi2::instance::{CoSimulation as _, Common as _, InstanceCS as Fmi2Instance};
+use fmi::fmi2::instance::{
+    CoSimulation as _, Common as _, InstanceCS as Fmi2Cs, InstanceME as Fmi2Me,
+};
 use fmi::fmi2::Fmi2Error;
 use fmi::fmi3::import::Fmi3Import;
-use fmi::fmi3::instance::InstanceCS as Fmi3Instance;
-use fmi::fmi3::{CoSimulation as _, Fmi3Error, Fmi3Model as _, GetSet as _};
+use fmi::fmi3::instance::{InstanceCS as Fmi3Cs, InstanceME as Fmi3Me};
+use fmi::fmi3::{CoSimulation as _, Fmi3Error, Fmi3Model as _, GetSet};
 use fmi::traits::{FmiImport, FmiInstance};
 use tempfile::TempDir;
 
-use crate::model::{FmiVersion, ModelInfo, VarType};
+use crate::model::{FmiVersion, Interface, InterfaceKind, ModelInfo, VarType};
+use crate::model_exchange::{Simulated, SolverStats, NAMES2, NAMES3};
 use crate::roles::Access;
+use crate::solver::SolverSettings;
 use crate::{EnvError, FmiStatus};
 
 /// A failed FMI call: which function, which status.
@@ -25,6 +31,17 @@ use crate::{EnvError, FmiStatus};
 pub(crate) struct CallError {
     pub function: &'static str,
     pub status: FmiStatus,
+}
+
+impl CallError {
+    /// The environment's error for this call failing at simulation time `time`.
+    pub fn at(self, time: f64) -> EnvError {
+        EnvError::FmiCall {
+            function: self.function,
+            status: self.status,
+            time,
+        }
+    }
 }
 
 /// A typed value to set on one variable (parameters and the seed).
@@ -38,16 +55,55 @@ pub(crate) enum ScalarValue {
     Boolean(bool),
 }
 
-/// An extracted FMU whose binary is known to load and to export what the environment calls.
-pub(crate) enum Import {
+/// An extracted FMU whose binary is known to load and to export what the environment calls,
+/// with the interface that drives it.
+pub(crate) struct Import {
+    fmu: Fmu,
+    interface: Interface,
+    solver: SolverSettings,
+}
+
+/// The fmi crate's import of one FMI version.
+enum Fmu {
     V2(Fmi2Import),
     V3(Fmi3Import),
 }
 
-/// One co-simulation instance (boxed: the fmi crate's instances hold their whole binding table).
+/// One instance (boxed: the fmi crate's instances hold their whole binding table).
 pub(crate) enum Instance {
-    V2(Box<Fmi2Instance>),
-    V3(Box<Fmi3Instance>),
+    /// FMI 2.0 co-simulation.
+    Cs2(Box<Fmi2Cs>),
+    /// FMI 3.0 co-simulation.
+    Cs3(Box<Fmi3Cs>),
+    /// FMI 2.0 model exchange, integrated by the host.
+    Me2(Box<Simulated<Fmi2Me>>),
+    /// FMI 3.0 model exchange, integrated by the host.
+    Me3(Box<Simulated<Fmi3Me>>),
+}
+
+/// `$v2` with `$i` bound to the FMI 2.0 instance, or `$v3` with `$j` bound to the FMI 3.0 one,
+/// whichever the interface.
+macro_rules! by_version {
+    ($instance:expr, $i:ident => $v2:expr, $j:ident => $v3:expr) => {
+        match $instance {
+            Instance::Cs2(cs) => {
+                let $i = &mut **cs;
+                $v2
+            }
+            Instance::Me2(me) => {
+                let $i = &mut me.fmu;
+                $v2
+            }
+            Instance::Cs3(cs) => {
+                let $j = &mut **cs;
+                $v3
+            }
+            Instance::Me3(me) => {
+                let $j = &mut me.fmu;
+                $v3
+            }
+        }
+    };
 }
 
 impl Import {
@@ -58,30 +114,54 @@ impl Import {
         xml: &str,
         model: &ModelInfo,
         typed: &[(VarType, Access)],
+        interface: &Interface,
+        solver: SolverSettings,
     ) -> Result<Import, EnvError> {
         let malformed = |e: fmi::Error| EnvError::MalformedModelDescription(e.to_string());
-        let import = match model.fmi_version {
-            FmiVersion::V2 => Import::V2(Fmi2Import::new(dir, xml).map_err(malformed)?),
-            FmiVersion::V3 => Import::V3(Fmi3Import::new(dir, xml).map_err(malformed)?),
+        let fmu = match model.fmi_version {
+            FmiVersion::V2 => Fmu::V2(Fmi2Import::new(dir, xml).map_err(malformed)?),
+            FmiVersion::V3 => Fmu::V3(Fmi3Import::new(dir, xml).map_err(malformed)?),
         };
-        import.check_binary(&model.model_identifier, typed)?;
+        let import = Import {
+            fmu,
+            interface: interface.clone(),
+            solver,
+        };
+        import.check_binary(typed)?;
         Ok(import)
     }
 
-    /// Creates a new instance (`fmi2Instantiate` / `fmi3InstantiateCoSimulation`).
+    /// Creates a new instance (`fmi2Instantiate`, `fmi3InstantiateCoSimulation` or
+    /// `fmi3InstantiateModelExchange`).
     pub fn instantiate(&self, name: &str, model: &ModelInfo) -> Result<Instance, EnvError> {
-        let (created, function) = match self {
-            Import::V2(import) => (
+        let (states, indicators) = (model.continuous_states, model.event_indicators);
+        let solver = self.solver;
+        let (created, function) = match (&self.fmu, self.interface.kind) {
+            (Fmu::V2(import), InterfaceKind::CoSimulation) => (
                 import
                     .instantiate_cs(name, false, false)
-                    .map(|i| Instance::V2(Box::new(i))),
+                    .map(|i| Instance::Cs2(Box::new(i))),
                 "fmi2Instantiate",
             ),
-            Import::V3(import) => (
+            (Fmu::V2(import), InterfaceKind::ModelExchange) => (
+                import.instantiate_me(name, false, false).map(|i| {
+                    let me = Simulated::new(i, solver, &NAMES2, states, indicators);
+                    Instance::Me2(Box::new(me))
+                }),
+                "fmi2Instantiate",
+            ),
+            (Fmu::V3(import), InterfaceKind::CoSimulation) => (
                 import
                     .instantiate_cs(name, false, false, false, false, &[])
-                    .map(|i| Instance::V3(Box::new(i))),
+                    .map(|i| Instance::Cs3(Box::new(i))),
                 "fmi3InstantiateCoSimulation",
+            ),
+            (Fmu::V3(import), InterfaceKind::ModelExchange) => (
+                import.instantiate_me(name, false, false).map(|i| {
+                    let me = Simulated::new(i, solver, &NAMES3, states, indicators);
+                    Instance::Me3(Box::new(me))
+                }),
+                "fmi3InstantiateModelExchange",
             ),
         };
         created.map_err(|e| match e {
@@ -90,7 +170,7 @@ impl Import {
                 guid: model.guid.clone(),
             },
             other => EnvError::LibraryLoad {
-                library: model.model_identifier.clone(),
+                library: self.interface.model_identifier.clone(),
                 reason: other.to_string(),
             },
         })
@@ -98,11 +178,8 @@ impl Import {
 
     /// Checks that the binary exists and exports every function the environment calls with the
     /// types in `typed`.
-    fn check_binary(
-        &self,
-        model_identifier: &str,
-        typed: &[(VarType, Access)],
-    ) -> Result<(), EnvError> {
+    fn check_binary(&self, typed: &[(VarType, Access)]) -> Result<(), EnvError> {
+        let model_identifier = &self.interface.model_identifier;
         let library = self.library(model_identifier)?;
         let exported = self
             .exported(model_identifier)
@@ -127,12 +204,12 @@ impl Import {
 
     /// The binary's path inside the extracted FMU, checked to be there.
     fn library(&self, model_identifier: &str) -> Result<String, EnvError> {
-        let (root, relative) = match self {
-            Import::V2(import) => (
+        let (root, relative) = match &self.fmu {
+            Fmu::V2(import) => (
                 import.archive_path(),
                 import.shared_lib_path(model_identifier),
             ),
-            Import::V3(import) => (
+            Fmu::V3(import) => (
                 import.archive_path(),
                 import.shared_lib_path(model_identifier),
             ),
@@ -160,31 +237,60 @@ impl Import {
                 vec![$((stringify!($function), binding.$function.is_ok())),+]
             }};
         }
-        Ok(match self {
-            Import::V2(import) => exported!(import.binding(model_identifier)?;
-                fmi2Instantiate, fmi2FreeInstance, fmi2SetupExperiment,
-                fmi2EnterInitializationMode, fmi2ExitInitializationMode, fmi2Reset,
-                fmi2GetReal, fmi2SetReal, fmi2GetInteger, fmi2GetBoolean, fmi2SetBoolean,
-                fmi2SetInteger, fmi2DoStep, fmi2GetBooleanStatus,
-            ),
-            Import::V3(import) => exported!(import.binding(model_identifier)?;
-                fmi3InstantiateCoSimulation, fmi3FreeInstance, fmi3EnterInitializationMode,
-                fmi3ExitInitializationMode, fmi3Reset,
-                fmi3GetFloat64, fmi3SetFloat64, fmi3GetFloat32, fmi3SetFloat32,
-                fmi3GetInt8, fmi3GetInt16, fmi3GetInt32, fmi3GetInt64,
-                fmi3GetUInt8, fmi3GetUInt16, fmi3GetUInt32, fmi3GetUInt64,
-                fmi3GetBoolean, fmi3SetBoolean,
-                fmi3SetInt32, fmi3SetInt64, fmi3SetUInt32, fmi3SetUInt64, fmi3DoStep,
-            ),
+        let me = self.interface.kind == InterfaceKind::ModelExchange;
+        Ok(match &self.fmu {
+            Fmu::V2(import) => {
+                let binding = import.binding(model_identifier)?;
+                let mut list = exported!(&binding;
+                    fmi2Instantiate, fmi2FreeInstance, fmi2SetupExperiment,
+                    fmi2EnterInitializationMode, fmi2ExitInitializationMode, fmi2Reset,
+                    fmi2GetReal, fmi2SetReal, fmi2GetInteger, fmi2GetBoolean, fmi2SetBoolean,
+                    fmi2SetInteger,
+                );
+                list.extend(match me {
+                    false => exported!(&binding; fmi2DoStep, fmi2GetBooleanStatus),
+                    true => exported!(&binding;
+                        fmi2SetTime, fmi2SetContinuousStates, fmi2GetContinuousStates,
+                        fmi2GetDerivatives, fmi2GetEventIndicators,
+                        fmi2GetNominalsOfContinuousStates, fmi2EnterEventMode,
+                        fmi2NewDiscreteStates, fmi2EnterContinuousTimeMode,
+                        fmi2CompletedIntegratorStep,
+                    ),
+                });
+                list
+            }
+            Fmu::V3(import) => {
+                let binding = import.binding(model_identifier)?;
+                let mut list = exported!(&binding;
+                    fmi3FreeInstance, fmi3EnterInitializationMode,
+                    fmi3ExitInitializationMode, fmi3Reset,
+                    fmi3GetFloat64, fmi3SetFloat64, fmi3GetFloat32, fmi3SetFloat32,
+                    fmi3GetInt8, fmi3GetInt16, fmi3GetInt32, fmi3GetInt64,
+                    fmi3GetUInt8, fmi3GetUInt16, fmi3GetUInt32, fmi3GetUInt64,
+                    fmi3GetBoolean, fmi3SetBoolean,
+                    fmi3SetInt32, fmi3SetInt64, fmi3SetUInt32, fmi3SetUInt64,
+                );
+                list.extend(match me {
+                    false => exported!(&binding; fmi3InstantiateCoSimulation, fmi3DoStep),
+                    true => exported!(&binding;
+                        fmi3InstantiateModelExchange, fmi3EnterEventMode,
+                        fmi3UpdateDiscreteStates, fmi3EnterContinuousTimeMode,
+                        fmi3CompletedIntegratorStep, fmi3SetTime, fmi3SetContinuousStates,
+                        fmi3GetContinuousStates, fmi3GetContinuousStateDerivatives,
+                        fmi3GetEventIndicators, fmi3GetNominalsOfContinuousStates,
+                    ),
+                });
+                list
+            }
         })
     }
 }
 
 impl Import {
     fn version(&self) -> FmiVersion {
-        match self {
-            Import::V2(_) => FmiVersion::V2,
-            Import::V3(_) => FmiVersion::V3,
+        match self.fmu {
+            Fmu::V2(_) => FmiVersion::V2,
+            Fmu::V3(_) => FmiVersion::V3,
         }
     }
 }
@@ -242,7 +348,8 @@ fn binaries_in(root: &Path) -> Vec<String> {
 }
 
 /// The FMI status carried by an fmi-crate error, for both versions.
-trait Status {
+pub(crate) trait Status {
+    /// The FMI status.
     fn status(self) -> FmiStatus;
 }
 
@@ -267,7 +374,10 @@ impl Status for Fmi3Error {
 }
 
 /// An fmi-crate result as `Result<(), CallError>` naming the FMI function.
-fn check<T, E: Status>(result: Result<T, E>, function: &'static str) -> Result<(), CallError> {
+pub(crate) fn check<T, E: Status>(
+    result: Result<T, E>,
+    function: &'static str,
+) -> Result<(), CallError> {
     result.map(|_| ()).map_err(|e| CallError {
         function,
         status: e.status(),
@@ -277,8 +387,8 @@ fn check<T, E: Status>(result: Result<T, E>, function: &'static str) -> Result<(
 impl Instance {
     /// Sets one variable of any supported type.
     pub fn set_scalar(&mut self, vr: u32, value: ScalarValue) -> Result<(), CallError> {
-        match self {
-            Instance::V2(i) => match value {
+        by_version!(self,
+            i => match value {
                 ScalarValue::Real(v) => check(i.set_real(&[vr], &[v]), "fmi2SetReal"),
                 ScalarValue::Boolean(v) => {
                     check(i.set_boolean(&[vr], &[v as i32]), "fmi2SetBoolean")
@@ -292,15 +402,15 @@ impl Instance {
                     })
                 }
             },
-            Instance::V3(i) => match value {
-                ScalarValue::Real(v) => check(i.set_float64(&[vr], &[v]), "fmi3SetFloat64"),
-                ScalarValue::Boolean(v) => check(i.set_boolean(&[vr], &[v]), "fmi3SetBoolean"),
-                ScalarValue::Int32(v) => check(i.set_int32(&[vr], &[v]), "fmi3SetInt32"),
-                ScalarValue::Int64(v) => check(i.set_int64(&[vr], &[v]), "fmi3SetInt64"),
-                ScalarValue::UInt32(v) => check(i.set_uint32(&[vr], &[v]), "fmi3SetUInt32"),
-                ScalarValue::UInt64(v) => check(i.set_uint64(&[vr], &[v]), "fmi3SetUInt64"),
-            },
-        }
+            j => match value {
+                ScalarValue::Real(v) => check(j.set_float64(&[vr], &[v]), "fmi3SetFloat64"),
+                ScalarValue::Boolean(v) => check(j.set_boolean(&[vr], &[v]), "fmi3SetBoolean"),
+                ScalarValue::Int32(v) => check(j.set_int32(&[vr], &[v]), "fmi3SetInt32"),
+                ScalarValue::Int64(v) => check(j.set_int64(&[vr], &[v]), "fmi3SetInt64"),
+                ScalarValue::UInt32(v) => check(j.set_uint32(&[vr], &[v]), "fmi3SetUInt32"),
+                ScalarValue::UInt64(v) => check(j.set_uint64(&[vr], &[v]), "fmi3SetUInt64"),
+            }
+        )
     }
 
     /// Sets float variables (`Real`/`Float64`, or `Float32`: each value rounded to the nearest
@@ -311,19 +421,25 @@ impl Instance {
         vrs: &[u32],
         values: &[f64],
     ) -> Result<(), CallError> {
-        match (self, var_type) {
-            (Instance::V2(i), VarType::Real) => check(i.set_real(vrs, values), "fmi2SetReal"),
-            (Instance::V3(i), VarType::Real) => check(i.set_float64(vrs, values), "fmi3SetFloat64"),
-            (Instance::V3(i), VarType::Float32) => {
-                let values: Vec<f32> = values.iter().map(|&v| v as f32).collect();
-                check(i.set_float32(vrs, &values), "fmi3SetFloat32")
+        // The roles bind only float inputs, of the FMU's FMI version.
+        let unbound = Err(CallError {
+            function: "fmi3SetFloat32",
+            status: FmiStatus::Error,
+        });
+        by_version!(self,
+            i => match var_type {
+                VarType::Real => check(i.set_real(vrs, values), "fmi2SetReal"),
+                _ => unbound,
+            },
+            j => match var_type {
+                VarType::Real => check(j.set_float64(vrs, values), "fmi3SetFloat64"),
+                VarType::Float32 => {
+                    let values: Vec<f32> = values.iter().map(|&v| v as f32).collect();
+                    check(j.set_float32(vrs, &values), "fmi3SetFloat32")
+                }
+                _ => unbound,
             }
-            // The roles bind only float inputs, of the FMU's FMI version.
-            _ => Err(CallError {
-                function: "fmi3SetFloat32",
-                status: FmiStatus::Error,
-            }),
-        }
+        )
     }
 
     /// Reads number variables of one type into `values` (every element of every variable in
@@ -335,8 +451,8 @@ impl Instance {
         vrs: &[u32],
         values: &mut [f64],
     ) -> Result<(), CallError> {
-        match self {
-            Instance::V2(i) => match var_type {
+        by_version!(self,
+            i => match var_type {
                 VarType::Real => check(i.get_real(vrs, values), "fmi2GetReal"),
                 _ => {
                     let mut raw = vec![0; values.len()];
@@ -345,8 +461,8 @@ impl Instance {
                     Ok(())
                 }
             },
-            Instance::V3(i) => get_numbers3(i, var_type, vrs, values),
-        }
+            j => get_numbers3(j, var_type, vrs, values)
+        )
     }
 
     /// Reads Boolean variables.
@@ -354,69 +470,83 @@ impl Instance {
         if vrs.is_empty() {
             return Ok(());
         }
-        match self {
-            Instance::V2(i) => {
+        by_version!(self,
+            i => {
                 let mut raw = vec![0; vrs.len()];
                 check(i.get_boolean(vrs, &mut raw), "fmi2GetBoolean")?;
                 for (value, raw) in values.iter_mut().zip(raw) {
                     *value = raw != 0;
                 }
                 Ok(())
-            }
-            Instance::V3(i) => check(i.get_boolean(vrs, values), "fmi3GetBoolean"),
-        }
+            },
+            j => check(j.get_boolean(vrs, values), "fmi3GetBoolean")
+        )
     }
 
-    /// `fmi2SetupExperiment` + `fmi2EnterInitializationMode` / `fmi3EnterInitializationMode`.
+    /// `fmi2SetupExperiment` + `fmi2EnterInitializationMode` / `fmi3EnterInitializationMode`,
+    /// with the solver's relative tolerance for model exchange.
     pub fn enter_initialization(&mut self, start_time: f64) -> Result<(), CallError> {
-        match self {
-            Instance::V2(i) => check(
-                FmiInstance::enter_initialization_mode(&mut **i, None, start_time, None),
+        let tolerance = match self {
+            Instance::Me2(me) => Some(me.settings().rtol),
+            Instance::Me3(me) => Some(me.settings().rtol),
+            Instance::Cs2(_) | Instance::Cs3(_) => None,
+        };
+        by_version!(self,
+            i => check(
+                FmiInstance::enter_initialization_mode(i, tolerance, start_time, None),
                 "fmi2EnterInitializationMode",
             ),
-            Instance::V3(i) => check(
-                FmiInstance::enter_initialization_mode(&mut **i, None, start_time, None),
+            j => check(
+                FmiInstance::enter_initialization_mode(j, tolerance, start_time, None),
                 "fmi3EnterInitializationMode",
-            ),
-        }
+            )
+        )
     }
 
-    /// `fmi2ExitInitializationMode` / `fmi3ExitInitializationMode`.
-    pub fn exit_initialization(&mut self) -> Result<(), CallError> {
-        match self {
-            Instance::V2(i) => check(
-                FmiInstance::exit_initialization_mode(&mut **i),
+    /// `fmi2ExitInitializationMode` / `fmi3ExitInitializationMode`; for model exchange then the
+    /// first event iteration and continuous-time mode. Ok(true): the FMU asks to terminate.
+    pub fn exit_initialization(&mut self, time: f64) -> Result<bool, EnvError> {
+        by_version!(&mut *self,
+            i => check(
+                FmiInstance::exit_initialization_mode(i),
                 "fmi2ExitInitializationMode",
             ),
-            Instance::V3(i) => check(
-                FmiInstance::exit_initialization_mode(&mut **i),
+            j => check(
+                FmiInstance::exit_initialization_mode(j),
                 "fmi3ExitInitializationMode",
-            ),
+            )
+        )
+        .map_err(|e| e.at(time))?;
+        match self {
+            Instance::Me2(me) => me.begin(time),
+            Instance::Me3(me) => me.begin(time),
+            Instance::Cs2(_) | Instance::Cs3(_) => Ok(false),
         }
     }
 
     /// `fmi2Reset` / `fmi3Reset`.
     pub fn reset(&mut self) -> Result<(), CallError> {
-        match self {
-            Instance::V2(i) => check(FmiInstance::reset(&mut **i), "fmi2Reset"),
-            Instance::V3(i) => check(FmiInstance::reset(&mut **i), "fmi3Reset"),
-        }
+        by_version!(self,
+            i => check(FmiInstance::reset(i), "fmi2Reset"),
+            j => check(FmiInstance::reset(j), "fmi3Reset")
+        )
     }
 
-    /// One communication step from `time` to `time + step_size`; `Ok(true)` when the FMU asks to
-    /// end the simulation (FMI 3.0 `terminateSimulation`, FMI 2.0 `fmi2Discard` with the
-    /// `fmi2Terminated` status set).
-    pub fn do_step(&mut self, time: f64, step_size: f64) -> Result<bool, CallError> {
+    /// One step from `time` to `time + step_size`: a communication step, or the host's
+    /// integration of a model-exchange FMU. `Ok(true)` when the FMU asks to end the simulation
+    /// (`terminateSimulation`; FMI 2.0 co-simulation: `fmi2Discard` with `fmi2Terminated` set).
+    pub fn advance(&mut self, time: f64, step_size: f64) -> Result<bool, EnvError> {
         match self {
-            Instance::V2(i) => match i.do_step(time, step_size, true) {
+            Instance::Cs2(i) => match i.do_step(time, step_size, true) {
                 Ok(_) => Ok(false),
                 Err(Fmi2Error::Discard) if matches!(i.terminated(), Ok(true)) => Ok(true),
                 Err(e) => Err(CallError {
                     function: "fmi2DoStep",
                     status: e.status(),
-                }),
+                }
+                .at(time)),
             },
-            Instance::V3(i) => {
+            Instance::Cs3(i) => {
                 let (mut event_needed, mut terminate, mut early_return) = (false, false, false);
                 let mut last_successful_time = time;
                 check(
@@ -430,16 +560,28 @@ impl Instance {
                         &mut last_successful_time,
                     ),
                     "fmi3DoStep",
-                )?;
+                )
+                .map_err(|e| e.at(time))?;
                 Ok(terminate)
             }
+            Instance::Me2(me) => me.advance(time, time + step_size),
+            Instance::Me3(me) => me.advance(time, time + step_size),
+        }
+    }
+
+    /// The solver's counters (model exchange only).
+    pub fn solver_stats(&self) -> Option<SolverStats> {
+        match self {
+            Instance::Me2(me) => Some(me.stats()),
+            Instance::Me3(me) => Some(me.stats()),
+            Instance::Cs2(_) | Instance::Cs3(_) => None,
         }
     }
 }
 
 /// [`Instance::get_numbers`] for FMI 3.0: one typed call, then the conversion to f64.
 fn get_numbers3(
-    i: &mut Fmi3Instance,
+    i: &mut impl GetSet,
     var_type: &VarType,
     vrs: &[u32],
     values: &mut [f64],

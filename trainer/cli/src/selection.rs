@@ -1,0 +1,164 @@
+//! Which actor of a run `trainer export` writes, chosen on the validation episodes of `trainer
+//! fit` only (seeds 1e9 + i, never the test seeds): the last checkpoint, the highest validation
+//! mean (best.bin), or the highest mean − k · std over every evaluated actor (actors/); any of
+//! them optionally replaced by the weight average of the N evaluated actors that end at it.
+
+use crate::best::{self, Snapshot};
+use crate::run_dir::RunDir;
+use anyhow::{bail, Context};
+use clap::Args;
+use sac::actor::Actor;
+use serde::Serialize;
+use std::path::PathBuf;
+
+/// The k of the robust score when `--spread` is not given.
+const DEFAULT_SPREAD: f64 = 1.0;
+
+/// Which of a run's checkpoints `trainer export` reads.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, clap::ValueEnum, Serialize)]
+#[serde(rename_all = "lowercase")]
+pub enum Checkpoint {
+    /// checkpoint.bin: the run's last step.
+    #[default]
+    Latest,
+    /// best.bin: the step with the highest validation mean.
+    Best,
+    /// actors/STEP.bin with the highest validation mean − k · std (k: `--spread`, default 1).
+    Robust,
+}
+
+/// How `trainer export` chooses the actor.
+#[derive(Args, Clone, Debug)]
+pub struct Selection {
+    /// latest: checkpoint.bin, the last step; best: best.bin, the step with the highest mean on
+    /// the validation episodes of `trainer fit`; robust: the evaluated actor (actors/) with the
+    /// highest validation mean − k · std.
+    #[arg(long, value_enum, default_value_t = Checkpoint::Latest)]
+    pub checkpoint: Checkpoint,
+    /// The k of `--checkpoint robust` (default 1).
+    #[arg(long, value_name = "K")]
+    pub spread: Option<f64>,
+    /// Export the weight average of the N evaluated actors (actors/) that end at the chosen step.
+    #[arg(long, value_name = "N", default_value_t = 1,
+          value_parser = clap::value_parser!(u64).range(1..))]
+    pub average: u64,
+}
+
+/// What was chosen, as the sidecar records it.
+#[derive(Clone, Debug, Serialize)]
+pub struct Chosen {
+    /// The checkpoint the choice started from.
+    pub checkpoint: Checkpoint,
+    /// The k of the robust score (robust only).
+    pub spread: Option<f64>,
+    /// The steps of the evaluated actors averaged (empty when none were).
+    pub averaged_steps: Vec<u64>,
+}
+
+/// The run's actor that `selection` names, and the record of the choice.
+pub fn choose(run_dir: &RunDir, selection: &Selection) -> anyhow::Result<(Snapshot, Chosen)> {
+    let spread = match (selection.checkpoint, selection.spread) {
+        (Checkpoint::Robust, k) => Some(k.unwrap_or(DEFAULT_SPREAD)),
+        (_, Some(_)) => bail!("--spread is the k of --checkpoint robust; it means nothing here"),
+        (_, None) => None,
+    };
+    if let Some(k) = spread.filter(|k| !k.is_finite() || *k < 0.0) {
+        bail!("--spread {k}: must be a finite number >= 0");
+    }
+    let snapshot = match selection.checkpoint {
+        Checkpoint::Latest => Snapshot::latest(run_dir)?,
+        Checkpoint::Best => best::read(&run_dir.best())?,
+        Checkpoint::Robust => robust(run_dir, spread.unwrap_or(DEFAULT_SPREAD))?,
+    };
+    let (snapshot, averaged_steps) = match selection.average {
+        1 => (snapshot, vec![]),
+        n => average_ending_at(run_dir, snapshot, n as usize)?,
+    };
+    let chosen = Chosen {
+        checkpoint: selection.checkpoint,
+        spread,
+        averaged_steps,
+    };
+    Ok((snapshot, chosen))
+}
+
+/// The evaluated actors of the run, (step, path) in step order.
+fn evaluated_actors(run_dir: &RunDir) -> anyhow::Result<Vec<(u64, PathBuf)>> {
+    let folder = run_dir.actors();
+    let entries = std::fs::read_dir(&folder).with_context(|| {
+        format!(
+            "{}: no evaluated actors (runs from this version on keep one per evaluation)",
+            folder.display()
+        )
+    })?;
+    let mut actors = vec![];
+    for entry in entries {
+        let path = entry?.path();
+        let step = path
+            .file_name()
+            .and_then(|n| n.to_str())
+            .and_then(|n| n.strip_suffix(".bin"))
+            .and_then(|n| n.parse::<u64>().ok());
+        if let Some(step) = step {
+            actors.push((step, path));
+        }
+    }
+    actors.sort();
+    if actors.is_empty() {
+        bail!("{}: no evaluated actors in it", folder.display());
+    }
+    Ok(actors)
+}
+
+/// The evaluated actor with the highest validation mean − k · std (the earliest of a tie).
+fn robust(run_dir: &RunDir, k: f64) -> anyhow::Result<Snapshot> {
+    let mut kept: Option<(f64, Snapshot)> = None;
+    for (_, path) in evaluated_actors(run_dir)? {
+        let snapshot = best::read(&path)?;
+        let v = snapshot
+            .validation
+            .with_context(|| format!("{}: no validation score", path.display()))?;
+        let score = v.mean - k * v.std;
+        if kept.as_ref().is_none_or(|(s, _)| score > *s) {
+            kept = Some((score, snapshot));
+        }
+    }
+    Ok(kept.expect("evaluated_actors is never empty").1)
+}
+
+/// φ̄ over the `n` evaluated actors whose last is `end`'s step, with `end`'s config and step.
+fn average_ending_at(
+    run_dir: &RunDir,
+    end: Snapshot,
+    n: usize,
+) -> anyhow::Result<(Snapshot, Vec<u64>)> {
+    let actors = evaluated_actors(run_dir)?;
+    let upto = actors.partition_point(|(step, _)| *step <= end.steps);
+    if upto == 0 || actors[upto - 1].0 != end.steps {
+        bail!(
+            "{}: no evaluated actor at step {}, where the average must end",
+            run_dir.actors().display(),
+            end.steps
+        );
+    }
+    if upto < n {
+        bail!(
+            "--average {n}: only {upto} evaluated actors up to step {} in {}",
+            end.steps,
+            run_dir.actors().display()
+        );
+    }
+    let window = &actors[upto - n..upto];
+    let loaded = window
+        .iter()
+        .map(|(_, path)| best::read(path).map(|s| s.actor))
+        .collect::<anyhow::Result<Vec<Actor>>>()?;
+    let actor = Actor::averaged(&loaded).context("the evaluated actors differ in shape")?;
+    let steps = window.iter().map(|(step, _)| *step).collect();
+    let snapshot = Snapshot {
+        actor,
+        validation: None,
+        ..end
+    };
+    Ok((snapshot, steps))
+}

@@ -4,12 +4,13 @@
 
 mod common;
 
-use common::model_exchange2;
+use common::{model_exchange, model_exchange2};
+use fmu_env::model::FmiVersion;
 use fmu_env::{Binding, EnvError, FmuEnv};
 use std::path::{Path, PathBuf};
 
 fn fmu(dir: &Path, model: &str) -> PathBuf {
-    model_exchange2(dir, model, model, &[], None)
+    model_exchange2(dir, model, model, &[])
 }
 
 fn with_binding(text: &str) -> Binding {
@@ -73,6 +74,21 @@ fn the_bouncing_ball_bounces_at_the_closed_form_times() {
     );
     // it ends at rest on the floor
     assert_eq!(run.last().unwrap(), &vec![0.0, 0.0]);
+}
+
+#[test]
+fn the_fmi3_bouncing_ball_gives_the_fmi2_one_bit_for_bit() {
+    let dir = tempfile::tempdir().unwrap();
+    let path3 = model_exchange(dir.path(), "bouncing_ball", "ball3", &[], FmiVersion::V3);
+    let mut env3 = FmuEnv::load(&path3, None).unwrap();
+    assert_eq!(env3.spec().fmi_version, "3.0");
+    assert_eq!(env3.interface().model_identifier, "bouncing_ball3");
+    let mut env2 = FmuEnv::load(&fmu(dir.path(), "bouncing_ball"), None).unwrap();
+    assert_eq!(
+        zero_action_run(&mut env3, 300),
+        zero_action_run(&mut env2, 300)
+    );
+    assert_eq!(env3.solver_stats(), env2.solver_stats());
 }
 
 #[test]
@@ -187,7 +203,7 @@ fn reset_reenters_initialisation_and_repeats_the_episode_bit_for_bit() {
 /// The first error of a zero-action episode of the broken `model` built with `define`.
 fn first_error(model: &str, define: &str, binding: Option<&str>) -> EnvError {
     let dir = tempfile::tempdir().unwrap();
-    let path = model_exchange2(dir.path(), model, "broken", &[define], None);
+    let path = model_exchange2(dir.path(), model, "broken", &[define]);
     let binding = binding.map(with_binding);
     let mut env = FmuEnv::load(&path, binding.as_ref()).unwrap();
     let reset = env.reset(0);

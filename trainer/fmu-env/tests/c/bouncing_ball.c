@@ -1,4 +1,4 @@
-/* A bouncing ball as an FMI 2.0 Model Exchange FMU, after the Modelica Reference FMUs' BouncingBall:
+/* A bouncing ball as an FMI 2.0 (or, with -DFMI3, 3.0) Model Exchange FMU, after the Modelica Reference FMUs' BouncingBall:
  *
  *   dh/dt = v,  dv/dt = -g + u;  when h <= 0 with v < 0: v := -e v, and below v_min the ball rests (h = v = 0)
  *
@@ -13,7 +13,11 @@
 #define DERIVATIVES 2
 #define SEED_VR 9
 #define GUID "{fmu-env-bouncing-ball}"
+#ifdef FMI3
+#include "me_fmi3.h"
+#else
 #include "me_fmi2.h"
+#endif
 
 #define H m->r[0]
 #define V m->r[1]

@@ -1,15 +1,4 @@
-/* FMI 2.0 Model Exchange for fmu-env's test models: the API over a model that the including file
- * describes. Every real variable lives in m->r[] at its value reference; the continuous states
- * are r[STATES .. STATES + NX - 1], their derivatives r[DERIVATIVES .. DERIVATIVES + NX - 1]; one
- * Integer parameter `seed` has value reference SEED_VR. The including file defines NX, NZ, NR,
- * STATES, DERIVATIVES, SEED_VR, GUID and:
- *
- *   static void model_defaults(Model *m);                  start values (instantiate, reset)
- *   static void model_initialize(Model *m);                initial states (exit initialisation)
- *   static void model_derivatives(Model *m);               r[DERIVATIVES + i] and outputs from t, r
- *   static void model_indicators(Model *m, double z[]);   the NZ event indicators
- *   static void model_event(Model *m, Event *e);          one event iteration (may change states)
- *
+/* FMI 2.0 Model Exchange for fmu-env's test models: the API over a model of me_model.h.
  * Only the FMI 2.0 typedefs needed are declared here (ABI of fmi2TypesPlatform.h). */
 #include <float.h>
 #include <math.h>
@@ -44,24 +33,7 @@ typedef struct {
 
 #define EXPORT __attribute__((visibility("default")))
 
-typedef struct {
-    double t;
-    double r[NR];
-    int seed;
-    int in_event_mode;
-} Model;
-
-/* What one event iteration reports (fmi2EventInfo's meaning). */
-typedef struct {
-    int again, terminate, states_changed, next_time_defined;
-    double next_time;
-} Event;
-
-static void model_defaults(Model *m);
-static void model_initialize(Model *m);
-static void model_derivatives(Model *m);
-static void model_indicators(Model *m, double z[]);
-static void model_event(Model *m, Event *e);
+#include "me_model.h"
 
 EXPORT const char *fmi2GetTypesPlatform(void) { return "default"; }
 EXPORT const char *fmi2GetVersion(void) { return "2.0"; }

@@ -12,7 +12,11 @@
 #define DERIVATIVES 2
 #define SEED_VR 9
 #define GUID "{fmu-env-oscillator}"
+#ifdef FMI3
+#include "me_fmi3.h"
+#else
 #include "me_fmi2.h"
+#endif
 
 #define X m->r[0]
 #define V m->r[1]

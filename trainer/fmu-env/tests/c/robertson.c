@@ -1,5 +1,5 @@
 /* Robertson's chemical kinetics, the classic stiff ODE (eigenvalues from -0.04 to about -1e4 and below),
- * as an FMI 2.0 Model Exchange FMU:
+ * as an FMI 2.0 (or, with -DFMI3, 3.0) Model Exchange FMU:
  *
  *   dy1/dt = -0.04 y1 + 1e4 y2 y3 + u,  dy2/dt = 0.04 y1 - 1e4 y2 y3 - 3e7 y2^2,  dy3/dt = 3e7 y2^2
  *
@@ -12,7 +12,11 @@
 #define DERIVATIVES 3
 #define SEED_VR 8
 #define GUID "{fmu-env-robertson}"
+#ifdef FMI3
+#include "me_fmi3.h"
+#else
 #include "me_fmi2.h"
+#endif
 
 static void model_defaults(Model *m) {
     m->r[0] = 1.0;

@@ -1,4 +1,4 @@
-/* A first-order lag driven by a level that switches sign at time events, as an FMI 2.0 Model Exchange FMU:
+/* A first-order lag driven by a level that switches sign at time events, as an FMI 2.0 (or, with -DFMI3, 3.0) Model Exchange FMU:
  *
  *   dx/dt = a - x + u,  a := -a at t = k * period (k = 1, 2, ...; nextEventTime announces each)
  *
@@ -15,7 +15,11 @@
 #define DERIVATIVES 1
 #define SEED_VR 7
 #define GUID "{fmu-env-time-events}"
+#ifdef FMI3
+#include "me_fmi3.h"
+#else
 #include "me_fmi2.h"
+#endif
 
 #define X m->r[0]
 #define A m->r[2]

@@ -199,30 +199,41 @@ pub fn workspace_fmu(name: &str) -> PathBuf {
     path
 }
 
-/// `dir/<name>.fmu`: the FMI 2.0 Model Exchange test model tests/c/`model`.c compiled with
-/// `defines`, with its description tests/c/`model`.xml and `binding` as its
-/// `resources/rl_binding.toml` when given.
-pub fn model_exchange2(
+/// `dir/<name>.fmu`: the Model Exchange test model tests/c/`model`.c compiled with `defines`
+/// (FMI 3.0: with `FMI3`, described by tests/c/`model`3.xml, else FMI 2.0 and `model`.xml).
+pub fn model_exchange(
     dir: &Path,
     model: &str,
     name: &str,
     defines: &[&str],
-    binding: Option<&str>,
+    version: fmu_env::model::FmiVersion,
 ) -> PathBuf {
     let c = Path::new(env!("CARGO_MANIFEST_DIR")).join("../fmu-env/tests/c");
-    let description = std::fs::read_to_string(c.join(format!("{model}.xml"))).unwrap();
+    let (identifier, platform, mut defines) = match version {
+        fmu_env::model::FmiVersion::V2 => (model.to_owned(), "linux64", defines.to_vec()),
+        fmu_env::model::FmiVersion::V3 => (
+            format!("{model}3"),
+            "x86_64-linux",
+            [defines, &["FMI3"]].concat(),
+        ),
+    };
+    defines.sort();
+    let description = std::fs::read_to_string(c.join(format!("{identifier}.xml"))).unwrap();
     let library = compile(
         &format!("{model}.c"),
-        defines,
+        &defines,
         &dir.join(format!("{name}.so")),
     );
-    let binary = format!("binaries/linux64/{model}.so");
-    let carried = binding.map(|b| ("resources/rl_binding.toml", b.as_bytes()));
-    let extra: Vec<(&str, &[u8])> = carried.into_iter().collect();
+    let binary = format!("binaries/{platform}/{identifier}.so");
     package(
         &dir.join(format!("{name}.fmu")),
         &description,
         (&binary, &library),
-        &extra,
+        &[],
     )
+}
+
+/// [`model_exchange`] of FMI 2.0.
+pub fn model_exchange2(dir: &Path, model: &str, name: &str, defines: &[&str]) -> PathBuf {
+    model_exchange(dir, model, name, defines, fmu_env::model::FmiVersion::V2)
 }

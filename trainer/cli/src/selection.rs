@@ -162,3 +162,114 @@ fn average_ending_at(
     };
     Ok((snapshot, steps))
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::best::{keep_evaluated, Validation};
+    use sac::{Config, Trainer};
+
+    /// A run folder with one evaluated actor per (step, mean, std), each from its own seed.
+    fn run_with(scores: &[(u64, f64, f64)]) -> (tempfile::TempDir, RunDir, Vec<Trainer>) {
+        let (guard, dir) = crate::run_dir::scratch();
+        let trainers = scores
+            .iter()
+            .map(|&(step, mean, std)| {
+                let config = Config {
+                    buffer_size: 10,
+                    seed: step,
+                    ..Config::default()
+                };
+                let trainer = Trainer::new(config, 3, 1);
+                let validation = Validation {
+                    step,
+                    episodes: 4,
+                    mean,
+                    std,
+                };
+                keep_evaluated(&dir, &trainer, validation).unwrap();
+                trainer
+            })
+            .collect();
+        (guard, dir, trainers)
+    }
+
+    fn selection(checkpoint: Checkpoint, spread: Option<f64>, average: u64) -> Selection {
+        Selection {
+            checkpoint,
+            spread,
+            average,
+        }
+    }
+
+    fn params(trainer: &Trainer) -> &[f32] {
+        &trainer.agent().actor().network().params
+    }
+
+    #[test]
+    fn robust_is_the_argmax_of_mean_minus_k_std() {
+        let scores = [(10, 100.0, 1.0), (20, 150.0, 60.0), (30, 120.0, 5.0)];
+        let (_guard, dir, trainers) = run_with(&scores);
+        let (k1, chosen) = choose(&dir, &selection(Checkpoint::Robust, None, 1)).unwrap();
+        assert_eq!((k1.steps, chosen.spread), (30, Some(1.0)));
+        assert_eq!(k1.actor.network().params, params(&trainers[2]));
+        let (k0, _) = choose(&dir, &selection(Checkpoint::Robust, Some(0.0), 1)).unwrap();
+        assert_eq!(k0.steps, 20);
+        let (k50, _) = choose(&dir, &selection(Checkpoint::Robust, Some(50.0), 1)).unwrap();
+        assert_eq!(k50.steps, 10);
+    }
+
+    #[test]
+    fn the_average_is_the_mean_of_the_window_ending_at_the_chosen_step() {
+        let scores = [(10, 1.0, 0.0), (20, 3.0, 0.0), (30, 2.0, 0.0)];
+        let (_guard, dir, trainers) = run_with(&scores);
+        let (average, chosen) = choose(&dir, &selection(Checkpoint::Robust, None, 2)).unwrap();
+        assert_eq!(chosen.averaged_steps, [10, 20]);
+        assert_eq!((average.steps, average.validation), (20, None));
+        let expected: Vec<f32> = params(&trainers[0])
+            .iter()
+            .zip(params(&trainers[1]))
+            .map(|(&a, &b)| ((f64::from(a) + f64::from(b)) / 2.0) as f32)
+            .collect();
+        assert_eq!(average.actor.network().params, expected);
+        let error = choose(&dir, &selection(Checkpoint::Robust, None, 3))
+            .err()
+            .unwrap();
+        assert!(
+            error
+                .to_string()
+                .contains("--average 3: only 2 evaluated actors up to step 20"),
+            "{error}"
+        );
+    }
+
+    #[test]
+    fn meaningless_or_impossible_choices_are_refused_by_name() {
+        let (_guard, dir) = crate::run_dir::scratch();
+        let error = choose(&dir, &selection(Checkpoint::Latest, Some(1.0), 1))
+            .err()
+            .unwrap();
+        assert!(
+            error
+                .to_string()
+                .contains("--spread is the k of --checkpoint robust"),
+            "{error}"
+        );
+        let error = choose(&dir, &selection(Checkpoint::Robust, Some(-1.0), 1))
+            .err()
+            .unwrap();
+        assert!(
+            error
+                .to_string()
+                .contains("--spread -1: must be a finite number >= 0"),
+            "{error}"
+        );
+        let error = choose(&dir, &selection(Checkpoint::Robust, None, 1))
+            .err()
+            .unwrap();
+        assert!(
+            format!("{error:#}").contains("actors: no evaluated actors"),
+            "{error:#}"
+        );
+    }
+}

@@ -435,38 +435,50 @@ where
                     solver.t(),
                 ));
             }
-            let t_new = match reached(solver.t(), t_stop) {
-                true => t_stop,
-                false => solver.t(),
-            };
-            let x_new = solver.x().to_vec();
-            let z_old = self.z.clone();
-            self.set_point(t_new, &x_new)?;
-            if crossed(&z_old, self.z) {
-                self.stats.state_events += 1;
-                return self.locate(solver, &z_old, t_new, x_new);
-            }
-            let (mut enter_event_mode, mut terminate) = (false, false);
-            check(
-                self.fmu.borrow_mut().completed_integrator_step(
-                    true,
-                    &mut enter_event_mode,
-                    &mut terminate,
-                ),
-                self.names.completed_integrator_step,
-            )
-            .map_err(|e| e.at(t_new))?;
-            if terminate {
-                return Ok((Stop::Terminate, x_new));
-            }
-            if enter_event_mode {
-                self.stats.step_events += 1;
-                return Ok((Stop::Event(t_new), x_new));
-            }
-            if t_new == t_stop {
-                return Ok((Stop::End, x_new));
+            if let Some(stop) = self.after_step(solver, t_stop)? {
+                return Ok(stop);
             }
         }
+    }
+
+    /// The checks after an accepted step: a state event inside it (located), a step event,
+    /// termination, or the interval's end; None: step on.
+    fn after_step(
+        &mut self,
+        solver: &mut dyn Stepper,
+        t_stop: f64,
+    ) -> Result<Option<(Stop, Vec<f64>)>, EnvError> {
+        let t_new = match reached(solver.t(), t_stop) {
+            true => t_stop,
+            false => solver.t(),
+        };
+        let x_new = solver.x().to_vec();
+        let z_old = self.z.clone();
+        self.set_point(t_new, &x_new)?;
+        if crossed(&z_old, self.z) {
+            self.stats.state_events += 1;
+            return self.locate(solver, &z_old, t_new, x_new).map(Some);
+        }
+        let (mut enter_event_mode, mut terminate) = (false, false);
+        check(
+            self.fmu.borrow_mut().completed_integrator_step(
+                true,
+                &mut enter_event_mode,
+                &mut terminate,
+            ),
+            self.names.completed_integrator_step,
+        )
+        .map_err(|e| e.at(t_new))?;
+        Ok(if terminate {
+            Some((Stop::Terminate, x_new))
+        } else if enter_event_mode {
+            self.stats.step_events += 1;
+            Some((Stop::Event(t_new), x_new))
+        } else if t_new == t_stop {
+            Some((Stop::End, x_new))
+        } else {
+            None
+        })
     }
 
     /// Sets the FMU to (t, x) and reads its indicators into `self.z`.

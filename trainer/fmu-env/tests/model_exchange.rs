@@ -311,3 +311,27 @@ fn inspect_shows_the_interface_the_structure_and_the_solver() {
         assert!(text.contains(expected), "missing `{expected}` in\n{text}");
     }
 }
+
+#[test]
+fn a_model_without_states_finds_its_state_events_on_time_alone() {
+    let dir = tempfile::tempdir().unwrap();
+    let mut env = FmuEnv::load(&fmu(dir.path(), "clock"), None).unwrap();
+    assert_eq!(env.spec().observation_names, ["ticks"]);
+    let run = zero_action_run(&mut env, 0);
+    // z = t - (0.55 + 0.5 ticks): ticks at 0.55, 1.05, 1.55
+    let ticks: Vec<f32> = run.iter().map(|o| o[0]).collect();
+    let expected: Vec<f32> = (1..=20)
+        .map(|k| {
+            [0.55, 1.05, 1.55]
+                .iter()
+                .filter(|&&t| t <= k as f64 * 0.1)
+                .count() as f32
+        })
+        .collect();
+    assert_eq!(ticks, expected);
+    let stats = env.solver_stats().unwrap();
+    // one time-line step per RL step, and one more for the rest of each step with an event
+    assert_eq!((stats.state_events, stats.steps), (3, 23));
+    let last = stats.last_event_time.unwrap();
+    assert!((last - 1.55).abs() <= 1e-10 * 1.55 * 2.0, "{last}");
+}

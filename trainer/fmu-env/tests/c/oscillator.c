@@ -4,7 +4,8 @@
  *   dx/dt = v,  dv/dt = 2 u - k x - c v;  when x <= wall with v < 0: v := -0.5 v
  *
  * Value references (Real): 0 x, 1 v, 2 der(x), 3 der(v), 4 k, 5 c, 6 wall, 7 u (input, the force, in [-1, 1]),
- * 8 reward = -(x^2 + 0.1 v^2 + 0.01 u^2); Integer 9 seed: x(0) = 2 (seed mod 1000) / 1000 - 1, v(0) = 0. */
+ * 8 reward = -(x^2 + 0.1 v^2 + 0.01 u^2); Integer 9 seed: x(0) = 2 frac(0.618034 seed) - 1 (consecutive seeds
+ * spread over [-1, 1]), v(0) = 0. */
 #define NX 2
 #define NZ 1
 #define NR 9
@@ -33,7 +34,8 @@ static void model_defaults(Model *m) {
 }
 
 static void model_initialize(Model *m) {
-    X = 2.0 * (double)((unsigned)m->seed % 1000u) / 1000.0 - 1.0;
+    double golden = 0.6180339887498949 * (double)(unsigned)m->seed;
+    X = 2.0 * (golden - floor(golden)) - 1.0;
     V = 0.0;
 }
 

@@ -375,6 +375,7 @@ impl FmuEnv {
             .map_err(|e| e.at(time))?;
         if instance.exit_initialization(time)? {
             return Err(EnvError::Solver {
+                model: self.model.model_name.clone(),
                 reason: "the FMU asked to terminate during initialisation".into(),
                 time,
             });

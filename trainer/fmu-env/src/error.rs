@@ -75,9 +75,11 @@ pub enum EnvError {
     /// The model description offers neither interface.
     #[error("the FMU has neither a CoSimulation nor a ModelExchange interface")]
     NoInterface,
-    /// The ODE solver of a Model Exchange FMU could not integrate over a step.
-    #[error("Model Exchange at t = {time}: {reason}")]
+    /// A Model Exchange FMU could not be integrated over a step (solver, derivatives, events).
+    #[error("{model} (Model Exchange) at t = {time}: {reason}")]
     Solver {
+        /// The FMU's `modelName`.
+        model: String,
         /// What went wrong, and what to change.
         reason: String,
         /// Simulation time where it stopped.

@@ -134,7 +134,6 @@ impl Import {
     /// Creates a new instance (`fmi2Instantiate`, `fmi3InstantiateCoSimulation` or
     /// `fmi3InstantiateModelExchange`).
     pub fn instantiate(&self, name: &str, model: &ModelInfo) -> Result<Instance, EnvError> {
-        let (states, indicators) = (model.continuous_states, model.event_indicators);
         let solver = self.solver;
         let (created, function) = match (&self.fmu, self.interface.kind) {
             (Fmu::V2(import), InterfaceKind::CoSimulation) => (
@@ -145,7 +144,7 @@ impl Import {
             ),
             (Fmu::V2(import), InterfaceKind::ModelExchange) => (
                 import.instantiate_me(name, false, false).map(|i| {
-                    let me = Simulated::new(i, solver, &NAMES2, states, indicators);
+                    let me = Simulated::new(i, model, solver, &NAMES2);
                     Instance::Me2(Box::new(me))
                 }),
                 "fmi2Instantiate",
@@ -158,7 +157,7 @@ impl Import {
             ),
             (Fmu::V3(import), InterfaceKind::ModelExchange) => (
                 import.instantiate_me(name, false, false).map(|i| {
-                    let me = Simulated::new(i, solver, &NAMES3, states, indicators);
+                    let me = Simulated::new(i, model, solver, &NAMES3);
                     Instance::Me3(Box::new(me))
                 }),
                 "fmi3InstantiateModelExchange",

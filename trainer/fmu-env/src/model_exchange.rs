@@ -19,6 +19,7 @@ use fmi::traits::FmiModelExchange;
 use fmi::EventFlags;
 
 use crate::instance::{check, CallError, Status};
+use crate::model::ModelInfo;
 use crate::solver::{stepper, Rhs, SolverSettings, Stepper};
 use crate::EnvError;
 
@@ -43,6 +44,8 @@ pub struct SolverStats {
 pub(crate) struct Simulated<I> {
     /// The FMU instance.
     pub fmu: I,
+    /// Its `modelName`, for errors.
+    model: String,
     settings: SolverSettings,
     /// Function names of this FMI version, for errors.
     names: &'static Names,
@@ -123,12 +126,14 @@ enum Failure {
 }
 
 impl Failure {
-    fn at(self, time: f64) -> EnvError {
+    fn at(self, time: f64, model: &str) -> EnvError {
         match self {
             Failure::Call(e) => e.at(time),
-            Failure::NonFinite { state, value, x } => EnvError::NonFinite {
-                variable: format!("the derivative of continuous state {state}, at states {x:?}"),
-                value,
+            Failure::NonFinite { state, value, x } => EnvError::Solver {
+                model: model.to_owned(),
+                reason: format!(
+                    "the derivative of continuous state {state} is {value}, at states {x:?}"
+                ),
                 time,
             },
         }
@@ -148,13 +153,14 @@ where
     /// An ME instance with `states` continuous states and `indicators` event indicators.
     pub fn new(
         fmu: I,
+        model: &ModelInfo,
         settings: SolverSettings,
         names: &'static Names,
-        states: usize,
-        indicators: usize,
     ) -> Simulated<I> {
+        let (states, indicators) = (model.continuous_states, model.event_indicators);
         Simulated {
             fmu,
+            model: model.model_name.clone(),
             settings,
             names,
             x: vec![0.0; states],
@@ -274,6 +280,7 @@ where
         }
         if !converged {
             return Err(EnvError::Solver {
+                model: self.model.clone(),
                 reason: format!(
                     "the event iteration did not converge: {} still asked for new discrete states after {} iterations ([solver] max_event_iterations)",
                     names.update_discrete_states, self.settings.max_event_iterations
@@ -355,6 +362,7 @@ where
             z: &mut self.z,
             stats: &mut self.stats,
             settings: &self.settings,
+            model: &self.model,
         };
         let stop = interval.run(solver.as_mut(), t0, t_stop, &self.x);
         self.stats.derivative_calls += calls.get();
@@ -398,6 +406,7 @@ struct Interval<'a, 'f, I> {
     z: &'a mut Vec<f64>,
     stats: &'a mut SolverStats,
     settings: &'a SolverSettings,
+    model: &'a str,
 }
 
 impl<I> Interval<'_, '_, I>
@@ -413,7 +422,12 @@ where
         t_stop: f64,
         x0: &[f64],
     ) -> Result<(Stop, Vec<f64>), EnvError> {
-        let solver_error = |reason: String, time: f64| EnvError::Solver { reason, time };
+        let model = self.model;
+        let solver_error = |reason: String, time: f64| EnvError::Solver {
+            model: model.to_owned(),
+            reason,
+            time,
+        };
         solver
             .start(self.rhs, t0, t_stop, x0)
             .map_err(|r| solver_error(r, t0))?;
@@ -508,9 +522,11 @@ where
             if m <= a || m >= b {
                 break;
             }
-            let x_m = solver
-                .x_at(m)
-                .map_err(|reason| EnvError::Solver { reason, time: m })?;
+            let x_m = solver.x_at(m).map_err(|reason| EnvError::Solver {
+                model: self.model.to_owned(),
+                reason,
+                time: m,
+            })?;
             self.set_point(m, &x_m)?;
             if crossed(z_old, self.z) {
                 (b, x_b) = (m, x_m);
@@ -525,7 +541,7 @@ where
     /// The error a derivative call recorded, if any.
     fn check_failure(&self) -> Result<(), EnvError> {
         match self.failure.borrow_mut().take() {
-            Some((failed, t)) => Err(failed.at(t)),
+            Some((failed, t)) => Err(failed.at(t, self.model)),
             None => Ok(()),
         }
     }

@@ -221,14 +221,23 @@ fn first_error(model: &str, define: &str, binding: Option<&str>) -> EnvError {
 #[test]
 fn nan_derivatives_are_refused_with_their_time() {
     let error = first_error("time_events", "NAN_DERIVATIVES", None);
-    let EnvError::NonFinite { variable, time, .. } = &error else {
+    let EnvError::Solver {
+        model,
+        reason,
+        time,
+    } = &error
+    else {
         panic!("{error}")
     };
-    assert!(
-        variable.contains("derivative of continuous state 0"),
-        "{error}"
-    );
+    assert_eq!(model, "TimeEvents");
+    let nan = "derivative of continuous state 0 is NaN, at states [";
+    assert!(reason.contains(nan), "{error}");
     assert!((0.5..=0.6).contains(time), "{error}");
+    let message = error.to_string();
+    assert!(
+        message.starts_with("TimeEvents (Model Exchange) at t = 0.5"),
+        "{message}"
+    );
     assert!(error.is_recoverable());
 }
 
@@ -250,7 +259,7 @@ fn a_blow_up_stops_the_solver_before_the_step_end_with_its_time() {
         "BLOWUP",
         Some("[solver]\nmax_steps = 5000\n"),
     );
-    let EnvError::Solver { time, reason } = &error else {
+    let EnvError::Solver { time, reason, .. } = &error else {
         panic!("{error}")
     };
     // x = 1 / (0.5 - t): infinite at t = 0.5, where the solver stops

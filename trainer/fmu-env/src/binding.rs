@@ -53,7 +53,7 @@ pub struct SolverBinding {
     pub rtol: Option<f64>,
     /// Absolute tolerance, scaled by each state's nominal value (default 1e-8).
     pub atol: Option<f64>,
-    /// Most solver steps within one RL step (default 100000).
+    /// Most solver steps and events within one RL step (default 100000).
     pub max_steps: Option<usize>,
     /// Width of the time interval that locates a state event (default 1e-10, relative to max(1, |t|)).
     pub event_tolerance: Option<f64>,

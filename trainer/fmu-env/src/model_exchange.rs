@@ -57,6 +57,9 @@ pub(crate) struct Simulated<I> {
     next_time_event: Option<f64>,
     /// The last accepted step size, the next interval's first guess.
     last_h: f64,
+    /// Solver steps and events left in this RL step (`max_steps` at its start): a bound that
+    /// chattering events or an FMU repeating a time event cannot loop past.
+    budget: usize,
     stats: SolverStats,
 }
 
@@ -168,6 +171,7 @@ where
             z: vec![0.0; indicators],
             next_time_event: None,
             last_h: 0.0,
+            budget: settings.max_steps,
             stats: SolverStats::default(),
         }
     }
@@ -207,6 +211,7 @@ where
     /// Leaves the FMU at t1 with its states set (after the events due at t1), its outputs ready.
     pub fn advance(&mut self, t0: f64, t1: f64) -> Result<bool, EnvError> {
         let mut t = t0;
+        self.budget = self.settings.max_steps;
         // inputs just set can move an indicator into its other domain: an event at t0
         let z_before = self.z.clone();
         self.read_indicators(t)?;
@@ -244,6 +249,7 @@ where
 
     /// Event mode at `t`, the event iteration, back to continuous time. Ok(true): terminate.
     fn event_at(&mut self, t: f64) -> Result<bool, EnvError> {
+        spend(&mut self.budget, &self.settings, &self.model, t)?;
         let names = self.names;
         let fail = |e: CallError| e.at(t);
         check(self.fmu.set_time(t), names.set_time).map_err(fail)?;
@@ -363,6 +369,7 @@ where
             stats: &mut self.stats,
             settings: &self.settings,
             model: &self.model,
+            budget: &mut self.budget,
         };
         let stop = interval.run(solver.as_mut(), t0, t_stop, &self.x);
         self.stats.derivative_calls += calls.get();
@@ -407,6 +414,7 @@ struct Interval<'a, 'f, I> {
     stats: &'a mut SolverStats,
     settings: &'a SolverSettings,
     model: &'a str,
+    budget: &'a mut usize,
 }
 
 impl<I> Interval<'_, '_, I>
@@ -432,23 +440,13 @@ where
             .start(self.rhs, t0, t_stop, x0)
             .map_err(|r| solver_error(r, t0))?;
         self.check_failure()?;
-        let mut steps = 0;
         loop {
             let t = solver.t();
             solver.limit_step(t_stop - t);
             solver.advance(self.rhs).map_err(|r| solver_error(r, t))?;
             self.check_failure()?;
-            steps += 1;
             self.stats.steps += 1;
-            if steps > self.settings.max_steps {
-                return Err(solver_error(
-                    format!(
-                        "more than [solver] max_steps = {} steps in one RL step",
-                        self.settings.max_steps
-                    ),
-                    solver.t(),
-                ));
-            }
+            spend(self.budget, self.settings, self.model, solver.t())?;
             if let Some(stop) = self.after_step(solver, t_stop)? {
                 return Ok(stop);
             }
@@ -544,6 +542,29 @@ where
             Some((failed, t)) => Err(failed.at(t, self.model)),
             None => Ok(()),
         }
+    }
+}
+
+/// Takes one solver step or event from the RL step's `budget`; an error once it is spent.
+fn spend(
+    budget: &mut usize,
+    settings: &SolverSettings,
+    model: &str,
+    t: f64,
+) -> Result<(), EnvError> {
+    match budget.checked_sub(1) {
+        Some(left) => {
+            *budget = left;
+            Ok(())
+        }
+        None => Err(EnvError::Solver {
+            model: model.to_owned(),
+            reason: format!(
+                "more than [solver] max_steps = {} solver steps and events in one RL step (a blow-up, chattering events, or a stiff model under an explicit method)",
+                settings.max_steps
+            ),
+            time: t,
+        }),
     }
 }
 

@@ -52,7 +52,7 @@ pub struct SolverSettings {
     pub rtol: f64,
     /// Absolute tolerance (times each state's nominal value).
     pub atol: f64,
-    /// Most solver steps within one RL step.
+    /// Most solver steps and events within one RL step.
     pub max_steps: usize,
     /// Width, relative to max(1, |t|), to which a state event's time is located.
     pub event_tolerance: f64,

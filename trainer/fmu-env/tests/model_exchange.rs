@@ -344,3 +344,27 @@ fn a_model_without_states_finds_its_state_events_on_time_alone() {
     let last = stats.last_event_time.unwrap();
     assert!((last - 1.55).abs() <= 1e-10 * 1.55 * 2.0, "{last}");
 }
+
+#[test]
+fn zeno_bounces_exhaust_the_step_budget_instead_of_hanging() {
+    // v_min = 0: the ball never rests, its bounces pile up towards t = 2.56 s (a Zeno point)
+    let binding = "[parameters]\nv_min = 0.0\n[solver]\nmax_steps = 2000\n";
+    let dir = tempfile::tempdir().unwrap();
+    let mut env = FmuEnv::load(
+        &fmu(dir.path(), "bouncing_ball"),
+        Some(&with_binding(binding)),
+    )
+    .unwrap();
+    env.reset(0).unwrap();
+    let error = (0..300)
+        .find_map(|_| env.step(&[0.0]).err())
+        .expect("the Zeno point stops it");
+    let EnvError::Solver { reason, time, .. } = &error else {
+        panic!("{error}")
+    };
+    assert!(
+        reason.contains("solver steps and events in one RL step"),
+        "{error}"
+    );
+    assert!((2.4..2.7).contains(time), "{error}");
+}

@@ -153,7 +153,7 @@ where
     I: FmiModelExchange,
     <I::Status as fmi::traits::FmiStatus>::Err: Status,
 {
-    /// An ME instance with `states` continuous states and `indicators` event indicators.
+    /// An ME instance of `model` (its numbers of continuous states and event indicators).
     pub fn new(
         fmu: I,
         model: &ModelInfo,

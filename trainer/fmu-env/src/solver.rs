@@ -105,10 +105,13 @@ impl SolverSettings {
     }
 }
 
+/// f(t, x, dx): writes dx/dt at (t, x) into dx (of x's length).
+pub(crate) type Derivatives<'a> = &'a dyn Fn(f64, &[f64], &mut [f64]);
+
 /// The right-hand side dx/dt = f(t, x) the solver integrates.
 pub(crate) struct Rhs<'a> {
-    /// f: writes dx/dt for (t, x) into the last argument (of x's length).
-    pub f: &'a dyn Fn(f64, &[f64], &mut [f64]),
+    /// f.
+    pub f: Derivatives<'a>,
 }
 
 impl ODE<f64, Vec<f64>> for Rhs<'_> {

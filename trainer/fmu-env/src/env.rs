@@ -374,11 +374,11 @@ impl FmuEnv {
             .enter_initialization(time)
             .map_err(|e| e.at(time))?;
         if instance.exit_initialization(time)? {
-            return Err(EnvError::Solver {
-                model: self.model.model_name.clone(),
-                reason: "the FMU asked to terminate during initialisation".into(),
+            return Err(EnvError::solver(
+                &self.model.model_name,
+                "the FMU asked to terminate during initialisation",
                 time,
-            });
+            ));
         }
         self.steps_done = 0;
         self.read_outputs()?;

@@ -160,6 +160,15 @@ pub enum EnvError {
 }
 
 impl EnvError {
+    /// [`EnvError::Solver`]: `model` could not be integrated at `time`, for `reason`.
+    pub(crate) fn solver(model: &str, reason: impl Into<String>, time: f64) -> EnvError {
+        EnvError::Solver {
+            model: model.to_owned(),
+            reason: reason.into(),
+            time,
+        }
+    }
+
     /// Whether the run can go on with this environment after [`crate::FmuEnv::recover`]
     /// (a fresh instance): true for failed or non-finite steps, false for `Fatal`, loading
     /// problems and misuse.

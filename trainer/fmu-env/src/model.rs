@@ -250,7 +250,6 @@ impl ModelInfo {
     }
 }
 
-/// Reads a `<ScalarVariable>` (FMI 2.0) or a typed variable element such as `<Float64>` (FMI 3.0).
 /// `<CoSimulation>` then `<ModelExchange>`, whichever the description has (one at least).
 fn read_interfaces(root: Node) -> Result<Vec<Interface>, EnvError> {
     let mut interfaces = Vec::new();
@@ -303,6 +302,7 @@ fn count_model_structure(version: FmiVersion, root: Node) -> Result<(usize, usiz
     })
 }
 
+/// Reads a `<ScalarVariable>` (FMI 2.0) or a typed variable element such as `<Float64>` (FMI 3.0).
 fn read_variable(
     version: FmiVersion,
     node: Node,

@@ -115,6 +115,15 @@ enum Stop {
     Terminate,
 }
 
+/// Which states and nominals the event iteration reads back from the FMU.
+#[derive(Debug, Clone, Copy)]
+enum Reread {
+    /// Those the FMU says changed (after an event).
+    WhatChanged,
+    /// All (after initialisation, where the host has none yet).
+    All,
+}
+
 /// What a derivative call inside the solver ran into.
 #[derive(Debug, Clone)]
 enum Failure {
@@ -132,13 +141,11 @@ impl Failure {
     fn at(self, time: f64, model: &str) -> EnvError {
         match self {
             Failure::Call(e) => e.at(time),
-            Failure::NonFinite { state, value, x } => EnvError::Solver {
-                model: model.to_owned(),
-                reason: format!(
-                    "the derivative of continuous state {state} is {value}, at states {x:?}"
-                ),
+            Failure::NonFinite { state, value, x } => EnvError::solver(
+                model,
+                format!("the derivative of continuous state {state} is {value}, at states {x:?}"),
                 time,
-            },
+            ),
         }
     }
 }
@@ -191,20 +198,7 @@ where
     pub fn begin(&mut self, t: f64) -> Result<bool, EnvError> {
         self.next_time_event = None;
         self.last_h = 0.0;
-        if self.iterate_events(t)? {
-            return Ok(true);
-        }
-        let names = self.names;
-        let fail = |e: CallError| e.at(t);
-        check(self.fmu.get_continuous_states(&mut self.x), names.states).map_err(fail)?;
-        check(
-            self.fmu
-                .get_nominals_of_continuous_states(&mut self.nominals),
-            names.nominals,
-        )
-        .map_err(fail)?;
-        self.read_indicators(t)?;
-        Ok(false)
+        self.iterate_events(t, Reread::All)
     }
 
     /// Integrates from `t0` to `t1` with the inputs as set; Ok(true): the FMU asks to terminate.
@@ -256,12 +250,12 @@ where
         check(self.fmu.enter_event_mode(), names.enter_event_mode).map_err(fail)?;
         self.next_time_event = None;
         self.stats.last_event_time = Some(t);
-        self.iterate_events(t)
+        self.iterate_events(t, Reread::WhatChanged)
     }
 
-    /// The event iteration, then continuous-time mode, states and nominals re-read where they
-    /// changed, indicators read. Ok(true): the FMU asks to terminate.
-    fn iterate_events(&mut self, t: f64) -> Result<bool, EnvError> {
+    /// The event iteration, then continuous-time mode, states and nominals read back as `reread`
+    /// says, indicators read. Ok(true): the FMU asks to terminate.
+    fn iterate_events(&mut self, t: f64, reread: Reread) -> Result<bool, EnvError> {
         let names = self.names;
         let fail = |e: CallError| e.at(t);
         let mut flags = EventFlags::default();
@@ -285,14 +279,14 @@ where
             }
         }
         if !converged {
-            return Err(EnvError::Solver {
-                model: self.model.clone(),
-                reason: format!(
+            return Err(EnvError::solver(
+                &self.model,
+                format!(
                     "the event iteration did not converge: {} still asked for new discrete states after {} iterations ([solver] max_event_iterations)",
                     names.update_discrete_states, self.settings.max_event_iterations
                 ),
-                time: t,
-            });
+                t,
+            ));
         }
         self.next_time_event = flags.next_event_time;
         check(
@@ -300,10 +294,11 @@ where
             names.enter_continuous_time_mode,
         )
         .map_err(fail)?;
-        if states_changed {
+        let all = matches!(reread, Reread::All);
+        if all || states_changed {
             check(self.fmu.get_continuous_states(&mut self.x), names.states).map_err(fail)?;
         }
-        if nominals_changed {
+        if all || nominals_changed {
             check(
                 self.fmu
                     .get_nominals_of_continuous_states(&mut self.nominals),
@@ -431,11 +426,7 @@ where
         x0: &[f64],
     ) -> Result<(Stop, Vec<f64>), EnvError> {
         let model = self.model;
-        let solver_error = |reason: String, time: f64| EnvError::Solver {
-            model: model.to_owned(),
-            reason,
-            time,
-        };
+        let solver_error = |reason: String, time: f64| EnvError::solver(model, reason, time);
         solver
             .start(self.rhs, t0, t_stop, x0)
             .map_err(|r| solver_error(r, t0))?;
@@ -520,11 +511,9 @@ where
             if m <= a || m >= b {
                 break;
             }
-            let x_m = solver.x_at(m).map_err(|reason| EnvError::Solver {
-                model: self.model.to_owned(),
-                reason,
-                time: m,
-            })?;
+            let x_m = solver
+                .x_at(m)
+                .map_err(|reason| EnvError::solver(self.model, reason, m))?;
             self.set_point(m, &x_m)?;
             if crossed(z_old, self.z) {
                 (b, x_b) = (m, x_m);
@@ -557,14 +546,14 @@ fn spend(
             *budget = left;
             Ok(())
         }
-        None => Err(EnvError::Solver {
-            model: model.to_owned(),
-            reason: format!(
+        None => Err(EnvError::solver(
+            model,
+            format!(
                 "more than [solver] max_steps = {} solver steps and events in one RL step (a blow-up, chattering events, or a stiff model under an explicit method)",
                 settings.max_steps
             ),
-            time: t,
-        }),
+            t,
+        )),
     }
 }
 

@@ -1,6 +1,7 @@
 //! Which actor of a run `trainer export` writes, chosen on the validation episodes of `trainer
 //! fit` only (seeds 1e9 + i, never the test seeds): the last checkpoint, the highest validation
-//! mean (best.bin), or the highest mean − k · std over every evaluated actor (actors/); any of
+//! mean (best.bin), the highest mean − k · std over every evaluated actor (actors/), or the
+//! evaluated actor of a named step (chosen elsewhere, e.g. on more validation episodes); any of
 //! them optionally replaced by the weight average of the N evaluated actors that end at it.
 
 use crate::best::{self, Snapshot};
@@ -25,6 +26,8 @@ pub enum Checkpoint {
     Best,
     /// actors/STEP.bin with the highest validation mean − k · std (k: `--spread`, default 1).
     Robust,
+    /// actors/STEP.bin of the step `--step` names.
+    Step,
 }
 
 /// How `trainer export` chooses the actor.
@@ -32,12 +35,15 @@ pub enum Checkpoint {
 pub struct Selection {
     /// latest: checkpoint.bin, the last step; best: best.bin, the step with the highest mean on
     /// the validation episodes of `trainer fit`; robust: the evaluated actor (actors/) with the
-    /// highest validation mean − k · std.
+    /// highest validation mean − k · std; step: the evaluated actor of `--step`.
     #[arg(long, value_enum, default_value_t = Checkpoint::Latest)]
     pub checkpoint: Checkpoint,
     /// The k of `--checkpoint robust` (default 1).
     #[arg(long, value_name = "K")]
     pub spread: Option<f64>,
+    /// The step of `--checkpoint step` (an evaluation's step: actors/STEP.bin).
+    #[arg(long, value_name = "STEP")]
+    pub step: Option<u64>,
     /// Export the weight average of the N evaluated actors (actors/) that end at the chosen step.
     #[arg(long, value_name = "N", default_value_t = 1,
           value_parser = clap::value_parser!(u64).range(1..))]
@@ -65,10 +71,13 @@ pub fn choose(run_dir: &RunDir, selection: &Selection) -> anyhow::Result<(Snapsh
     if let Some(k) = spread.filter(|k| !k.is_finite() || *k < 0.0) {
         bail!("--spread {k}: must be a finite number >= 0");
     }
-    let snapshot = match selection.checkpoint {
-        Checkpoint::Latest => Snapshot::latest(run_dir)?,
-        Checkpoint::Best => best::read(&run_dir.best())?,
-        Checkpoint::Robust => robust(run_dir, spread.unwrap_or(DEFAULT_SPREAD))?,
+    let snapshot = match (selection.checkpoint, selection.step) {
+        (Checkpoint::Step, Some(step)) => evaluated_at(run_dir, step)?,
+        (Checkpoint::Step, None) => bail!("--checkpoint step needs --step STEP"),
+        (_, Some(_)) => bail!("--step is the step of --checkpoint step; it means nothing here"),
+        (Checkpoint::Latest, None) => Snapshot::latest(run_dir)?,
+        (Checkpoint::Best, None) => best::read(&run_dir.best())?,
+        (Checkpoint::Robust, None) => robust(run_dir, spread.unwrap_or(DEFAULT_SPREAD))?,
     };
     let (snapshot, averaged_steps) = match selection.average {
         1 => (snapshot, vec![]),
@@ -108,6 +117,20 @@ fn evaluated_actors(run_dir: &RunDir) -> anyhow::Result<Vec<(u64, PathBuf)>> {
         bail!("{}: no evaluated actors in it", folder.display());
     }
     Ok(actors)
+}
+
+/// The evaluated actor of `step`, refused by name when no evaluation was at that step.
+fn evaluated_at(run_dir: &RunDir, step: u64) -> anyhow::Result<Snapshot> {
+    let actors = evaluated_actors(run_dir)?;
+    match actors.iter().find(|(s, _)| *s == step) {
+        Some((_, path)) => best::read(path),
+        None => bail!(
+            "--step {step}: no evaluated actor at that step in {} (evaluated steps {}..={})",
+            run_dir.actors().display(),
+            actors[0].0,
+            actors[actors.len() - 1].0
+        ),
+    }
 }
 
 /// The evaluated actor with the highest validation mean − k · std (the earliest of a tie).
@@ -198,7 +221,15 @@ mod tests {
         Selection {
             checkpoint,
             spread,
+            step: None,
             average,
+        }
+    }
+
+    fn step(step: Option<u64>) -> Selection {
+        Selection {
+            step,
+            ..selection(Checkpoint::Step, None, 1)
         }
     }
 
@@ -239,6 +270,35 @@ mod tests {
             error
                 .to_string()
                 .contains("--average 3: only 2 evaluated actors up to step 20"),
+            "{error}"
+        );
+    }
+
+    #[test]
+    fn step_is_the_evaluated_actor_of_that_step() {
+        let scores = [(10, 1.0, 0.0), (20, 3.0, 0.0), (30, 2.0, 0.0)];
+        let (_guard, dir, trainers) = run_with(&scores);
+        let (chosen, record) = choose(&dir, &step(Some(10))).unwrap();
+        assert_eq!((chosen.steps, record.checkpoint), (10, Checkpoint::Step));
+        assert_eq!(chosen.actor.network().params, params(&trainers[0]));
+        let error = choose(&dir, &step(Some(15))).err().unwrap().to_string();
+        assert!(
+            error.contains("--step 15: no evaluated actor at that step")
+                && error.contains("(evaluated steps 10..=30)"),
+            "{error}"
+        );
+        let error = choose(&dir, &step(None)).err().unwrap().to_string();
+        assert!(
+            error.contains("--checkpoint step needs --step STEP"),
+            "{error}"
+        );
+        let best_with_step = Selection {
+            step: Some(10),
+            ..selection(Checkpoint::Best, None, 1)
+        };
+        let error = choose(&dir, &best_with_step).err().unwrap().to_string();
+        assert!(
+            error.contains("--step is the step of --checkpoint step"),
             "{error}"
         );
     }

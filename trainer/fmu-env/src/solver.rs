@@ -271,35 +271,22 @@ pub(crate) fn stepper(
     if states == 0 {
         return Box::new(Timeline::default());
     }
-    let (rtol, n) = (settings.rtol, settings.max_steps);
+    // Every method takes the same tolerances, first step and step budget.
+    macro_rules! configured {
+        ($solver:expr) => {
+            Box::new(
+                $solver
+                    .rtol(settings.rtol)
+                    .atol(atol)
+                    .h0(h0)
+                    .max_steps(settings.max_steps),
+            )
+        };
+    }
     match settings.method {
-        Method::Bdf => Box::new(
-            BackwardDifferentiationFormula::adaptive()
-                .rtol(rtol)
-                .atol(atol)
-                .h0(h0)
-                .max_steps(n),
-        ),
-        Method::Esdirk34 => Box::new(
-            DiagonallyImplicitRungeKutta::esdirk324l2sa()
-                .rtol(rtol)
-                .atol(atol)
-                .h0(h0)
-                .max_steps(n),
-        ),
-        Method::Dopri5 => Box::new(
-            ExplicitRungeKutta::dopri5()
-                .rtol(rtol)
-                .atol(atol)
-                .h0(h0)
-                .max_steps(n),
-        ),
-        Method::Dop853 => Box::new(
-            ExplicitRungeKutta::dop853()
-                .rtol(rtol)
-                .atol(atol)
-                .h0(h0)
-                .max_steps(n),
-        ),
+        Method::Bdf => configured!(BackwardDifferentiationFormula::adaptive()),
+        Method::Esdirk34 => configured!(DiagonallyImplicitRungeKutta::esdirk324l2sa()),
+        Method::Dopri5 => configured!(ExplicitRungeKutta::dopri5()),
+        Method::Dop853 => configured!(ExplicitRungeKutta::dop853()),
     }
 }

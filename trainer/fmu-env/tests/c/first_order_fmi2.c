@@ -14,7 +14,7 @@
  *   REFUSE_RESET      fmi2Reset returns fmi2Error
  *   NO_DOSTEP         the binary does not export fmi2DoStep
  *
- * Only the few FMI 2.0 typedefs this file needs are declared here (ABI of fmi2TypesPlatform.h). */
+ * The FMI 2.0 typedefs come from fmi2_types.h (shared with me_fmi2.h). */
 #include <math.h>
 #include <stdlib.h>
 #include <string.h>
@@ -23,25 +23,9 @@
 #define GUID "{fmu-env-first-order-2}"
 #endif
 
-typedef void *fmi2Component;
-typedef void *fmi2ComponentEnvironment;
-typedef unsigned int fmi2ValueReference;
-typedef double fmi2Real;
-typedef int fmi2Integer;
-typedef int fmi2Boolean;
-typedef const char *fmi2String;
-typedef enum { fmi2OK, fmi2Warning, fmi2Discard, fmi2Error, fmi2Fatal, fmi2Pending } fmi2Status;
-typedef enum { fmi2ModelExchange, fmi2CoSimulation } fmi2Type;
-typedef enum { fmi2DoStepStatus, fmi2PendingStatus, fmi2LastSuccessfulTime, fmi2Terminated } fmi2StatusKind;
-typedef struct {
-    void (*logger)(fmi2ComponentEnvironment, fmi2String, fmi2Status, fmi2String, fmi2String, ...);
-    void *(*allocateMemory)(size_t, size_t);
-    void (*freeMemory)(void *);
-    void (*stepFinished)(fmi2ComponentEnvironment, fmi2Status);
-    fmi2ComponentEnvironment componentEnvironment;
-} fmi2CallbackFunctions;
+#include "fmi2_types.h"
 
-#define EXPORT __attribute__((visibility("default")))
+typedef enum { fmi2DoStepStatus, fmi2PendingStatus, fmi2LastSuccessfulTime, fmi2Terminated } fmi2StatusKind;
 
 typedef struct {
     double u, x, last_comm_point, tau;

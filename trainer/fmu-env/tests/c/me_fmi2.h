@@ -1,27 +1,12 @@
 /* FMI 2.0 Model Exchange for fmu-env's test models: the API over a model of me_model.h.
- * Only the FMI 2.0 typedefs needed are declared here (ABI of fmi2TypesPlatform.h). */
+ * The FMI 2.0 typedefs come from fmi2_types.h; the event info struct, which only ME has, is here. */
 #include <float.h>
 #include <math.h>
 #include <stdlib.h>
 #include <string.h>
 
-typedef void *fmi2Component;
-typedef void *fmi2ComponentEnvironment;
-typedef void *fmi2FMUstate;
-typedef unsigned int fmi2ValueReference;
-typedef double fmi2Real;
-typedef int fmi2Integer;
-typedef int fmi2Boolean;
-typedef const char *fmi2String;
-typedef enum { fmi2OK, fmi2Warning, fmi2Discard, fmi2Error, fmi2Fatal, fmi2Pending } fmi2Status;
-typedef enum { fmi2ModelExchange, fmi2CoSimulation } fmi2Type;
-typedef struct {
-    void (*logger)(fmi2ComponentEnvironment, fmi2String, fmi2Status, fmi2String, fmi2String, ...);
-    void *(*allocateMemory)(size_t, size_t);
-    void (*freeMemory)(void *);
-    void (*stepFinished)(fmi2ComponentEnvironment, fmi2Status);
-    fmi2ComponentEnvironment componentEnvironment;
-} fmi2CallbackFunctions;
+#include "fmi2_types.h"
+
 typedef struct {
     fmi2Boolean newDiscreteStatesNeeded;
     fmi2Boolean terminateSimulation;
@@ -30,8 +15,6 @@ typedef struct {
     fmi2Boolean nextEventTimeDefined;
     fmi2Real nextEventTime;
 } fmi2EventInfo;
-
-#define EXPORT __attribute__((visibility("default")))
 
 #include "me_model.h"
 

@@ -40,7 +40,7 @@ def top_steps(run: Path, k: int) -> list[tuple[int, float]]:
         sys.exit(f"{path}: not an evals.csv of `trainer fit` ({e!r})")
     rows = [r for r in rows if r[1] == r[1]]  # NaN means: no finished evaluation
     if not rows:
-        sys.exit(f"{run / 'evals.csv'}: no evaluations to rank")
+        sys.exit(f"{path}: no evaluations to rank")
     return sorted(rows, key=lambda r: (-r[1], r[0]))[:k]
 
 

@@ -29,6 +29,10 @@ fn bf16_kernels() -> Vec<&'static str> {
         true => kernels.push("amx"),
         false => eprintln!("the AMX bf16 kernel not checked: this machine has no AMX-BF16"),
     }
+    match sac::avx512_bf16::available() {
+        true => kernels.push("avx512bf16"),
+        false => eprintln!("the AVX-512 BF16 kernel not checked: this CPU has no AVX-512 BF16"),
+    }
     kernels
 }
 
@@ -116,17 +120,20 @@ fn a_bf16_run_resumed_on_another_kernel_ends_in_the_same_checkpoint_bytes() {
     let dir = scratch();
     let whole = dir.path().join("whole");
     succeeds(&mut on_kernel(&whole, kernels[0], &new_bf16_run("500")));
-    let split = dir.path().join("split");
-    succeeds(&mut on_kernel(&split, kernels[1], &new_bf16_run("400")));
-    succeeds(&mut on_kernel(
-        &split,
-        kernels[0],
-        &["--resume", "--total-steps", "500"],
-    ));
-    assert!(
-        checkpoint(&whole) == checkpoint(&split),
-        "{kernels:?}: the kernel changed the bits"
-    );
+    for other in &kernels[1..] {
+        let split = dir.path().join(format!("split-{other}"));
+        succeeds(&mut on_kernel(&split, other, &new_bf16_run("400")));
+        succeeds(&mut on_kernel(
+            &split,
+            kernels[0],
+            &["--resume", "--total-steps", "500"],
+        ));
+        assert!(
+            checkpoint(&whole) == checkpoint(&split),
+            "started on {other}, resumed on {}: the kernel changed the bits",
+            kernels[0]
+        );
+    }
 }
 
 #[test]
@@ -140,9 +147,18 @@ fn a_forced_kernel_the_machine_lacks_is_refused_and_named() {
         "{stderr}"
     );
     assert!(!run.join("checkpoint.bin").exists(), "nothing was trained");
+    match sac::avx512_bf16::available() {
+        true => eprintln!("a forced avx512bf16 not refused here: this CPU has AVX-512 BF16"),
+        false => {
+            let stderr = fails(&mut on_kernel(&run, "avx512bf16", &new_bf16_run("310")));
+            let named = "SAC_BF16_KERNEL=avx512bf16 needs AVX-512F and AVX-512 BF16";
+            assert!(stderr.contains(named), "{stderr}");
+            assert!(!run.join("checkpoint.bin").exists(), "nothing was trained");
+        }
+    }
     let stderr = fails(&mut on_kernel(&run, "tiles", &new_bf16_run("310")));
     assert!(
-        stderr.contains("the bf16 kernels are amx and fma"),
+        stderr.contains("the bf16 kernels are amx, avx512bf16 and fma"),
         "{stderr}"
     );
 }

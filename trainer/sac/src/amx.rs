@@ -9,7 +9,7 @@
 pub use crate::bf16::Precision;
 use crate::bf16::{self, Packed, TILE};
 use crate::denormals::FlushToZero;
-use crate::matmul::{for_column_ranges, Mat, OutPtr, Output, Side};
+use crate::matmul::{for_column_ranges, store_block, Mat, OutPtr, Output, Side};
 use std::arch::asm;
 use std::cell::Cell;
 use std::sync::OnceLock;
@@ -35,48 +35,15 @@ pub fn available() -> bool {
 
 /// Whether this machine's tiles compute the arithmetic `bf16` defines (one rounded add per
 /// product, k in order), checked once per process: random products at both precisions, both
-/// outputs, subnormal operands among them, against the FMA kernel bit for bit. Intel's SDM
+/// outputs, subnormal operands among them, against the FMA kernel bit for bit
+/// ([`bf16::gives_the_fma_bits`]). Intel's SDM
 /// gives TDPBF16PS's order in two forms (pair by pair; or even and odd lanes summed apart, then
 /// combined) and neither has been checked on hardware here, so tiles that sum in another
 /// order are not used for `bf16` at all: a run's bits never depend on the CPU it ran on.
 pub fn sums_in_the_defined_order() -> bool {
     static FOLLOWS: OnceLock<bool> = OnceLock::new();
-    *FOLLOWS.get_or_init(|| available() && crate::fma::available() && same_bits_as_fma())
-}
-
-fn same_bits_as_fma() -> bool {
-    let mut state = 0x2545_f491_4f6c_dd1d_u64;
-    let mut random = move || {
-        state ^= state << 13;
-        state ^= state >> 7;
-        state ^= state << 17;
-        let unit = (state >> 40) as f32 / (1u64 << 24) as f32 * 2.0 - 1.0;
-        // magnitudes from 2^-136 to 2^2: subnormal and tiny products and sums among them
-        unit * 2f32.powi((state % 139) as i32 - 136)
-    };
-    let (m, k, n) = (40, 70, 36);
-    let (a, b): (Vec<f32>, Vec<f32>) = (
-        (0..m * k).map(|_| random()).collect(),
-        (0..k * n).map(|_| random()).collect(),
-    );
-    let c0: Vec<f32> = (0..m * n).map(|_| random()).collect();
-    let (a, b) = (Mat::new(&a, m, k), Mat::new(&b, k, n));
-    [Precision::Bf16, Precision::Bf16x3]
-        .into_iter()
-        .all(|precision| {
-            [Output::Overwrite, Output::Accumulate]
-                .into_iter()
-                .all(|output| {
-                    let (mut tiles, mut fma) = (c0.clone(), c0.clone());
-                    matmul(&mut tiles, output, a, b, precision, 1);
-                    let numerics = crate::fma::Numerics::Bf16(precision);
-                    crate::fma::matmul(&mut fma, output, a, b, numerics, 1);
-                    tiles
-                        .iter()
-                        .zip(&fma)
-                        .all(|(x, y)| x.to_bits() == y.to_bits())
-                })
-        })
+    *FOLLOWS
+        .get_or_init(|| available() && crate::fma::available() && bf16::gives_the_fma_bits(matmul))
 }
 
 fn cpu_has_amx() -> bool {
@@ -178,13 +145,8 @@ unsafe fn blocks(
             }
             // a block at the edge, or accumulating: through a buffer (the same values)
             block(a, b, pa.k_tiles, c.as_mut_ptr(), BLOCK);
-            for (i, c_row) in c.chunks_exact(BLOCK).take(rows).enumerate() {
-                let dst = std::slice::from_raw_parts_mut(corner.add(i * n), cols);
-                match output {
-                    Output::Accumulate => dst.iter_mut().zip(c_row).for_each(|(d, &v)| *d += v),
-                    Output::Overwrite => dst.copy_from_slice(&c_row[..cols]),
-                }
-            }
+            let start = ib * BLOCK * n + jb * BLOCK;
+            store_block(out, output, n, start, (&c, BLOCK), (rows, cols));
         }
     }
 }

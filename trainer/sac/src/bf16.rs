@@ -9,7 +9,8 @@
 //!   sums the three segments hi·hi, then hi·lo, then lo·hi, one after the other along k.
 //!
 //! Any kernel that produces that order gives the same bits: `fma` (a fused multiply-add on
-//! bf16-valued operands is one rounded add) on any CPU with AVX2 and FMA, and `amx`'s tiles.
+//! bf16-valued operands is one rounded add) on any CPU with AVX2 and FMA, `avx512_bf16`'s
+//! `vdpbf16ps` and `amx`'s tiles (each used only where [`gives_the_fma_bits`] passes at start).
 //!
 //! This file also packs one operand of a product `C = A B` into AMX tiles, converted on the fly
 //! from the f32 master copy (AVX-512 BF16 `vcvtne2ps2bf16`, the same rounding as [`round`]).
@@ -21,7 +22,7 @@
 //! columns), stored as is for A and transposed for B. For `bf16x3` A is packed as
 //! [hi | hi | lo] and B as [hi ; lo ; hi] along k.
 
-use crate::matmul::{Lines, Mat, Side};
+use crate::matmul::{Lines, Mat, Output, Side};
 use std::arch::x86_64::*;
 
 /// `u32` pairs per tile row, and rows per tile.
@@ -83,6 +84,48 @@ pub fn part(x: f32, part: Part) -> f32 {
         // x - hi is exact for normal x; for subnormal x, hi = 0 and bf16(x) flushes
         Part::Lo => round(x - hi),
     }
+}
+
+/// A bf16 kernel's product: `out (+)= a b` at a precision, on some threads.
+pub(crate) type Product = fn(&mut [f32], Output, Mat<'_>, Mat<'_>, Precision, usize);
+
+/// Whether `product` computes this arithmetic on this machine: random products at both
+/// precisions and both outputs, an odd depth, magnitudes down to subnormal products and sums,
+/// against the FMA kernel bit for bit (the check a kernel passes at start before `bf16` uses it).
+pub(crate) fn gives_the_fma_bits(product: Product) -> bool {
+    let mut state = 0x2545_f491_4f6c_dd1d_u64;
+    let mut random = move || {
+        state ^= state << 13;
+        state ^= state >> 7;
+        state ^= state << 17;
+        let unit = (state >> 40) as f32 / (1u64 << 24) as f32 * 2.0 - 1.0;
+        // magnitudes from 2^-136 to 2^2: subnormal and tiny products and sums among them
+        unit * 2f32.powi((state % 139) as i32 - 136)
+    };
+    let (m, k, n) = (40, 69, 36);
+    let (a, b): (Vec<f32>, Vec<f32>) = (
+        (0..m * k).map(|_| random()).collect(),
+        (0..k * n).map(|_| random()).collect(),
+    );
+    let c0: Vec<f32> = (0..m * n).map(|_| random()).collect();
+    let (a, b) = (Mat::new(&a, m, k), Mat::new(&b, k, n));
+    let same = |precision, output| {
+        let (mut theirs, mut fma) = (c0.clone(), c0.clone());
+        product(&mut theirs, output, a, b, precision, 1);
+        let numerics = crate::fma::Numerics::Bf16(precision);
+        crate::fma::matmul(&mut fma, output, a, b, numerics, 1);
+        theirs
+            .iter()
+            .zip(&fma)
+            .all(|(x, y)| x.to_bits() == y.to_bits())
+    };
+    [Precision::Bf16, Precision::Bf16x3]
+        .into_iter()
+        .all(|precision| {
+            [Output::Overwrite, Output::Accumulate]
+                .into_iter()
+                .all(|output| same(precision, output))
+        })
 }
 
 /// An operand converted to bf16 tiles, ordered [outer block][k block], each `TILE x TILE` u32.

@@ -11,7 +11,7 @@
 
 use crate::bf16::{self, Part, Precision};
 use crate::denormals::FlushToZero;
-use crate::matmul::{for_column_ranges, Lines, Mat, OutPtr, Output, Side};
+use crate::matmul::{for_column_ranges, store_block, Lines, Mat, OutPtr, Output, Side};
 use std::arch::x86_64::*;
 use std::cell::RefCell;
 
@@ -175,14 +175,8 @@ unsafe fn panel_of(
     for band in 0..m.div_ceil(MR) {
         block(depth, pa[band * depth * MR..].as_ptr(), b, &mut c);
         let rows = MR.min(m - band * MR);
-        for (i, c_row) in c.chunks_exact(NR).take(rows).enumerate() {
-            let start = (band * MR + i) * n + panel * NR;
-            let dst = std::slice::from_raw_parts_mut(out.0.add(start), cols);
-            match output {
-                Output::Accumulate => dst.iter_mut().zip(c_row).for_each(|(d, &v)| *d += v),
-                Output::Overwrite => dst.copy_from_slice(&c_row[..cols]),
-            }
-        }
+        let start = band * MR * n + panel * NR;
+        store_block(out, output, n, start, (&c, NR), (rows, cols));
     }
 }
 

@@ -12,6 +12,7 @@ pub mod adam;
 pub mod agent;
 pub mod amx;
 pub mod avx512;
+pub mod avx512_bf16;
 pub mod bench;
 pub mod bf16;
 pub mod bootstrap;

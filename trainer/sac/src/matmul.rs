@@ -1,7 +1,7 @@
 //! Dense row-major matrix products: in f32 the AVX-512 kernel of `avx512` where the CPU has it,
 //! else the 256-bit FMA kernel of `fma` (the same bits), else the `gemm` crate (the kernels
-//! candle uses on the CPU); in bf16 (the arithmetic `bf16` defines) on AMX tiles (`amx`) or on
-//! the FMA kernel, the same bits either way. Which kernel a thread's products use is chosen per
+//! candle uses on the CPU); in bf16 (the arithmetic `bf16` defines) on AMX tiles (`amx`), on
+//! AVX-512 BF16's `vdpbf16ps` (`avx512_bf16`) or on the FMA kernel, the same bits on each. Which kernel a thread's products use is chosen per
 //! thread ([`use_kernel`]), f32 by default.
 //!
 //! Every matrix here is a row-major `f32` slice; a transposed operand is the same slice read
@@ -108,6 +108,28 @@ pub(crate) fn for_column_ranges(
     });
 }
 
+/// Writes the top-left `rows x cols` of a register block `c` (rows `c_cols` apart) into the
+/// output (rows `n` apart) from element `start` on, overwriting or adding as `output` says.
+///
+/// # Safety
+/// The window lies inside the output, and no other thread writes it meanwhile.
+pub(crate) unsafe fn store_block(
+    out: OutPtr,
+    output: Output,
+    n: usize,
+    start: usize,
+    (c, c_cols): (&[f32], usize),
+    (rows, cols): (usize, usize),
+) {
+    for (i, c_row) in c.chunks_exact(c_cols).take(rows).enumerate() {
+        let dst = std::slice::from_raw_parts_mut(out.0.add(start + i * n), cols);
+        match output {
+            Output::Accumulate => dst.iter_mut().zip(c_row).for_each(|(d, &v)| *d += v),
+            Output::Overwrite => dst.copy_from_slice(&c_row[..cols]),
+        }
+    }
+}
+
 /// A read-only view of a row-major `rows x cols` matrix, possibly transposed or a column window.
 #[derive(Clone, Copy)]
 pub struct Mat<'a> {
@@ -200,6 +222,8 @@ pub enum Kernel {
     Fma(Numerics),
     /// AMX tiles with bf16 operands (`amx`), at the given precision.
     Amx(Precision),
+    /// AVX-512 BF16's `vdpbf16ps` (`avx512_bf16`), at the given precision.
+    Avx512Bf16(Precision),
 }
 
 impl std::fmt::Display for Kernel {
@@ -214,6 +238,7 @@ impl std::fmt::Display for Kernel {
             Kernel::Fma(Numerics::F32) => f.write_str("FMA f32"),
             Kernel::Fma(Numerics::Bf16(p)) => write!(f, "FMA {}", precision(p)),
             Kernel::Amx(p) => write!(f, "AMX {}", precision(p)),
+            Kernel::Avx512Bf16(p) => write!(f, "AVX-512 BF16 {}", precision(p)),
         }
     }
 }
@@ -250,11 +275,13 @@ pub fn f32_kernel() -> Kernel {
     }
 }
 
-/// The environment variable that forces the bf16 kernel: `amx` or `fma` (unset: the fastest).
+/// The environment variable that forces the bf16 kernel: `amx`, `avx512bf16` or `fma` (unset:
+/// the fastest).
 pub const BF16_KERNEL_VAR: &str = "SAC_BF16_KERNEL";
 
-/// The bf16 kernel at `precision` on this CPU: the fastest it has (AMX, else FMA), or the one
-/// [`BF16_KERNEL_VAR`] names; or why this machine cannot run it. Every one gives the same bits.
+/// The bf16 kernel at `precision` on this CPU: the fastest it has (AMX, else AVX-512 BF16, else
+/// FMA), or the one [`BF16_KERNEL_VAR`] names; or why this machine cannot run it. Every one gives
+/// the same bits: AMX and AVX-512 BF16 qualify only where their check at start passes.
 pub fn bf16_kernel(precision: Precision) -> Result<Kernel, String> {
     let amx = || {
         match (crate::amx::available(), crate::amx::sums_in_the_defined_order()) {
@@ -263,18 +290,27 @@ pub fn bf16_kernel(precision: Precision) -> Result<Kernel, String> {
         (false, _) => Err("AMX-BF16 tiles (CPUID AMX-TILE and AMX-BF16, AVX-512 BF16, the tile state enabled by the OS and granted by Linux)"),
     }
     };
+    let avx512_bf16 = || {
+        use crate::avx512_bf16::{available, sums_in_the_defined_order};
+        match (available(), sums_in_the_defined_order()) {
+        (true, true) => Ok(Kernel::Avx512Bf16(precision)),
+        (true, false) => Err("a vdpbf16ps that sums in the order bf16 defines (this machine's gave other bits than the FMA kernel on the check at start)"),
+        (false, _) => Err("AVX-512F and AVX-512 BF16 (vdpbf16ps)"),
+    }
+    };
     let fma = || match crate::fma::available() {
         true => Ok(Kernel::Fma(Numerics::Bf16(precision))),
         false => Err("AVX2 and FMA"),
     };
     let forced = std::env::var(BF16_KERNEL_VAR).ok();
     let chosen = match forced.as_deref() {
-        None | Some("") => amx().or_else(|_| fma()),
+        None | Some("") => amx().or_else(|_| avx512_bf16()).or_else(|_| fma()),
         Some("amx") => amx(),
+        Some("avx512bf16") => avx512_bf16(),
         Some("fma") => fma(),
         Some(other) => {
             return Err(format!(
-                "{BF16_KERNEL_VAR}={other:?}: the bf16 kernels are amx and fma"
+                "{BF16_KERNEL_VAR}={other:?}: the bf16 kernels are amx, avx512bf16 and fma"
             ))
         }
     };
@@ -333,7 +369,8 @@ pub fn matmul(out: &mut [f32], output: Output, a: Mat<'_>, b: Mat<'_>) {
     matmul_with(kernel(), out, output, a, b)
 }
 
-/// [`matmul`] with a chosen kernel (`Avx512`, `Fma` and `Amx` only where the CPU has them).
+/// [`matmul`] with a chosen kernel (`Avx512`, `Fma`, `Amx` and `Avx512Bf16` only where the CPU
+/// has them).
 pub fn matmul_with(kernel: Kernel, out: &mut [f32], output: Output, a: Mat<'_>, b: Mat<'_>) {
     let (m, k, n) = (a.rows, a.cols, b.cols);
     assert_eq!(k, b.rows, "inner dimensions differ");
@@ -346,6 +383,9 @@ pub fn matmul_with(kernel: Kernel, out: &mut [f32], output: Output, a: Mat<'_>, 
         }
         Kernel::Amx(precision) => {
             return crate::amx::matmul(out, output, a, b, precision, threads);
+        }
+        Kernel::Avx512Bf16(precision) => {
+            return crate::avx512_bf16::matmul(out, output, a, b, precision, threads);
         }
         Kernel::Fma(numerics) => {
             return crate::fma::matmul(out, output, a, b, numerics, threads);
@@ -385,7 +425,7 @@ pub fn matmul_with(kernel: Kernel, out: &mut [f32], output: Output, a: Mat<'_>, 
 }
 
 #[cfg(test)]
-mod tests {
+pub(crate) mod tests {
     use super::*;
     use rand::{Rng, SeedableRng};
     use rand_chacha::ChaCha8Rng;
@@ -410,6 +450,10 @@ mod tests {
         match crate::amx::available() {
             true => kernels.extend(precisions.map(Kernel::Amx)),
             false => eprintln!("the AMX bf16 kernel not checked: this machine has no AMX-BF16"),
+        }
+        match crate::avx512_bf16::available() {
+            true => kernels.extend(precisions.map(Kernel::Avx512Bf16)),
+            false => eprintln!("the AVX-512 BF16 kernel not checked: this CPU has no AVX-512 BF16"),
         }
         kernels
     }
@@ -452,7 +496,7 @@ mod tests {
     /// Operand values: random in [-1, 1], or all 1 + 3·2^-10 (bf16 rounds every one down by
     /// the same 3·2^-10, so bf16's error grows like k, not like √k, and reaches its bound's order).
     #[derive(Clone, Copy, Debug)]
-    enum Values {
+    pub(crate) enum Values {
         Random,
         Biased,
         /// Random magnitudes from 2^-140 to 2^4 (subnormal operands, products and sums among them).
@@ -460,7 +504,7 @@ mod tests {
     }
 
     /// A `rows x cols` operand stored row-major, or stored transposed and viewed back (`t`).
-    fn operand(
+    pub(crate) fn operand(
         rows: usize,
         cols: usize,
         transposed: bool,
@@ -480,7 +524,7 @@ mod tests {
         (data, transposed)
     }
 
-    fn view(data: &[f32], rows: usize, cols: usize, transposed: bool) -> Mat<'_> {
+    pub(crate) fn view(data: &[f32], rows: usize, cols: usize, transposed: bool) -> Mat<'_> {
         match transposed {
             false => Mat::new(data, rows, cols),
             true => Mat::new(data, cols, rows).t(),
@@ -538,7 +582,7 @@ mod tests {
     const LAYOUTS: [(bool, bool); 4] = [(false, true), (true, false), (false, false), (true, true)];
 
     /// Every shape in every layout.
-    fn cases() -> impl Iterator<Item = ((usize, usize, usize), (bool, bool))> {
+    pub(crate) fn cases() -> impl Iterator<Item = ((usize, usize, usize), (bool, bool))> {
         SHAPES.into_iter().flat_map(|s| LAYOUTS.map(|l| (s, l)))
     }
 
@@ -567,14 +611,20 @@ mod tests {
         match kernel {
             Kernel::Gemm | Kernel::Avx512 => Numerics::F32,
             Kernel::Fma(numerics) => numerics,
-            Kernel::Amx(precision) => Numerics::Bf16(precision),
+            Kernel::Amx(precision) | Kernel::Avx512Bf16(precision) => Numerics::Bf16(precision),
         }
     }
 
     /// The defined arithmetic one element at a time (`bf16`'s module docs): over the segments of
     /// k in order, c = fma(a_p, b_p, c) from +0 (one rounding), bf16 flushing subnormal sums;
     /// then added to the output once when accumulating.
-    fn reference(numerics: Numerics, out: &mut [f32], output: Output, a: Mat<'_>, b: Mat<'_>) {
+    pub(crate) fn reference(
+        numerics: Numerics,
+        out: &mut [f32],
+        output: Output,
+        a: Mat<'_>,
+        b: Mat<'_>,
+    ) {
         use crate::fma::{segment, segment_count};
         let (parts_a, parts_b) = numerics.parts();
         let value =
@@ -607,9 +657,13 @@ mod tests {
         if crate::amx::available() && !crate::amx::sums_in_the_defined_order() {
             eprintln!("AMX's tiles do not sum in the defined order on this machine: bf16 runs on the FMA kernel here (see amx::sums_in_the_defined_order)");
         }
+        if crate::avx512_bf16::available() && !crate::avx512_bf16::sums_in_the_defined_order() {
+            eprintln!("vdpbf16ps does not sum in the defined order on this machine (see avx512_bf16's own test, which fails)");
+        }
         let interchangeable = |k: &Kernel| match k {
             Kernel::Gemm => false,
             Kernel::Amx(_) => crate::amx::sums_in_the_defined_order(),
+            Kernel::Avx512Bf16(_) => crate::avx512_bf16::sums_in_the_defined_order(),
             _ => true,
         };
         let kernels = kernels().into_iter().filter(interchangeable);

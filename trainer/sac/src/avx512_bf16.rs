@@ -1,0 +1,308 @@
+//! Matrix products on AVX-512 BF16's `vdpbf16ps` (Zen 4, Sapphire Rapids, Cooper Lake): the
+//! arithmetic `bf16` defines, two products per f32 lane and instruction, twice the products per
+//! instruction of the FMA kernel's 256-bit `vfmadd`.
+//!
+//! `vdpbf16ps acc, a, b` adds to each f32 lane i the products of its bf16 pair, the high one
+//! first: acc = fma(a[2i+1], b[2i+1], acc), then acc = fma(a[2i], b[2i], acc), each an exact
+//! product added with one rounding to nearest even, subnormal operands read as zero and
+//! subnormal results flushed, whatever MXCSR says (Intel's SDM; measured bit for bit on Zen 4,
+//! `shared/cpu-facts.md`). So packing puts depth 2q in the high half of pair q and 2q + 1 in the
+//! low half, and each output element is the FMA kernel's chain over depth 0, 1, 2, ... A depth
+//! past the operand (an odd depth) pads A with -0 and B with +0: -0 · (+0) = -0, and
+//! c + (-0) = c for every c, so the pad changes no sum, not even the sign of a zero.
+//!
+//! An 8 x 32 register block (16 accumulators of 16 lanes) over operands packed as pairs: A in
+//! bands of 8 rows, B in panels of 32 columns, the depth running over the segments of
+//! [`Precision::parts`] one after the other, as the FMA kernel's does. Like AMX's tiles, this
+//! kernel is used for `bf16` only where a check at the first product gives the FMA kernel's
+//! bits ([`sums_in_the_defined_order`]). Threads split the 32-column panels, never a sum.
+
+pub use crate::bf16::Precision;
+use crate::bf16::{self, Part};
+use crate::denormals::FlushToZero;
+use crate::matmul::{for_column_ranges, store_block, Lines, Mat, OutPtr, Output, Side};
+use std::arch::x86_64::*;
+use std::cell::RefCell;
+use std::sync::OnceLock;
+
+/// Rows of A per register block.
+const MR: usize = 8;
+/// Columns of B per register block (two 16-lane registers).
+const NR: usize = 32;
+
+/// bf16 bits of -0 and +0: A's and B's pad past the depth.
+const NEGATIVE_ZERO: u16 = 0x8000;
+const POSITIVE_ZERO: u16 = 0x0000;
+
+/// One register block: c (MR x NR) = Σ_q over `pairs` packed pairs of a band of A and a panel of B.
+type Block = unsafe fn(usize, *const u32, *const u32, &mut [f32; MR * NR]);
+
+/// Whether this CPU has AVX-512F and AVX-512 BF16.
+pub fn available() -> bool {
+    is_x86_feature_detected!("avx512f") && is_x86_feature_detected!("avx512bf16")
+}
+
+/// Whether this CPU's `vdpbf16ps` computes the arithmetic `bf16` defines, checked once per
+/// process: random products at both precisions, both outputs, an odd depth, subnormal
+/// operands among them, against the FMA kernel bit for bit ([`bf16::gives_the_fma_bits`]).
+pub fn sums_in_the_defined_order() -> bool {
+    static FOLLOWS: OnceLock<bool> = OnceLock::new();
+    *FOLLOWS
+        .get_or_init(|| available() && crate::fma::available() && bf16::gives_the_fma_bits(matmul))
+}
+
+thread_local! {
+    /// The packed operands of the last product on this thread (reused buffers).
+    static PACKED: RefCell<(Vec<u32>, Vec<u32>)> = Default::default();
+    /// An operand's bf16 parts (hi, lo) as bits in its own layout (reused buffers).
+    static CONVERTED: RefCell<[Vec<u16>; 2]> = Default::default();
+}
+
+/// `out (+)= a b`, `out` dense row-major `a.rows x b.cols`. Caller checks `available()`.
+pub fn matmul(
+    out: &mut [f32],
+    output: Output,
+    a: Mat<'_>,
+    b: Mat<'_>,
+    precision: Precision,
+    threads: usize,
+) {
+    assert!(available(), "this CPU has no AVX-512 BF16");
+    product(out, output, (a, b), precision, threads, pairs_block);
+}
+
+/// [`matmul`] with each register block computed by `block`.
+fn product(
+    out: &mut [f32],
+    output: Output,
+    (a, b): (Mat<'_>, Mat<'_>),
+    precision: Precision,
+    threads: usize,
+    block: Block,
+) {
+    let (m, n) = (a.rows, b.cols);
+    assert!(
+        out.len() >= m * n && b.rows == a.cols,
+        "shapes checked by matmul_with"
+    );
+    let (parts_a, parts_b) = precision.parts();
+    PACKED.with_borrow_mut(|(pa, pb)| {
+        let pairs = pack(a, Side::A, parts_a, pa);
+        pack(b, Side::B, parts_b, pb);
+        let (pa, pb) = (&*pa, &*pb);
+        let out = OutPtr(out.as_mut_ptr());
+        for_column_ranges(n.div_ceil(NR), threads, |panels| {
+            // the add into an accumulated output flushes, as the FMA kernel's does
+            let _flush = FlushToZero::enable();
+            for panel in panels {
+                let b = pb[panel * pairs * NR..].as_ptr();
+                let cols = NR.min(n - panel * NR);
+                let mut c = [0.0f32; MR * NR];
+                for band in 0..m.div_ceil(MR) {
+                    // SAFETY: the packed band and panel hold `pairs` pairs of MR and NR lanes;
+                    // each range writes only its own panels' columns; shapes were asserted.
+                    unsafe {
+                        block(pairs, pa[band * pairs * MR..].as_ptr(), b, &mut c);
+                        let rows = MR.min(m - band * MR);
+                        let start = band * MR * n + panel * NR;
+                        store_block(out, output, n, start, (&c, NR), (rows, cols));
+                    }
+                }
+            }
+        });
+    });
+}
+
+/// Packs A (bands of MR rows) or B (panels of NR columns) as pairs along the depth: the u32 of
+/// line `lane` of a block at pair q holds the bf16 of depth 2q in its high half and 2q + 1 in its
+/// low half, at [block][q][lane]; the depth runs over the segments `parts` one after the other.
+/// Lines past the operand are zero, depths past it the side's pad. Returns the pair count.
+fn pack(m: Mat<'_>, side: Side, parts: &[Part], packed: &mut Vec<u32>) -> usize {
+    let lines = Lines::of(m, side);
+    let (width, pad) = match side {
+        Side::A => (MR, NEGATIVE_ZERO),
+        Side::B => (NR, POSITIVE_ZERO),
+    };
+    let depth = parts.len() * lines.k;
+    let pairs = depth.div_ceil(2);
+    let blocks = lines.outer.div_ceil(width);
+    packed.clear();
+    packed.resize(blocks * pairs * width, 0);
+    if lines.outer == 0 || lines.k == 0 {
+        return pairs;
+    }
+    let span = (lines.outer - 1) * lines.outer_stride + (lines.k - 1) * lines.k_stride + 1;
+    CONVERTED.with_borrow_mut(|converted| {
+        for (part, bits) in [Part::Hi, Part::Lo].into_iter().zip(converted.iter_mut()) {
+            bits.clear();
+            if parts.contains(&part) {
+                let data = lines.data[..span].iter();
+                bits.extend(data.map(|&x| (bf16::part(x, part).to_bits() >> 16) as u16));
+            }
+        }
+        // depth d: the converted part of its segment, and its offset along a line
+        let at = |d: usize| {
+            let part = parts.get(d / lines.k)?;
+            Some((
+                &converted[*part as usize][..],
+                (d % lines.k) * lines.k_stride,
+            ))
+        };
+        for block in 0..blocks {
+            let first = block * width * lines.outer_stride;
+            let lanes = width.min(lines.outer - block * width);
+            for q in 0..pairs {
+                let (high, low) = (at(2 * q), at(2 * q + 1));
+                let dst = &mut packed[(block * pairs + q) * width..][..lanes];
+                for (lane, pair) in dst.iter_mut().enumerate() {
+                    let line = first + lane * lines.outer_stride;
+                    let half = |d: Option<(&[u16], usize)>| d.map_or(pad, |(c, p)| c[line + p]);
+                    *pair = (half(high) as u32) << 16 | half(low) as u32;
+                }
+            }
+        }
+    });
+    pairs
+}
+
+/// c (MR x NR) = Σ_q a[q] ⊗ b[q] over `pairs` packed pairs, one `vdpbf16ps` chain per element.
+#[target_feature(enable = "avx512f,avx512bf16")]
+unsafe fn pairs_block(pairs: usize, a: *const u32, b: *const u32, c: &mut [f32; MR * NR]) {
+    let bh = |v: __m512i| std::mem::transmute::<__m512i, __m512bh>(v);
+    let mut acc = [[_mm512_setzero_ps(); 2]; MR];
+    for q in 0..pairs {
+        let b = b.add(q * NR);
+        let b0 = bh(_mm512_loadu_si512(b as *const __m512i));
+        let b1 = bh(_mm512_loadu_si512(b.add(16) as *const __m512i));
+        for (i, row) in acc.iter_mut().enumerate() {
+            let ai = bh(_mm512_set1_epi32(*a.add(q * MR + i) as i32));
+            row[0] = _mm512_dpbf16_ps(row[0], ai, b0);
+            row[1] = _mm512_dpbf16_ps(row[1], ai, b1);
+        }
+    }
+    for (i, row) in acc.iter().enumerate() {
+        _mm512_storeu_ps(c.as_mut_ptr().add(i * NR), row[0]);
+        _mm512_storeu_ps(c.as_mut_ptr().add(i * NR + 16), row[1]);
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::matmul::tests::{cases, operand, reference, view, Values};
+    use crate::matmul::{Numerics, Workers};
+    use rand::SeedableRng;
+    use rand_chacha::ChaCha8Rng;
+
+    /// `vdpbf16ps` as Intel's SDM documents it and Zen 4 measured: per lane, the high bf16 of
+    /// the pair first, each an exact product added with one rounding, subnormal results flushed.
+    /// It runs on any CPU, so the packing and the order are checked where the instruction is not.
+    unsafe fn documented_block(pairs: usize, a: *const u32, b: *const u32, c: &mut [f32; MR * NR]) {
+        let flush = |x: f32| match x.is_subnormal() {
+            true => 0.0f32.copysign(x),
+            false => x,
+        };
+        let halves = |pair: u32| [pair & 0xffff_0000, pair << 16].map(f32::from_bits);
+        c.fill(0.0);
+        for q in 0..pairs {
+            for (i, row) in c.chunks_exact_mut(NR).enumerate() {
+                let a = halves(*a.add(q * MR + i));
+                for (j, acc) in row.iter_mut().enumerate() {
+                    let b = halves(*b.add(q * NR + j));
+                    *acc = flush(a[0].mul_add(b[0], *acc));
+                    *acc = flush(a[1].mul_add(b[1], *acc));
+                }
+            }
+        }
+    }
+
+    /// The kernel's product with `block` against the arithmetic's reference, bit for bit, on
+    /// the update's shapes and layouts, both precisions, outputs and thread counts.
+    fn gives_the_reference_bits(block: Block) {
+        let mut workers = Workers::default();
+        for threads in [1, 2] {
+            workers.install(threads, || {
+                for (shape @ (m, k, n), layout) in cases() {
+                    for values in [Values::Random, Values::Tiny] {
+                        let mut rng = ChaCha8Rng::seed_from_u64((m * 7 + k * 13 + n) as u64);
+                        let (a, ta) = operand(m, k, layout.0, values, &mut rng);
+                        let (b, tb) = operand(k, n, layout.1, values, &mut rng);
+                        let (a, b) = (view(&a, m, k, ta), view(&b, k, n, tb));
+                        let c0 = operand(m, n, false, values, &mut rng).0;
+                        for precision in [Precision::Bf16, Precision::Bf16x3] {
+                            for output in [Output::Overwrite, Output::Accumulate] {
+                                let (mut ours, mut theirs) = (c0.clone(), c0.clone());
+                                product(&mut ours, output, (a, b), precision, threads, block);
+                                let numerics = Numerics::Bf16(precision);
+                                reference(numerics, &mut theirs, output, a, b);
+                                let bits = |c: &[f32]| c.iter().map(|x| x.to_bits()).collect::<Vec<_>>();
+                                assert!(bits(&ours) == bits(&theirs), "{threads} threads {shape:?} {layout:?} {values:?} {precision:?} {output:?}");
+                            }
+                        }
+                    }
+                }
+            });
+        }
+    }
+
+    #[test]
+    fn the_packed_pairs_in_the_documented_order_give_the_reference_bits() {
+        gives_the_reference_bits(documented_block);
+    }
+
+    #[test]
+    fn vdpbf16ps_gives_the_reference_bits() {
+        if !available() {
+            eprintln!("skipped: this CPU has no AVX-512 BF16 (vdpbf16ps)");
+            return;
+        }
+        gives_the_reference_bits(pairs_block);
+        assert!(sums_in_the_defined_order(), "the check at start agrees");
+    }
+
+    #[test]
+    fn an_odd_depth_keeps_a_negative_zero_sum() {
+        // 2^-70 · 2^-60 underflows to -0 (flushed), then -0 + -0 stays -0; a +0 pad after the
+        // third product would make it +0
+        let a = [-2f32.powi(-70), 0.0, 0.0];
+        let b = [2f32.powi(-60), -1.0, -1.0];
+        let (a, b) = (Mat::new(&a, 1, 3), Mat::new(&b, 3, 1));
+        let mut blocks: Vec<Block> = vec![documented_block];
+        match available() {
+            true => blocks.push(pairs_block),
+            false => eprintln!("vdpbf16ps not checked: this CPU has no AVX-512 BF16"),
+        }
+        for block in blocks {
+            let mut c = [1.0f32];
+            product(&mut c, Output::Overwrite, (a, b), Precision::Bf16, 1, block);
+            assert_eq!(c[0].to_bits(), (-0.0f32).to_bits());
+        }
+    }
+
+    #[test]
+    fn packing_puts_the_even_depth_in_the_high_half_and_pads_by_side() {
+        // small integers are exact in bf16; 3 x 5 with k = 5: pairs (0, 1), (2, 3), (4, pad)
+        let data: Vec<f32> = (1..=15).map(|v| v as f32).collect();
+        let m = Mat::new(&data, 3, 5);
+        let bits = |x: f32| (x.to_bits() >> 16) as u16;
+        let mut packed = vec![];
+        assert_eq!(pack(m, Side::A, &[Part::Hi], &mut packed), 3);
+        assert_eq!(packed.len(), 3 * MR, "one band of MR rows");
+        let pair = |high: u16, low: u16| (high as u32) << 16 | low as u32;
+        assert_eq!(packed[MR + 1], pair(bits(8.0), bits(9.0)), "row 1, pair 1");
+        assert_eq!(
+            packed[2 * MR + 2],
+            pair(bits(15.0), NEGATIVE_ZERO),
+            "row 2's pad"
+        );
+        assert_eq!(packed[2 * MR + 3], 0, "no row 3");
+        // as B (k = 3 rows, 5 columns): column j's depths are rows 0, 1, 2
+        assert_eq!(pack(m, Side::B, &[Part::Hi], &mut packed), 2);
+        assert_eq!(packed[4], pair(bits(5.0), bits(10.0)), "column 4, pair 0");
+        assert_eq!(
+            packed[NR + 4],
+            pair(bits(15.0), POSITIVE_ZERO),
+            "column 4's pad"
+        );
+    }
+}

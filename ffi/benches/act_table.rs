@@ -1,8 +1,9 @@
 //! act() latency of the shipped Hopper policy (15-256-256-3), one observation, in one run: the
-//! runtime's scalar and AVX kernels, the C ABI called from Rust, candle's CPU forward, and
-//! `benches/c/act_bench.c` calling the static library from C. Per-call time of 2000 batches of
-//! 20 calls, minimum and median; the Rust rows take their batches in turn, so that a burst of
-//! load on the machine hits every row alike. `cargo bench -p policy-ffi --bench act_table`.
+//! runtime's scalar, AVX and (where the CPU has it) AVX-512 kernels, the C ABI called from Rust,
+//! candle's CPU forward, and `benches/c/act_bench.c` calling the static library from C. Per-call
+//! time of 2000 batches of 20 calls, minimum and median; the Rust rows take their batches in
+//! turn, so that a burst of load on the machine hits every row alike. `cargo bench -p policy-ffi
+//! --bench act_table`.
 
 #[path = "../../runtime/tests/support/candle_actor.rs"]
 mod candle_actor;
@@ -137,7 +138,7 @@ fn main() {
         assert_eq!(status, POLICY_OK);
         black_box(action);
     };
-    let mut rows = interleaved(vec![
+    let mut calls: Vec<(String, Box<dyn FnMut() + '_>)> = vec![
         (
             "runtime, scalar kernel".into(),
             Box::new(|| act("scalar", Kernel::SCALAR, &policy)),
@@ -157,7 +158,18 @@ fn main() {
                 black_box(candle.act(black_box(&observation)));
             }),
         ),
-    ]);
+    ];
+    match Kernel::avx512() {
+        Some(avx512) => calls.insert(
+            2,
+            (
+                "runtime, AVX-512 kernel".into(),
+                Box::new(move || act("avx512", avx512, &policy)),
+            ),
+        ),
+        None => eprintln!("no AVX-512 kernel row: this CPU has no AVX-512F"),
+    }
+    let mut rows = interleaved(calls);
     rows.extend(c_rows(&path));
     // SAFETY: the handle from policy_load_bytes, freed once.
     assert_eq!(unsafe { policy_free(handle) }, POLICY_OK);

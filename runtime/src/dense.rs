@@ -11,9 +11,10 @@
 //! Every product and every sum is one IEEE-754 binary32 operation, rounded to nearest. Rust never
 //! contracts `a * b + c` into a fused multiply-add, so a build for any CPU (SSE2, AVX2, AVX-512,
 //! NEON, or none) performs these same roundings: the lanes map onto SIMD registers of any width
-//! without changing a single bit. Two kernels compute `W x` in this order (see [`Kernel`]): the
+//! without changing a single bit. Three kernels compute `W x` in this order (see [`Kernel`]): the
 //! scalar one here, four output rows together (4 x 8 independent sums in flight, for latency
-//! hiding only), and the AVX one in `simd`, which holds the 8 lanes of a row in one register.
+//! hiding only), the AVX one in `simd`, which holds the 8 lanes of a row in one register, and
+//! the AVX-512 one in `simd512`, which holds two rows' lanes in one register.
 //! Both end each block of rows with [`Dense::finish`]: bias, overflow check, activation.
 
 use crate::format::Activation;
@@ -200,7 +201,7 @@ fn mul_add(s: &mut [f32; LANES], w: &[LeF32; LANES], x: &[f32; LANES]) {
 
 /// `((s0 + s1) + (s2 + s3)) + ((s4 + s5) + (s6 + s7))`.
 #[inline(always)]
-fn pairwise_sum(s: [f32; LANES]) -> f32 {
+pub(crate) fn pairwise_sum(s: [f32; LANES]) -> f32 {
     ((s[0] + s[1]) + (s[2] + s[3])) + ((s[4] + s[5]) + (s[6] + s[7]))
 }
 

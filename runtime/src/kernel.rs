@@ -4,10 +4,16 @@
 //!
 //! The rule for choosing (no `std`, so no `is_x86_feature_detected!`): on x86-64 the AVX kernel
 //! runs if the build already enables `avx` (e.g. `-C target-cpu=native`), or else if CPUID
-//! reports AVX and OSXSAVE and XCR0 shows the OS saves the YMM registers; the answer is computed
-//! once and cached in an atomic. The AVX kernel holds a `simd::Avx` token that only that check
-//! makes, which is what makes calling the `#[target_feature(enable = "avx")]` code sound. Other targets run the
-//! scalar kernel (which the compiler vectorises for their baseline SIMD, e.g. NEON).
+//! reports AVX and OSXSAVE and XCR0 shows the OS saves the YMM registers; the AVX-512 kernel
+//! likewise with `avx512f`, CPUID's AVX512F and XCR0's opmask and ZMM state. Each answer is
+//! computed once and cached in an atomic. Each kernel holds a token (`simd::Avx`,
+//! `simd512::Avx512`) that only its check makes, which is what makes calling its
+//! `#[target_feature]` code sound. Other targets run the scalar kernel (which the compiler
+//! vectorises for their baseline SIMD, e.g. NEON).
+//!
+//! [`Kernel::best`] is AVX where the CPU has it, also on AVX-512 CPUs: the AVX-512 kernel is
+//! tested for its bits but not yet timed against AVX on an AVX-512 machine (`cargo bench -p
+//! policy-ffi --bench act_table` there decides).
 
 use crate::dense::{Dense, Overflow};
 
@@ -20,6 +26,8 @@ enum Kind {
     Scalar,
     #[cfg(target_arch = "x86_64")]
     Avx(crate::simd::Avx),
+    #[cfg(target_arch = "x86_64")]
+    Avx512(crate::simd512::Avx512),
 }
 
 impl Kernel {
@@ -35,22 +43,36 @@ impl Kernel {
         None
     }
 
-    /// The fastest kernel this CPU runs (what [`crate::Policy::act`] uses).
+    /// The AVX-512 kernel (two rows' 8 lanes in one 512-bit register, sixteen rows at a time),
+    /// if this CPU runs it.
+    pub fn avx512() -> Option<Kernel> {
+        #[cfg(target_arch = "x86_64")]
+        if let Some(avx512) = crate::simd512::Avx512::detect() {
+            return Some(Kernel(Kind::Avx512(avx512)));
+        }
+        None
+    }
+
+    /// The fastest kernel this CPU runs, as far as measured (what [`crate::Policy::act`] uses).
     pub fn best() -> Kernel {
         Kernel::avx().unwrap_or(Kernel::SCALAR)
     }
 
     /// Every kernel this CPU runs, scalar first.
     pub fn available() -> impl Iterator<Item = Kernel> {
-        [Some(Kernel::SCALAR), Kernel::avx()].into_iter().flatten()
+        [Some(Kernel::SCALAR), Kernel::avx(), Kernel::avx512()]
+            .into_iter()
+            .flatten()
     }
 
-    /// `"scalar"` or `"avx"`.
+    /// `"scalar"`, `"avx"` or `"avx512"`.
     pub fn name(self) -> &'static str {
         match self.0 {
             Kind::Scalar => "scalar",
             #[cfg(target_arch = "x86_64")]
             Kind::Avx(_) => "avx",
+            #[cfg(target_arch = "x86_64")]
+            Kind::Avx512(_) => "avx512",
         }
     }
 
@@ -61,6 +83,8 @@ impl Kernel {
             Kind::Scalar => layer.forward_scalar(x, y, overflow),
             #[cfg(target_arch = "x86_64")]
             Kind::Avx(avx) => avx.forward(layer, x, y, overflow),
+            #[cfg(target_arch = "x86_64")]
+            Kind::Avx512(avx512) => avx512.forward(layer, x, y, overflow),
         }
     }
 }

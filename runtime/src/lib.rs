@@ -17,8 +17,8 @@
 //! # Ok::<(), Box<dyn std::error::Error>>(())
 //! ```
 #![no_std]
-// Unsafe code lives only in `simd` (the AVX kernel, its CPU detection) and in `no-panic`'s
-// link-time probe (verification builds only).
+// Unsafe code lives only in `simd` and `simd512` (the AVX and AVX-512 kernels, their CPU
+// detection) and in `no-panic`'s link-time probe (verification builds only).
 #![deny(unsafe_code)]
 
 #[cfg(feature = "alloc")]
@@ -38,6 +38,8 @@ mod policy;
 mod reader;
 #[cfg(target_arch = "x86_64")]
 mod simd;
+#[cfg(target_arch = "x86_64")]
+mod simd512;
 
 pub use action_range::ActionRange;
 pub use batch::{Batch, BatchError, BATCH_BLOCK};

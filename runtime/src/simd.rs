@@ -67,7 +67,7 @@ fn detect_avx() -> bool {
 /// # Safety
 /// The CPU must support XGETBV (CPUID.1:ECX.OSXSAVE).
 #[target_feature(enable = "xsave")]
-unsafe fn xcr0() -> u64 {
+pub(crate) unsafe fn xcr0() -> u64 {
     core::arch::x86_64::_xgetbv(0)
 }
 

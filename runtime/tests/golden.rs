@@ -52,12 +52,22 @@ fn committed_policy_gives_the_committed_action_bits() {
 #[test]
 fn every_kernel_gives_the_committed_bits_for_the_golden_and_hopper_actors() {
     let kernels: Vec<Kernel> = Kernel::available().collect();
-    // The AVX kernel is tested wherever the CPU has it (std's detection is the referee).
+    // The AVX and AVX-512 kernels are tested wherever the CPU has them (std's detection is the
+    // referee).
     #[cfg(target_arch = "x86_64")]
-    assert_eq!(
-        Kernel::avx().is_some(),
-        std::is_x86_feature_detected!("avx")
-    );
+    {
+        assert_eq!(
+            Kernel::avx().is_some(),
+            std::is_x86_feature_detected!("avx")
+        );
+        assert_eq!(
+            Kernel::avx512().is_some(),
+            std::is_x86_feature_detected!("avx512f")
+        );
+        if Kernel::avx512().is_none() {
+            eprintln!("the AVX-512 kernel not checked: this CPU has no AVX-512F");
+        }
+    }
     let committed =
         from_hex_lines(&std::fs::read_to_string(data_dir().join("golden_actions.txt")).unwrap());
     let bytes = std::fs::read(data_dir().join("golden.fpol")).unwrap();

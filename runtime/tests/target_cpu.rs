@@ -1,6 +1,7 @@
 //! The same bits with `-C target-cpu=native` (AVX-512 and FMA available here) as with the
 //! baseline target, for each kernel: a small program using only this crate is built twice and
-//! run on the golden cases with the scalar and (where the CPU has it) the AVX kernel. Both
+//! run on the golden cases with the scalar and (where the CPU has them) the AVX and AVX-512
+//! kernels. Both
 //! builds enable the `no-panic` feature with fat LTO, so they link only if the optimiser proves
 //! that `Policy::parse`, `Policy::act` and `Policy::act_with` contain no panic path at all.
 
@@ -65,12 +66,18 @@ fn run_probe(binary: &Path, kernel: &str) -> String {
     String::from_utf8(output.stdout).unwrap()
 }
 
-/// The kernels this CPU runs: scalar, and AVX where std's detection finds it.
+/// The kernels this CPU runs: scalar, and AVX and AVX-512 where std's detection finds them.
 fn kernels() -> Vec<&'static str> {
     let mut kernels = vec!["scalar"];
     #[cfg(target_arch = "x86_64")]
-    if std::is_x86_feature_detected!("avx") {
-        kernels.push("avx");
+    for (kernel, found) in [
+        ("avx", std::is_x86_feature_detected!("avx")),
+        ("avx512", std::is_x86_feature_detected!("avx512f")),
+    ] {
+        match found {
+            true => kernels.push(kernel),
+            false => eprintln!("the {kernel} kernel not checked: this CPU lacks it"),
+        }
     }
     kernels
 }

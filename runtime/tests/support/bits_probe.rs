@@ -1,13 +1,13 @@
 //! Prints the action bit patterns of a policy file for observations read from stdin (hex lines),
 //! in the format of `tests/data/golden_actions.txt`, with the kernel named by the second argument
-//! (`scalar`, `avx`). Built by `tests/target_cpu.rs` for two CPUs.
+//! (`scalar`, `avx`, `avx512`). Built by `tests/target_cpu.rs` for two CPUs.
 
 use std::io::Read;
 
 use policy_runtime::Kernel;
 
 fn main() {
-    let usage = "usage: bits_probe <policy file> scalar|avx < observations";
+    let usage = "usage: bits_probe <policy file> scalar|avx|avx512 < observations";
     let path = std::env::args().nth(1).expect(usage);
     let name = std::env::args().nth(2).expect(usage);
     let kernel = Kernel::available()

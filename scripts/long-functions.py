@@ -2,8 +2,8 @@
 """Lists the tracked Rust functions longer than N lines (default 60), tests included, longest first.
 
 Usage: python3 scripts/long-functions.py [N]   (from the repository root)
-Counts from the `fn` line to its closing brace; braces inside one-line strings, char literals and
-`//` comments are skipped (a string spanning lines can miscount).
+Counts from the `fn` line to its closing brace; braces inside strings (also those spanning lines),
+char literals and `//` comments are skipped (raw strings are read as plain ones).
 """
 import re, subprocess, sys
 limit = int(sys.argv[1]) if len(sys.argv) > 1 else 60
@@ -16,16 +16,22 @@ for f in files:
     while i < len(lines):
         m = pat.match(lines[i])
         if m:
-            depth = 0; started = False; j = i
+            depth = 0; started = False; j = i; in_string = False
             while j < len(lines):
-                s = re.sub(r'"(\\.|[^"\\])*"', '""', lines[j])
-                s = re.sub(r"'(\\.|[^'\\])'", "''", s)
-                s = s.split("//")[0]
-                for ch in s:
-                    if ch == "{": depth += 1; started = True
+                s = re.sub(r"'(\\.|[^'\\])'", "''", lines[j]) if not in_string else lines[j]
+                k = 0
+                while k < len(s):
+                    ch = s[k]
+                    if in_string:
+                        if ch == "\\": k += 1
+                        elif ch == '"': in_string = False
+                    elif ch == '"': in_string = True
+                    elif s.startswith("//", k): break
+                    elif ch == "{": depth += 1; started = True
                     elif ch == "}": depth -= 1
+                    k += 1
                 if started and depth <= 0: break
-                if not started and s.rstrip().endswith(";"): break
+                if not started and not in_string and s.split("//")[0].rstrip().endswith(";"): break
                 j += 1
             n = j - i + 1
             if started and n > limit:

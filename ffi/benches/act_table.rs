@@ -138,37 +138,30 @@ fn main() {
         assert_eq!(status, POLICY_OK);
         black_box(action);
     };
-    let mut calls: Vec<(String, Box<dyn FnMut() + '_>)> = vec![
+    // each kernel this CPU runs, then AVX on weights off the 64-byte line
+    let mut calls: Vec<(String, Box<dyn FnMut() + '_>)> = Kernel::available()
+        .map(|kernel| {
+            let row = format!("runtime, {} kernel", kernel.name());
+            let call: Box<dyn FnMut()> = Box::new(move || act(kernel.name(), kernel, &policy));
+            (row, call)
+        })
+        .collect();
+    if Kernel::avx512().is_none() {
+        eprintln!("no avx512 kernel row: this CPU has no AVX-512F");
+    }
+    calls.extend([
         (
-            "runtime, scalar kernel".into(),
-            Box::new(|| act("scalar", Kernel::SCALAR, &policy)),
+            "runtime, avx kernel, weights not line-aligned".into(),
+            Box::new(|| act("avx, unaligned", avx, &unaligned)) as Box<dyn FnMut()>,
         ),
-        (
-            "runtime, AVX kernel".into(),
-            Box::new(|| act("avx", avx, &policy)),
-        ),
-        (
-            "runtime, AVX kernel, weights not line-aligned".into(),
-            Box::new(|| act("avx, unaligned", avx, &unaligned)),
-        ),
-        ("Rust -> C ABI policy_act (AVX)".into(), Box::new(ffi)),
+        ("Rust -> C ABI policy_act (avx)".into(), Box::new(ffi)),
         (
             "candle-core CPU".into(),
             Box::new(|| {
                 black_box(candle.act(black_box(&observation)));
             }),
         ),
-    ];
-    match Kernel::avx512() {
-        Some(avx512) => calls.insert(
-            2,
-            (
-                "runtime, AVX-512 kernel".into(),
-                Box::new(move || act("avx512", avx512, &policy)),
-            ),
-        ),
-        None => eprintln!("no AVX-512 kernel row: this CPU has no AVX-512F"),
-    }
+    ]);
     let mut rows = interleaved(calls);
     rows.extend(c_rows(&path));
     // SAFETY: the handle from policy_load_bytes, freed once.

@@ -53,6 +53,9 @@ pub struct Point {
     pub settings: Vec<(String, String)>,
 }
 
+/// The label of the point that changes nothing (the baseline of a one-at-a-time sweep).
+pub const DEFAULTS: &str = "defaults";
+
 impl Point {
     /// `key=value key=value`, for tables and legends.
     pub fn label(&self) -> String {
@@ -62,7 +65,7 @@ impl Point {
             .map(|(k, v)| format!("{k}={v}"))
             .collect();
         if pairs.is_empty() {
-            "defaults".to_string()
+            DEFAULTS.to_string()
         } else {
             pairs.join(" ")
         }

@@ -10,9 +10,10 @@
 //! mean, std     = over the point's runs that finished (std with ddof = 0, as numpy's default)
 //! ```
 
+use super::grid::DEFAULTS;
 use crate::csv_log::read_columns;
 use crate::run_dir::RunDir;
-use crate::stats::mean_std;
+use crate::stats::{difference_interval, mean_interval, mean_std, Interval};
 
 /// One finished run's learning curve and final evaluation.
 #[derive(Clone, Debug)]
@@ -87,43 +88,113 @@ pub struct PointRuns {
     pub missing: Vec<(u64, String)>,
 }
 
-/// The Markdown table of a sweep.
+/// A point's final returns and AUCs, one per finished run.
+struct Measured {
+    finals: Vec<(f64, bool)>,
+    aucs: Vec<f64>,
+}
+
+impl Measured {
+    fn of(point: &PointRuns) -> Measured {
+        let curves = point.curves.iter().map(|(_, c)| c);
+        Measured {
+            finals: curves.clone().map(RunCurve::final_return).collect(),
+            aucs: curves.map(RunCurve::area_under_curve).collect(),
+        }
+    }
+
+    fn final_values(&self) -> Vec<f64> {
+        self.finals.iter().map(|f| f.0).collect()
+    }
+}
+
+/// The Markdown table of a sweep: per point, mean ± std and 95% t-intervals over seeds, and where
+/// the sweep has a `defaults` point (one at a time), each point's difference from it with Welch's
+/// 95% interval.
 pub fn table(title: &str, points: &[PointRuns]) -> String {
-    let mut out = format!("# {title}\n\n| setting | runs | final return (mean ± std) | AUC (mean ± std) |\n|---|---|---|---|\n");
-    let mut any_training_fallback = false;
-    for point in points {
+    let measured: Vec<Measured> = points.iter().map(Measured::of).collect();
+    let baseline = points.iter().position(|p| p.label == DEFAULTS);
+    let mut out = format!("# {title}\n\n| setting | runs | final return (mean ± std) | AUC (mean ± std) | final return, 95% CI | AUC, 95% CI |");
+    let mut rule = "|---|---|---|---|---|---|".to_string();
+    if baseline.is_some() {
+        out += " final − defaults, 95% CI | AUC − defaults, 95% CI |";
+        rule += "---|---|";
+    }
+    out += &format!("\n{rule}\n");
+    for (i, (point, m)) in points.iter().zip(&measured).enumerate() {
         let runs = point.curves.len() + point.failures.len() + point.missing.len();
-        let finals: Vec<(f64, bool)> = point.curves.iter().map(|(_, c)| c.final_return()).collect();
-        let aucs: Vec<f64> = point
-            .curves
-            .iter()
-            .map(|(_, c)| c.area_under_curve())
-            .collect();
-        let (final_mean, final_std) = mean_std(&finals.iter().map(|f| f.0).collect::<Vec<_>>());
-        let (auc_mean, auc_std) = mean_std(&aucs);
-        let marker = if finals.iter().any(|f| !f.1) { "*" } else { "" };
-        any_training_fallback |= !marker.is_empty();
-        let cell = |n: usize, mean: f64, std: f64| {
-            if n == 0 {
-                "—".to_string()
-            } else {
-                format!("{mean:.1} ± {std:.1}")
-            }
+        let finals = m.final_values();
+        let marker = if m.finals.iter().any(|f| !f.1) {
+            "*"
+        } else {
+            ""
         };
         out += &format!(
-            "| {} | {}/{runs} | {}{marker} | {} |\n",
+            "| {} | {}/{runs} | {}{marker} | {} | {} | {} |",
             point.label,
             point.curves.len(),
-            cell(finals.len(), final_mean, final_std),
-            cell(aucs.len(), auc_mean, auc_std)
+            spread(&finals),
+            spread(&m.aucs),
+            interval(mean_interval(&finals)),
+            interval(mean_interval(&m.aucs)),
         );
+        if let Some(b) = baseline {
+            let against = &measured[b];
+            let (final_cell, auc_cell) = match i == b {
+                true => ("baseline".to_string(), "baseline".to_string()),
+                false => (
+                    difference(difference_interval(&finals, &against.final_values())),
+                    difference(difference_interval(&m.aucs, &against.aucs)),
+                ),
+            };
+            out += &format!(" {final_cell} | {auc_cell} |");
+        }
+        out += "\n";
     }
-    out += "\nFinal return: the mean return of each run's last deterministic evaluation";
-    if any_training_fallback {
+    out + &footnotes(points, &measured, baseline.is_some())
+}
+
+/// `mean ± std` (ddof = 0), or — for no values.
+fn spread(values: &[f64]) -> String {
+    match values.is_empty() {
+        true => "—".to_string(),
+        false => {
+            let (mean, std) = mean_std(values);
+            format!("{mean:.1} ± {std:.1}")
+        }
+    }
+}
+
+/// `[low, high]`, or — without an interval (fewer than two runs).
+fn interval(interval: Option<Interval>) -> String {
+    interval.map_or("—".to_string(), |i| {
+        let (low, high) = (i.centre - i.half_width, i.centre + i.half_width);
+        format!("[{low:.1}, {high:.1}]")
+    })
+}
+
+/// `+d [low, high]`, or — without an interval.
+fn difference(difference: Option<Interval>) -> String {
+    difference.map_or("—".to_string(), |d| {
+        format!("{:+.1} {}", d.centre, interval(Some(d)))
+    })
+}
+
+/// What the columns mean, and the failed and missing runs.
+fn footnotes(points: &[PointRuns], measured: &[Measured], with_baseline: bool) -> String {
+    let mut out =
+        "\nFinal return: the mean return of each run's last deterministic evaluation".to_string();
+    if measured.iter().any(|m| m.finals.iter().any(|f| !f.1)) {
         out += " (*: some runs made none; for those, the running mean of their last 30 training episodes)";
     }
     out += ". AUC: the area under the training-return curve over environment steps, divided by the step span \
-            (the average return while learning). Mean and std (ddof = 0) over the runs that finished.\n";
+            (the average return while learning). Mean and std (ddof = 0) over the runs that finished; \
+            95% CI: the t-interval of the mean over them (sample std, n − 1 degrees of freedom; none for one run).";
+    if with_baseline {
+        out += " − defaults: the difference of the means from the defaults point's, with Welch's 95% interval \
+                (an interval that excludes 0 is a difference at this scale; one that contains 0 decides nothing).";
+    }
+    out += "\n";
     type Runs = fn(&PointRuns) -> &Vec<(u64, String)>;
     let listed: [(&str, Runs); 2] = [
         ("Failed runs", |p| &p.failures),
@@ -181,6 +252,38 @@ mod tests {
     }
 
     #[test]
+    fn table_gives_t_intervals_and_welch_differences_from_the_defaults() {
+        let point = |label: &str, finals: [f64; 3]| PointRuns {
+            label: label.into(),
+            curves: (0..3)
+                .map(|seed| {
+                    (
+                        seed,
+                        curve(&[0.0, 1.0], &[0.0, 0.0], Some(finals[seed as usize])),
+                    )
+                })
+                .collect(),
+            failures: vec![],
+            missing: vec![],
+        };
+        let points = [
+            point(DEFAULTS, [1.0, 2.0, 3.0]),
+            point("tau=1", [4.0, 5.0, 6.0]),
+        ];
+        let text = table("Sweep", &points);
+        // mean 2, s = 1: ± 4.3027 / sqrt(3) = ± 2.484; the difference 3 ± 2.7764 sqrt(2/3) = ± 2.267
+        assert!(
+            text.contains("| defaults | 3/3 | 2.0 ± 0.8 | 0.0 ± 0.0 | [-0.5, 4.5] | [0.0, 0.0] | baseline | baseline |"),
+            "{text}"
+        );
+        assert!(
+            text.contains("| tau=1 | 3/3 | 5.0 ± 0.8 | 0.0 ± 0.0 | [2.5, 7.5] | [0.0, 0.0] | +3.0 [0.7, 5.3] | +0.0 [0.0, 0.0] |"),
+            "{text}"
+        );
+        assert!(text.contains("final − defaults, 95% CI |"), "{text}");
+    }
+
+    #[test]
     fn table_lists_points_and_failures() {
         let points = [
             PointRuns {
@@ -198,10 +301,13 @@ mod tests {
         ];
         let text = table("Sweep", &points);
         assert!(
-            text.contains("| gamma=0.9 | 1/2 | 4.0 ± 0.0 | 2.0 ± 0.0 |"),
+            text.contains("| gamma=0.9 | 1/2 | 4.0 ± 0.0 | 2.0 ± 0.0 | — | — |\n"),
+            "one run has no interval, and no defaults point no difference column: {text}"
+        );
+        assert!(
+            text.contains("| gamma=0.99 | 0/1 | — | — | — | — |"),
             "{text}"
         );
-        assert!(text.contains("| gamma=0.99 | 0/1 | — | — |"), "{text}");
         assert!(
             text.contains("- gamma=0.99 seed 0: exit status 1"),
             "{text}"

@@ -135,16 +135,16 @@ pub fn table(title: &str, points: &[PointRuns]) -> String {
             point.curves.len(),
             spread(&finals),
             spread(&m.aucs),
-            interval(mean_interval(&finals)),
-            interval(mean_interval(&m.aucs)),
+            interval(&finals),
+            interval(&m.aucs),
         );
         if let Some(b) = baseline {
             let against = &measured[b];
             let (final_cell, auc_cell) = match i == b {
                 true => ("baseline".to_string(), "baseline".to_string()),
                 false => (
-                    difference(difference_interval(&finals, &against.final_values())),
-                    difference(difference_interval(&m.aucs, &against.aucs)),
+                    difference(&finals, &against.final_values()),
+                    difference(&m.aucs, &against.aucs),
                 ),
             };
             out += &format!(" {final_cell} | {auc_cell} |");
@@ -165,19 +165,31 @@ fn spread(values: &[f64]) -> String {
     }
 }
 
-/// `[low, high]`, or — without an interval (fewer than two runs).
-fn interval(interval: Option<Interval>) -> String {
-    interval.map_or("—".to_string(), |i| {
-        let (low, high) = (i.centre - i.half_width, i.centre + i.half_width);
-        format!("[{low:.1}, {high:.1}]")
-    })
+/// `[low, high]` of the mean of `values`, or what stands for an interval it has not.
+fn interval(values: &[f64]) -> String {
+    mean_interval(values).map_or_else(|| no_interval(values.len()), bounds)
 }
 
-/// `+d [low, high]`, or — without an interval.
-fn difference(difference: Option<Interval>) -> String {
-    difference.map_or("—".to_string(), |d| {
-        format!("{:+.1} {}", d.centre, interval(Some(d)))
-    })
+/// `+d [low, high]` of mean(a) - mean(b), or what stands for an interval it has not.
+fn difference(a: &[f64], b: &[f64]) -> String {
+    difference_interval(a, b).map_or_else(
+        || no_interval(a.len().min(b.len())),
+        |d| format!("{:+.1} {}", d.centre, bounds(d)),
+    )
+}
+
+/// — for no run, `1 run` for one (an interval needs two).
+fn no_interval(runs: usize) -> String {
+    match runs {
+        0 => "—".to_string(),
+        n => format!("{n} run"),
+    }
+}
+
+/// `[low, high]`.
+fn bounds(i: Interval) -> String {
+    let (low, high) = (i.centre - i.half_width, i.centre + i.half_width);
+    format!("[{low:.1}, {high:.1}]")
 }
 
 /// What the columns mean, and the failed and missing runs.
@@ -301,7 +313,7 @@ mod tests {
         ];
         let text = table("Sweep", &points);
         assert!(
-            text.contains("| gamma=0.9 | 1/2 | 4.0 ± 0.0 | 2.0 ± 0.0 | — | — |\n"),
+            text.contains("| gamma=0.9 | 1/2 | 4.0 ± 0.0 | 2.0 ± 0.0 | 1 run | 1 run |\n"),
             "one run has no interval, and no defaults point no difference column: {text}"
         );
         assert!(

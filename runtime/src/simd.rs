@@ -41,14 +41,16 @@ impl Avx {
 
 /// Whether this CPU and its OS run AVX code.
 fn avx_usable() -> bool {
-    if cfg!(target_feature = "avx") {
-        return true;
-    }
-    match AVX_USABLE.load(Ordering::Relaxed) {
+    cfg!(target_feature = "avx") || cached(&AVX_USABLE, detect_avx)
+}
+
+/// `detect()`, computed once and kept in `known` (0 not yet, 1 no, 2 yes).
+pub(crate) fn cached(known: &AtomicU8, detect: fn() -> bool) -> bool {
+    match known.load(Ordering::Relaxed) {
         0 => {
-            let usable = detect_avx();
-            AVX_USABLE.store(if usable { 2 } else { 1 }, Ordering::Relaxed);
-            usable
+            let found = detect();
+            known.store(if found { 2 } else { 1 }, Ordering::Relaxed);
+            found
         }
         known => known == 2,
     }

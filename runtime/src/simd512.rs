@@ -17,7 +17,7 @@ use core::arch::x86_64::{
     _mm512_mask_loadu_ps, _mm512_maskz_loadu_ps, _mm512_mul_ps, _mm512_setzero_ps,
     _mm512_storeu_ps,
 };
-use core::sync::atomic::{AtomicU8, Ordering};
+use core::sync::atomic::AtomicU8;
 
 use crate::dense::{pairwise_sum, Dense, Overflow, LANES};
 
@@ -49,17 +49,7 @@ impl Avx512 {
 
 /// Whether this CPU and its OS run AVX-512F code.
 fn avx512_usable() -> bool {
-    if cfg!(target_feature = "avx512f") {
-        return true;
-    }
-    match AVX512_USABLE.load(Ordering::Relaxed) {
-        0 => {
-            let usable = detect_avx512();
-            AVX512_USABLE.store(if usable { 2 } else { 1 }, Ordering::Relaxed);
-            usable
-        }
-        known => known == 2,
-    }
+    cfg!(target_feature = "avx512f") || crate::simd::cached(&AVX512_USABLE, detect_avx512)
 }
 
 /// CPUID.1:ECX has OSXSAVE (bit 27), CPUID.(7, 0):EBX has AVX512F (bit 16), and XCR0 enables

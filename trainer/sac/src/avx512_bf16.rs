@@ -189,10 +189,8 @@ unsafe fn pairs_block(pairs: usize, a: *const u32, b: *const u32, c: &mut [f32; 
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::matmul::tests::{cases, operand, reference, view, Values};
+    use crate::matmul::tests::{cases, reference, Operands, Values};
     use crate::matmul::{Numerics, Workers};
-    use rand::SeedableRng;
-    use rand_chacha::ChaCha8Rng;
 
     /// `vdpbf16ps` as Intel's SDM documents it and Zen 4 measured: per lane, the high bf16 of
     /// the pair first, each an exact product added with one rounding, subnormal results flushed.
@@ -222,16 +220,14 @@ mod tests {
         let mut workers = Workers::default();
         for threads in [1, 2] {
             workers.install(threads, || {
-                for (shape @ (m, k, n), layout) in cases() {
+                for (shape, layout) in cases() {
                     for values in [Values::Random, Values::Tiny] {
-                        let mut rng = ChaCha8Rng::seed_from_u64((m * 7 + k * 13 + n) as u64);
-                        let (a, ta) = operand(m, k, layout.0, values, &mut rng);
-                        let (b, tb) = operand(k, n, layout.1, values, &mut rng);
-                        let (a, b) = (view(&a, m, k, ta), view(&b, k, n, tb));
-                        let c0 = operand(m, n, false, values, &mut rng).0;
+                        let operands = Operands::new(shape, layout, values);
+                        let (a, b) = operands.views();
                         for precision in [Precision::Bf16, Precision::Bf16x3] {
                             for output in [Output::Overwrite, Output::Accumulate] {
-                                let (mut ours, mut theirs) = (c0.clone(), c0.clone());
+                                let (mut ours, mut theirs) =
+                                    (operands.c0.clone(), operands.c0.clone());
                                 product(&mut ours, output, (a, b), precision, threads, block);
                                 let numerics = Numerics::Bf16(precision);
                                 reference(numerics, &mut theirs, output, a, b);

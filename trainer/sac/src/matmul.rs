@@ -524,6 +524,47 @@ pub(crate) mod tests {
         (data, transposed)
     }
 
+    /// One bits case's operands, drawn from the case's own seed: A and B as stored, and the
+    /// output's values before the product.
+    pub(crate) struct Operands {
+        shape: (usize, usize, usize),
+        layout: (bool, bool),
+        a: Vec<f32>,
+        b: Vec<f32>,
+        /// The output before the product.
+        pub(crate) c0: Vec<f32>,
+    }
+
+    impl Operands {
+        /// The operands of `shape` (m, k, n) stored in `layout` with `values`.
+        pub(crate) fn new(
+            shape @ (m, k, n): (usize, usize, usize),
+            layout: (bool, bool),
+            values: Values,
+        ) -> Operands {
+            let mut rng = ChaCha8Rng::seed_from_u64((m * 7 + k * 13 + n) as u64);
+            let a = operand(m, k, layout.0, values, &mut rng).0;
+            let b = operand(k, n, layout.1, values, &mut rng).0;
+            let c0 = operand(m, n, false, values, &mut rng).0;
+            Operands {
+                shape,
+                layout,
+                a,
+                b,
+                c0,
+            }
+        }
+
+        /// A (m x k) and B (k x n) as the product reads them.
+        pub(crate) fn views(&self) -> (Mat<'_>, Mat<'_>) {
+            let (m, k, n) = self.shape;
+            (
+                view(&self.a, m, k, self.layout.0),
+                view(&self.b, k, n, self.layout.1),
+            )
+        }
+    }
+
     pub(crate) fn view(data: &[f32], rows: usize, cols: usize, transposed: bool) -> Mat<'_> {
         match transposed {
             false => Mat::new(data, rows, cols),
@@ -669,15 +710,12 @@ pub(crate) mod tests {
         let kernels = kernels().into_iter().filter(interchangeable);
         for (kernel, threads) in kernels.flat_map(|k| [(k, 1), (k, 2)]) {
             workers.install(threads, || {
-                for (shape @ (m, k, n), layout) in cases() {
+                for (shape, layout) in cases() {
                     for values in [Values::Random, Values::Tiny] {
-                        let mut rng = ChaCha8Rng::seed_from_u64((m * 7 + k * 13 + n) as u64);
-                        let (a, ta) = operand(m, k, layout.0, values, &mut rng);
-                        let (b, tb) = operand(k, n, layout.1, values, &mut rng);
-                        let (a, b) = (view(&a, m, k, ta), view(&b, k, n, tb));
-                        let c0: Vec<f32> = operand(m, n, false, values, &mut rng).0;
+                        let operands = Operands::new(shape, layout, values);
+                        let (a, b) = operands.views();
                         for output in [Output::Overwrite, Output::Accumulate] {
-                            let (mut ours, mut theirs) = (c0.clone(), c0.clone());
+                            let (mut ours, mut theirs) = (operands.c0.clone(), operands.c0.clone());
                             matmul_with(kernel, &mut ours, output, a, b);
                             reference(numerics(kernel), &mut theirs, output, a, b);
                             let bits = |c: &[f32]| c.iter().map(|x| x.to_bits()).collect::<Vec<_>>();

@@ -6,7 +6,7 @@ use anyhow::Context;
 use clap::Args;
 use rand::{Rng, SeedableRng};
 use sac::bench::{process_cpu_seconds, update_throughput};
-use sac::{Config, Environment, Matmul, Trainer};
+use sac::{Config, Environment, Matmul, Threads, Trainer};
 use std::path::PathBuf;
 use std::process::Command;
 use std::time::Instant;
@@ -76,14 +76,13 @@ fn updates_table(args: &BenchArgs) {
     for ((width, batch), &matmul) in shapes.flat_map(|s| args.matmul.iter().map(move |m| (s, m))) {
         for &threads in &args.threads {
             let config = Config {
-                threads,
                 matmul,
                 hidden: vec![width, width],
                 batch_size: batch,
                 ..Config::default()
             };
             let row = format!("| {matmul} | {width} | {batch} | {threads}");
-            match update_throughput(&config, obs_dim, action_dim, args.updates) {
+            match update_throughput(&config, (obs_dim, action_dim), threads, args.updates) {
                 Ok(t) => println!(
                     "{row} | {} | {:.1} | {:.1} | {:.0} | {:.1} | {:.1} | {:.2} | {:.1} |",
                     t.kernel,
@@ -196,7 +195,7 @@ fn train_rate(
     (obs, act): (usize, usize),
 ) -> anyhow::Result<Rate> {
     let config = Config {
-        threads,
+        threads: Threads::Count(threads),
         matmul,
         warmup_steps: args.warmup,
         total_steps: args.warmup + args.steps,

@@ -19,7 +19,7 @@ use clap::Args;
 use fmu_env::{Binding, EnvSpec};
 use indicatif::{ProgressBar, ProgressState, ProgressStyle};
 use logs::RunLogs;
-use sac::{Algorithm, Alpha, Config, StepReport, Trainer};
+use sac::{Algorithm, Alpha, Config, StepReport, Threads, Trainer};
 use std::path::{Path, PathBuf};
 use std::time::Instant;
 
@@ -67,9 +67,10 @@ pub struct FitArgs {
     /// Steps between deterministic evaluations (0: none).
     #[arg(long)]
     pub eval_interval: Option<u64>,
-    /// Threads for the matrix products.
+    /// The learner's threads: a count, or auto (the default: the faster of 1 and every core,
+    /// measured at the start of the session).
     #[arg(long)]
-    pub threads: Option<usize>,
+    pub threads: Option<Threads>,
     /// Any config field, as key=value with a TOML value (e.g. --set batch_size=128).
     #[arg(long = "set", value_name = "KEY=VALUE")]
     pub set: Vec<String>,
@@ -125,7 +126,11 @@ impl FitArgs {
                 "eval_interval",
                 self.eval_interval.map(int),
             ),
-            ("--threads", "threads", self.threads.map(count)),
+            (
+                "--threads",
+                "threads",
+                self.threads.map(to_toml).transpose()?,
+            ),
         ];
         let flags = flags
             .into_iter()
@@ -238,6 +243,25 @@ fn new_trainer(
     Ok((trainer, dir))
 }
 
+/// Chooses the session's learner threads (`threads = "auto"` measures them) and says what was
+/// chosen and why.
+fn report_threads(trainer: &mut Trainer) -> anyhow::Result<()> {
+    let configured = trainer.config.threads;
+    let (threads, measured) = trainer.choose_threads()?;
+    let rates: Vec<String> = measured
+        .iter()
+        .map(|(n, rate)| format!("{n}: {rate:.1} updates/s"))
+        .collect();
+    match rates.is_empty() {
+        true => eprintln!("learner threads: {threads} (threads = {configured})"),
+        false => eprintln!(
+            "learner threads: {threads}, the fastest measured (threads = {configured}; {})",
+            rates.join(", ")
+        ),
+    }
+    Ok(())
+}
+
 /// The FMU's file name without its extension: the run's name in titles and default folders.
 fn fmu_stem(fmu: &Path) -> String {
     fmu.file_stem()
@@ -324,12 +348,13 @@ impl Training {
             .transpose()?;
         let mut env = FmuEnvironment::load(&args.fmu, binding.as_ref())
             .with_context(|| crate::eval::loading(&args.fmu, binding_file.as_deref()))?;
-        let (trainer, dir) = match args.session() {
+        let (mut trainer, dir) = match args.session() {
             Session::Resumed => resumed_trainer(args, &mut env)?,
             Session::Fresh => new_trainer(args, &env, binding_file.as_deref())?,
         };
         let best = best::KeptBest::read(&dir)?;
         write_records(&dir, args, &trainer.config, env.spec())?;
+        report_threads(&mut trainer)?;
         let resume_step = args.resume.then(|| trainer.steps());
         Ok(Training {
             best,

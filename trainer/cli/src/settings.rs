@@ -11,19 +11,20 @@ use sac::Config;
 enum OnResume {
     /// The key shapes the learning: a resumed run keeps it.
     Kept,
-    /// When to stop, evaluate or checkpoint: none of it touches the learning, so the run stays
-    /// bit-identical to an uninterrupted one.
+    /// When to stop, evaluate or checkpoint, and on how many threads: none of it touches the
+    /// learning, so the run stays bit-identical to an uninterrupted one.
     Schedule,
     /// The product numerics (`matmul`): a resumed run may change them when asked by name.
     Explicit,
 }
 
 /// The keys a resumed run may change; every other key is [`OnResume::Kept`].
-const CHANGEABLE: [(&str, OnResume); 5] = [
+const CHANGEABLE: [(&str, OnResume); 6] = [
     ("total_steps", OnResume::Schedule),
     ("eval_interval", OnResume::Schedule),
     ("eval_episodes", OnResume::Schedule),
     ("checkpoint_interval", OnResume::Schedule),
+    ("threads", OnResume::Schedule),
     ("matmul", OnResume::Explicit),
 ];
 

@@ -105,13 +105,19 @@ pub fn run(args: &SweepArgs) -> anyhow::Result<()> {
     if args.parallel == 0 {
         bail!("--parallel must be at least 1");
     }
+    let pending: Vec<plan::PlanEntry> = plan
+        .iter()
+        .filter(|e| !matches!(collect::run_state(e), collect::RunState::Finished(_)))
+        .cloned()
+        .collect();
     eprintln!(
-        "sweep: {} runs of {} steps, {} at a time",
-        plan.len(),
+        "sweep: {} runs of {} steps ({} finished before), {} at a time",
+        pending.len(),
         plan[0].total_steps,
+        plan.len() - pending.len(),
         args.parallel
     );
-    local::run(&plan, args.parallel);
+    local::run(&pending, args.parallel);
     collect::collect(out)
 }
 

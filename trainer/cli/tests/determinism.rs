@@ -2,7 +2,7 @@
 //! buffer, RNG) compared byte for byte, on the real Pendulum FMU.
 
 mod common;
-use common::{checkpoint, fit, scratch, SHORT_RUN};
+use common::{checkpoint, fit, fit_failure, scratch, SHORT_RUN};
 use std::path::Path;
 
 /// A short run past warm-up with `seed` and `extra` flags: 300 random steps, then 300 steps with
@@ -30,6 +30,53 @@ fn same_seed_gives_the_same_bits_and_another_seed_does_not() {
     assert!(
         checkpoint(&a) != checkpoint(&c),
         "seeds 7 and 8 gave the same run"
+    );
+}
+
+#[test]
+fn threads_auto_is_the_default_measured_each_session_and_changes_no_bit() {
+    let dir = scratch();
+    let (auto, one) = (dir.path().join("auto"), dir.path().join("one"));
+    let logged = ["--log-interval", "1"];
+    let output = fit(
+        &auto,
+        &[SHORT_RUN, &["--total-steps", "600", "--seed", "7"], &logged].concat(),
+    );
+    let stderr = String::from_utf8_lossy(&output.stderr);
+    assert!(
+        stderr.contains("learner threads: ") && stderr.contains("(threads = auto"),
+        "the choice is reported: {stderr}"
+    );
+    let config = std::fs::read_to_string(auto.join("config.toml")).unwrap();
+    assert!(config.contains("threads = \"auto\""), "{config}");
+    short(&one, "7", &["--threads", "1", "--log-interval", "1"]);
+    let logs = |dir: &Path| std::fs::read_to_string(dir.join("losses.csv")).unwrap();
+    assert_eq!(
+        logs(&auto),
+        logs(&one),
+        "auto and 1 thread gave different losses"
+    );
+    // the count may change on --resume (it changes no bit)
+    let output = fit(
+        &one,
+        &["--resume", "--total-steps", "650", "--threads", "2"],
+    );
+    let stderr = String::from_utf8_lossy(&output.stderr);
+    assert!(
+        stderr.contains("learner threads: 2 (threads = 2)"),
+        "{stderr}"
+    );
+    for wrong in ["0", "257"] {
+        let stderr = fit_failure(&dir.path().join("wrong"), &["--threads", wrong]);
+        assert!(
+            stderr.contains("threads must be \"auto\" or a count from 1 to 256"),
+            "{stderr}"
+        );
+    }
+    let stderr = fit_failure(&dir.path().join("wrong"), &["--threads", "many"]);
+    assert!(
+        stderr.contains("threads must be \"auto\" or a count"),
+        "{stderr}"
     );
 }
 

@@ -424,3 +424,77 @@ fn sweep_runs_the_grid_in_parallel_and_reports_failed_runs() {
     ];
     assert!(failure(&repeated).contains("--grid repeats the key `gamma`"));
 }
+
+/// Runs scripts/sweep-archive.sh with `args`; its output, and whether it succeeded.
+fn sweep_archive(args: &[&Path]) -> (String, bool) {
+    let script = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../scripts/sweep-archive.sh");
+    let output = std::process::Command::new("bash")
+        .arg(script)
+        .args(args)
+        .output()
+        .expect("run bash");
+    let text = String::from_utf8_lossy(&output.stdout).into_owned()
+        + &String::from_utf8_lossy(&output.stderr);
+    (text, output.status.success())
+}
+
+/// The table's rows of the points that finished.
+fn finished_rows(table: &str) -> Vec<&str> {
+    let points = ["| gamma=0.9 tau=0.01 |", "| gamma=0.99 tau=0.01 |"];
+    let rows: Vec<&str> = table
+        .lines()
+        .filter(|l| points.iter().any(|p| l.starts_with(p)))
+        .collect();
+    assert_eq!(rows.len(), 2, "{table}");
+    rows
+}
+
+#[test]
+fn finished_runs_kept_without_checkpoints_are_collected_and_not_run_again() {
+    let dir = scratch();
+    let (pendulum, out) = (fmu("pendulum.fmu"), dir.path().join("sweep"));
+    let (fmu_arg, out_arg) = (pendulum.to_str().unwrap(), out.to_str().unwrap());
+    trainer(&short_sweep_args(fmu_arg, out_arg));
+    let table = std::fs::read_to_string(out.join("table.md")).unwrap();
+    let archive = dir.path().join("archive");
+    let (said, ok) = sweep_archive(&[Path::new("save"), &out, &archive]);
+    assert!(ok && said.contains("2 finished runs copied"), "{said}");
+    let kept = archive.join("gamma-0.99_tau-0.01/seed0");
+    assert!(kept.join("evals.csv").exists() && !kept.join("checkpoint.bin").exists());
+    // a machine without the work tree: the run folders are gone, the archive comes back
+    std::fs::remove_dir_all(&out).unwrap();
+    let (said, ok) = sweep_archive(&[Path::new("restore"), &archive, &out]);
+    assert!(ok && said.contains("2 finished runs copied"), "{said}");
+    let collected = trainer(&["sweep", "--collect", out_arg]);
+    let restored = std::fs::read_to_string(out.join("table.md")).unwrap();
+    assert_eq!(finished_rows(&restored), finished_rows(&table));
+    assert!(String::from_utf8_lossy(&collected.stdout).contains("2 of 4 runs finished"));
+    // the sweep goes on: the kept runs are not run again, the others are
+    let episodes = std::fs::read_to_string(out.join("gamma-0.99_tau-0.01/seed0/episodes.csv"));
+    let again = trainer(&short_sweep_args(fmu_arg, out_arg));
+    let stderr = String::from_utf8_lossy(&again.stderr);
+    assert!(
+        stderr.contains("2 runs of 400 steps (2 finished before)"),
+        "{stderr}"
+    );
+    let after = std::fs::read_to_string(out.join("gamma-0.99_tau-0.01/seed0/episodes.csv"));
+    assert_eq!(
+        after.unwrap(),
+        episodes.unwrap(),
+        "a kept run was run again"
+    );
+    assert!(!out
+        .join("gamma-0.99_tau-0.01/seed0/checkpoint.bin")
+        .exists());
+    // nothing is overwritten, and another sweep's archive is refused
+    let (said, ok) = sweep_archive(&[Path::new("save"), &out, &archive]);
+    assert!(ok && said.contains("0 finished runs copied") && said.contains("2 already there"));
+    let plan = std::fs::read_to_string(archive.join("plan.jsonl")).unwrap();
+    std::fs::write(
+        archive.join("plan.jsonl"),
+        plan.replace("\"seed\":0", "\"seed\":5"),
+    )
+    .unwrap();
+    let (said, ok) = sweep_archive(&[Path::new("restore"), &archive, &out]);
+    assert!(!ok && said.contains("describes another sweep"), "{said}");
+}

@@ -170,7 +170,13 @@ fn collect_before_and_after_one_run(out: &Path, fresh: &[String]) {
         .lines()
         .find(|l| l.starts_with("| gamma=0.9 |"))
         .unwrap();
-    assert!(row.contains("| 1/1 |") && !row.contains('—'), "{row}");
+    let cells: Vec<&str> = row.split('|').map(str::trim).collect();
+    assert_eq!(cells[2], "1/1", "{row}");
+    assert!(
+        cells[3..5].iter().all(|c| !c.contains('—')) && cells[5..7] == ["1 run", "1 run"],
+        "its mean cells are measured, an interval over one run says so: {row}"
+    );
+    assert_eq!(cells[7..9], ["—", "—"], "defaults has not run: {row}");
     assert_eq!(
         &std::fs::read(out.join("curves.png")).unwrap()[..4],
         b"\x89PNG"

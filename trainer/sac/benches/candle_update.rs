@@ -18,7 +18,7 @@ fn main() {
             matmul,
             ..Config::default()
         };
-        match update_throughput(&config, 15, 3, updates) {
+        match update_throughput(&config, (15, 3), 1, updates) {
             Ok(t) => println!(
                 "| sac, matmul = \"{matmul}\", 1 thread | {:.1} | {:.1} |",
                 t.updates_per_s, t.updates_per_cpu_s

@@ -57,6 +57,46 @@ impl fmt::Display for Alpha {
     }
 }
 
+/// The learner's threads: a count, or `"auto"`, the faster of one thread and every core this
+/// process may use, measured when a session of the run first needs them
+/// ([`crate::bench::fastest_threads`]). The count never changes a run's bits, only its speed, so
+/// a run resumed on another machine measures again there.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(untagged)]
+pub enum Threads {
+    /// This many.
+    Count(usize),
+    /// `"auto"`: measured.
+    Auto(AutoWord),
+}
+
+impl Threads {
+    /// `"auto"`.
+    pub const AUTO: Threads = Threads::Auto(AutoWord::Auto);
+}
+
+impl std::str::FromStr for Threads {
+    type Err = String;
+    fn from_str(s: &str) -> Result<Threads, String> {
+        match s {
+            "auto" => Ok(Threads::AUTO),
+            _ => s
+                .parse()
+                .map(Threads::Count)
+                .map_err(|_| format!("threads must be \"auto\" or a count, got {s:?}")),
+        }
+    }
+}
+
+impl fmt::Display for Threads {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        match self {
+            Threads::Count(n) => write!(f, "{n}"),
+            Threads::Auto(_) => write!(f, "auto"),
+        }
+    }
+}
+
 /// How the learner's matrix products are computed (acting and evaluation are always f32).
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
 #[serde(rename_all = "lowercase")]
@@ -160,8 +200,8 @@ pub struct Config {
     pub eval_episodes: usize,
     /// Environment steps between checkpoints (taken at the next episode end; 0: only at the end).
     pub checkpoint_interval: u64,
-    /// Threads for the matrix products.
-    pub threads: usize,
+    /// The learner's threads: a count, or "auto" (measured at the start of each session).
+    pub threads: Threads,
     /// The learner's product precision: "auto", "f32", "bf16" or "bf16x3" (a run records the
     /// mode `auto` stood for).
     pub matmul: Matmul,
@@ -189,7 +229,7 @@ impl Default for Config {
             eval_interval: 10_000,
             eval_episodes: 10,
             checkpoint_interval: 50_000,
-            threads: 1,
+            threads: Threads::AUTO,
             matmul: Matmul::Auto,
         }
     }
@@ -236,11 +276,15 @@ impl Config {
         if !(0.0..=1.0).contains(&self.tau) || !(0.0..=1.0).contains(&self.gamma) {
             return fail("tau and gamma must lie in [0, 1]");
         }
-        if self.learning_rate <= 0.0 || self.target_update_interval == 0 || self.threads == 0 {
-            return fail("learning_rate, target_update_interval and threads must be positive");
+        if self.learning_rate <= 0.0 || self.target_update_interval == 0 {
+            return fail("learning_rate and target_update_interval must be positive");
         }
-        if self.threads > MAX_THREADS {
-            return fail(&format!("threads must be at most {MAX_THREADS}"));
+        if let Threads::Count(n) = self.threads {
+            if !(1..=MAX_THREADS).contains(&n) {
+                return fail(&format!(
+                    "threads must be \"auto\" or a count from 1 to {MAX_THREADS}, got {n}"
+                ));
+            }
         }
         if self.algorithm == Algorithm::Sac2018 && matches!(self.alpha, Alpha::Auto(_)) {
             return fail("sac2018 uses a fixed temperature: set alpha to a number (reward scale 5 is alpha = 0.2)");
@@ -265,11 +309,31 @@ mod tests {
     use super::*;
 
     #[test]
-    fn thread_counts_beyond_the_pool_limit_are_refused_by_name() {
+    fn threads_are_auto_or_a_count_within_the_pool_limit() {
         let c = Config::from_toml("threads = 256").unwrap();
-        assert_eq!(c.threads, MAX_THREADS);
-        let e = Config::from_toml("threads = 257").unwrap_err().to_string();
-        assert!(e.contains("threads must be at most 256"), "{e}");
+        assert_eq!(c.threads, Threads::Count(MAX_THREADS));
+        for wrong in ["threads = 257", "threads = 0"] {
+            let e = Config::from_toml(wrong).unwrap_err().to_string();
+            assert!(
+                e.contains("threads must be \"auto\" or a count from 1 to 256"),
+                "{e}"
+            );
+        }
+        let auto = Config::from_toml("threads = \"auto\"").unwrap();
+        assert_eq!(auto.threads, Threads::AUTO);
+        assert_eq!(
+            Config::default().threads,
+            Threads::AUTO,
+            "auto is the default"
+        );
+        assert!(
+            auto.to_toml().contains("threads = \"auto\""),
+            "recorded as auto"
+        );
+        let e = Config::from_toml("threads = \"many\"")
+            .unwrap_err()
+            .to_string();
+        assert!(e.contains("threads"), "{e}");
     }
 
     #[test]

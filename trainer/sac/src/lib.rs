@@ -36,5 +36,5 @@ pub mod training;
 
 pub use agent::{Acting, Agent, Losses};
 pub use checkpoint::CheckpointError;
-pub use config::{Algorithm, Alpha, Config, ConfigError, Matmul};
+pub use config::{Algorithm, Alpha, Config, ConfigError, Matmul, Threads};
 pub use training::{Environment, EpisodeEnd, Outcome, StepReport, Trainer};

@@ -69,6 +69,11 @@ impl ReplayBuffer {
         .reserved()
     }
 
+    /// (observation, action) dimensions.
+    pub fn dims(&self) -> (usize, usize) {
+        (self.obs_dim, self.action_dim)
+    }
+
     /// Reserves memory for the full capacity (after construction or loading from a checkpoint).
     pub fn reserved(mut self) -> ReplayBuffer {
         let (c, o, a) = (self.capacity - self.len, self.obs_dim, self.action_dim);

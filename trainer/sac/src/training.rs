@@ -1,7 +1,7 @@
 //! The training loop: act, step the environment while the learner updates, store, repeat.
 
 use crate::agent::{Acting, Agent, Losses};
-use crate::config::{Config, Matmul};
+use crate::config::{Config, ConfigError, Matmul, Threads};
 use crate::matmul::{use_kernel, Workers};
 use crate::replay::{Batch, ReplayBuffer, Transition};
 use rand::{Rng, SeedableRng};
@@ -107,10 +107,17 @@ pub struct Trainer {
     recent_returns: VecDeque<f64>,
     #[serde(skip)]
     batch: Batch,
-    /// The learner's threads (`config.threads` of them).
+    /// The learner's threads (`threads` of them).
     #[serde(skip)]
     workers: Workers,
+    /// This session's thread count, once chosen ([`Trainer::choose_threads`]).
+    #[serde(skip)]
+    threads: Option<usize>,
 }
+
+/// Updates per candidate when `threads = "auto"` measures (about a third of a second for
+/// Table 1 on one core).
+const AUTO_THREAD_UPDATES: usize = 30;
 
 impl Trainer {
     /// A fresh run for an environment with the given dimensions; `config.matmul = "auto"` is
@@ -131,6 +138,7 @@ impl Trainer {
             recent_returns: VecDeque::new(),
             batch: Batch::default(),
             workers: Workers::default(),
+            threads: None,
         }
     }
 
@@ -142,6 +150,25 @@ impl Trainer {
             self.config.matmul = Matmul::F32;
         }
         self
+    }
+
+    /// This session's learner threads: `config.threads`, or for `"auto"` the fastest of
+    /// [`crate::bench::thread_candidates`] measured now (random transitions: the run's state is
+    /// not touched), chosen once per session; with each candidate's updates per second when
+    /// this call measured them (else empty).
+    pub fn choose_threads(&mut self) -> Result<(usize, Vec<(usize, f64)>), ConfigError> {
+        if let Some(n) = self.threads {
+            return Ok((n, vec![]));
+        }
+        let chosen = match self.config.threads {
+            Threads::Count(n) => (n, vec![]),
+            Threads::Auto(_) => {
+                let dims = self.buffer.dims();
+                crate::bench::fastest_threads(&self.config, dims, AUTO_THREAD_UPDATES)?
+            }
+        };
+        self.threads = Some(chosen.0);
+        Ok(chosen)
     }
 
     /// The learner.
@@ -205,8 +232,9 @@ impl Trainer {
 
     /// One environment step, and `gradient_steps` updates once warm-up is over. The update runs
     /// between `start_step` and `finish_step`, on the transitions stored before this step, on
-    /// `config.threads` threads of the trainer's own pool with the products of `config.matmul`
-    /// (panics if this machine cannot run it: check [`Matmul::kernel`] before).
+    /// the session's threads ([`Trainer::choose_threads`]) of the trainer's own pool with the
+    /// products of `config.matmul` (panics if this machine cannot run it: check
+    /// [`Matmul::kernel`] before).
     pub fn step<E: Environment>(&mut self, env: &mut E) -> Result<StepReport, E::Error> {
         if self.episode.is_none() {
             let obs = env.reset(self.episode_seed())?;
@@ -260,6 +288,7 @@ impl Trainer {
             .matmul
             .kernel()
             .unwrap_or_else(|e| panic!("{e}"));
+        let (threads, _) = self.choose_threads().unwrap_or_else(|e| panic!("{e}"));
         let Trainer {
             config,
             agent,
@@ -269,7 +298,7 @@ impl Trainer {
             workers,
             ..
         } = self;
-        workers.install(config.threads, || {
+        workers.install(threads, || {
             let _products = use_kernel(kernel);
             let mut losses = None;
             for _ in 0..config.gradient_steps {

@@ -6,7 +6,7 @@
 
 mod common;
 
-use sac::{Config, Matmul, Trainer};
+use sac::{Config, Matmul, Threads, Trainer};
 
 /// The modes this machine runs (f32 always; bf16 and bf16x3 where a bf16 kernel runs: AVX2 + FMA or AMX).
 fn modes() -> Vec<Matmul> {
@@ -18,7 +18,7 @@ fn modes() -> Vec<Matmul> {
     modes
 }
 
-fn config(matmul: Matmul, threads: usize) -> Config {
+fn config(matmul: Matmul, threads: Threads) -> Config {
     Config {
         seed: 3,
         total_steps: 160,
@@ -35,7 +35,7 @@ fn config(matmul: Matmul, threads: usize) -> Config {
 
 /// The bits of each step's losses and of every parameter of the policy, after a run that is
 /// checkpointed and resumed (through a file) at `pause_at` if given.
-fn run(matmul: Matmul, threads: usize, pause_at: Option<u64>) -> Vec<u32> {
+fn run(matmul: Matmul, threads: Threads, pause_at: Option<u64>) -> Vec<u32> {
     let run = common::train(config(matmul, threads), pause_at);
     assert_eq!(
         run.trainer.config.matmul,
@@ -49,20 +49,26 @@ fn run(matmul: Matmul, threads: usize, pause_at: Option<u64>) -> Vec<u32> {
 fn each_mode_gives_the_same_bits_across_threads_and_resume() {
     let mut runs = vec![];
     for matmul in modes() {
-        let once = run(matmul, 1, None);
+        let one = Threads::Count(1);
+        let once = run(matmul, one, None);
         assert_eq!(
             once,
-            run(matmul, 1, None),
+            run(matmul, one, None),
             "{matmul}: same seed, other bits"
         );
         assert_eq!(
             once,
-            run(matmul, 2, None),
+            run(matmul, Threads::Count(2), None),
             "{matmul}: 2 threads changed the bits"
         );
         assert_eq!(
             once,
-            run(matmul, 1, Some(97)),
+            run(matmul, Threads::AUTO, None),
+            "{matmul}: threads = auto (its measurement) changed the bits"
+        );
+        assert_eq!(
+            once,
+            run(matmul, one, Some(97)),
             "{matmul}: resuming changed the bits"
         );
         runs.push((matmul, once));
@@ -97,7 +103,7 @@ fn each_mode_gives_the_recorded_bits_on_every_cpu() {
     eprintln!("{}", sac::matmul::cpu_description());
     let ran: Vec<(Matmul, u64)> = modes()
         .into_iter()
-        .map(|m| (m, fingerprint(&run(m, 1, None))))
+        .map(|m| (m, fingerprint(&run(m, Threads::Count(1), None))))
         .collect();
     let recorded: Vec<(Matmul, u64)> = RECORDED
         .into_iter()
@@ -116,7 +122,11 @@ fn each_mode_gives_the_recorded_bits_on_every_cpu() {
 
 #[test]
 fn auto_is_recorded_as_the_mode_it_stands_for() {
-    let trainer = Trainer::new(config(Matmul::Auto, 1), common::OBS_DIM, common::ACTION_DIM);
+    let trainer = Trainer::new(
+        config(Matmul::Auto, Threads::Count(1)),
+        common::OBS_DIM,
+        common::ACTION_DIM,
+    );
     assert_eq!(trainer.config.matmul, Matmul::F32);
     assert!(trainer.config.to_toml().contains("matmul = \"f32\""));
 }

@@ -53,6 +53,7 @@ pub fn run_state(entry: &PlanEntry) -> RunState {
             "running, or killed, with a checkpoint at step {steps} of {}",
             entry.total_steps
         )),
+        (Some(0), None) => kept_without_checkpoint(entry),
         (Some(code), None) => RunState::Failed(format!(
             "trainer fit exited with status {code} before its first checkpoint; see {}",
             log.display()
@@ -61,6 +62,17 @@ pub fn run_state(entry: &PlanEntry) -> RunState {
             RunState::Missing("started, no checkpoint yet (running, or killed)".into())
         }
         (None, None) => RunState::Missing("not started".into()),
+    }
+}
+
+/// A run whose `trainer fit` exited 0 (it trained all its steps) and whose checkpoint is gone:
+/// removed to save space, or its logs kept without it (scripts/sweep-archive.sh).
+fn kept_without_checkpoint(entry: &PlanEntry) -> RunState {
+    match RunCurve::read(&entry.dir()) {
+        Ok(curve) => RunState::Finished(curve),
+        Err(e) => RunState::Failed(format!(
+            "trainer fit exited with status 0, its checkpoint is gone, and its logs cannot be read: {e:#}"
+        )),
     }
 }
 

@@ -3,11 +3,14 @@
 //!
 //! The pool: `parallel` scoped worker threads take the next entry from one shared index (in plan
 //! order; no lock is held while a run goes on) and send its outcome over a channel; this thread
-//! prints one line per finished run.
+//! prints one line per finished run. Runs side by side learn on one thread each (`--threads 1`
+//! added to a run whose config leaves `threads = "auto"`: its measurement would see the other
+//! runs, and the count never changes the bits).
 
 use super::plan::PlanEntry;
 use crate::run_dir::{RunDir, LOGS};
 use anyhow::{bail, Context};
+use sac::Threads;
 use std::io::Write;
 use std::os::unix::process::ExitStatusExt;
 use std::process::{Command, Stdio};
@@ -26,7 +29,7 @@ pub fn run(plan: &[PlanEntry], parallel: usize) {
             scope.spawn(move || {
                 while let Some(entry) = plan.get(next.fetch_add(1, Ordering::Relaxed)) {
                     let start = Instant::now();
-                    let outcome = run_entry(entry).map(|()| start.elapsed());
+                    let outcome = run_entry(entry, parallel).map(|()| start.elapsed());
                     if outcomes.send((entry, outcome)).is_err() {
                         break;
                     }
@@ -49,14 +52,20 @@ pub fn run(plan: &[PlanEntry], parallel: usize) {
     });
 }
 
-/// Runs one entry's next command (fresh or resumed), its output appended to `fit.log` and its
-/// exit status written to `fit.exit`.
-fn run_entry(entry: &PlanEntry) -> anyhow::Result<()> {
+/// Runs one entry's next command (fresh or resumed), with one learner thread when runs go side
+/// by side (`parallel` > 1) and its config leaves the count to `auto`; its output appended to
+/// `fit.log` and its exit status written to `fit.exit`.
+fn run_entry(entry: &PlanEntry, parallel: usize) -> anyhow::Result<()> {
     let dir = entry.dir();
     std::fs::create_dir_all(dir.path())
         .with_context(|| format!("create {}", dir.path().display()))?;
     set_aside_aborted_logs(&dir).with_context(|| dir.path().display().to_string())?;
-    let command = entry.next_command();
+    let mut command = entry.next_command().to_vec();
+    let threads = entry.config.as_ref().and_then(|c| c.get("threads"));
+    let auto = threads.and_then(|t| t.as_str()) == Some(&Threads::AUTO.to_string()[..]);
+    if parallel > 1 && auto {
+        command.extend(["--threads".to_string(), "1".to_string()]);
+    }
     let log_path = dir.fit_log();
     let open_log = || {
         std::fs::OpenOptions::new()

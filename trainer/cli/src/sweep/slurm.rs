@@ -32,7 +32,7 @@ pub struct SlurmOptions {
     /// sbatch --time of every task (e.g. 4:00:00).
     #[arg(long, requires = "slurm")]
     pub time: Option<String>,
-    /// sbatch --cpus-per-task (give `trainer fit` as many with --set threads=N when planning).
+    /// sbatch --cpus-per-task (`threads = "auto"` measures over them; --set threads=N fixes it).
     #[arg(long, requires = "slurm")]
     pub cpus_per_task: Option<u32>,
     /// sbatch --mem (e.g. 8G).

@@ -21,8 +21,9 @@ if [[ $mode != save && $mode != restore ]] || [[ -z $from || -z $to ]]; then
 fi
 [[ -f $from/plan.jsonl ]] || { echo "$from/plan.jsonl not found: not a sweep folder" >&2; exit 1; }
 mkdir -p "$to"
-# plan.jsonl names the program by its absolute path, which differs between machines: compare
-# without it.
+# plan.jsonl names the program by its absolute path, which may differ between builds: compare
+# without it. Its other paths (the FMU, the run folders) are absolute too and must match: restore
+# into a work tree at the same path.
 without_program() { sed -E 's/"(command|resume_command)":\["[^"]*"/"\1":[""/g' "$1"; }
 if [[ -f $to/plan.jsonl ]]; then
     if ! cmp -s <(without_program "$from/plan.jsonl") <(without_program "$to/plan.jsonl"); then

@@ -166,10 +166,11 @@ fn write(path: &Path, trainer: &Trainer, validation: Validation) -> anyhow::Resu
 }
 
 /// Refuses a new run in a folder whose best.bin came from a run with another config (left by a
-/// run stopped before its first checkpoint); the same config is the same run started again.
+/// run stopped before its first checkpoint); the same learning (its schedule and thread count
+/// may differ: [`crate::settings::same_learning`]) is the same run started again.
 pub fn refuse_foreign(run_dir: &RunDir, config: &Config) -> anyhow::Result<()> {
     let path = run_dir.best();
-    if path.exists() && read(&path)?.config.to_toml() != config.to_toml() {
+    if path.exists() && !crate::settings::same_learning(&read(&path)?.config, config) {
         bail!(
             "{} is there without a checkpoint, from a run with another config: remove it, or use another --run-dir",
             path.display()

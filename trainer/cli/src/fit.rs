@@ -232,6 +232,12 @@ fn new_trainer(
             dir.path().display()
         );
     }
+    if std::fs::read_to_string(dir.fit_exit()).is_ok_and(|exit| exit.trim() == "0") {
+        bail!(
+            "{} holds a finished run kept without its checkpoint (fit.exit reads 0): use another --run-dir, or remove the folder to train it again",
+            dir.path().display()
+        );
+    }
     std::fs::create_dir_all(dir.path())
         .with_context(|| format!("create {}", dir.path().display()))?;
     dir.record_binding(binding_file)?;

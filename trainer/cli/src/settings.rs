@@ -121,9 +121,38 @@ pub fn apply_on_resume(config: &Config, settings: &[Setting]) -> anyhow::Result<
     Ok(config)
 }
 
+/// Whether two configs describe the same learning: equal but for the [`OnResume::Schedule`]
+/// keys (when to stop, evaluate, checkpoint, and the thread count), which change no bit.
+pub fn same_learning(a: &Config, b: &Config) -> bool {
+    let learning = |config: &Config| -> Option<toml::Table> {
+        let mut table: toml::Table = config.to_toml().parse().ok()?;
+        table.retain(|key, _| on_resume(key) != OnResume::Schedule);
+        Some(table)
+    };
+    let (a, b) = (learning(a), learning(b));
+    a.is_some() && a == b
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn the_same_learning_ignores_only_the_schedule() {
+        let base = Config::default();
+        let scheduled = Config {
+            threads: sac::Threads::Count(1),
+            total_steps: 7,
+            eval_episodes: 3,
+            ..base.clone()
+        };
+        assert!(same_learning(&base, &scheduled));
+        let other = Config {
+            gamma: 0.9,
+            ..base.clone()
+        };
+        assert!(!same_learning(&base, &other));
+    }
 
     #[test]
     fn set_takes_toml_or_a_bare_word_and_checks_the_field() {

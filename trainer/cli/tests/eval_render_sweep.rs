@@ -395,6 +395,10 @@ fn check_sweep_runs(out: &Path) {
         config.contains("hidden = [32, 32]") && config.contains("total_steps = 400"),
         "{config}"
     );
+    assert!(
+        config.contains("threads = 1"),
+        "runs side by side learn on one thread each: {config}"
+    );
 }
 
 #[test]
@@ -483,9 +487,13 @@ fn finished_runs_kept_without_checkpoints_are_collected_and_not_run_again() {
         episodes.unwrap(),
         "a kept run was run again"
     );
-    assert!(!out
-        .join("gamma-0.99_tau-0.01/seed0/checkpoint.bin")
-        .exists());
+    let kept = out.join("gamma-0.99_tau-0.01/seed0");
+    assert!(!kept.join("checkpoint.bin").exists() && !kept.join("fit.log").exists());
+    let fresh = failure(&["fit", fmu_arg, "--run-dir", kept.to_str().unwrap()]);
+    assert!(
+        fresh.contains("holds a finished run kept without its checkpoint"),
+        "{fresh}"
+    );
     // nothing is overwritten, and another sweep's archive is refused
     let (said, ok) = sweep_archive(&[Path::new("save"), &out, &archive]);
     assert!(ok && said.contains("0 finished runs copied") && said.contains("2 already there"));

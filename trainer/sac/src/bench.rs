@@ -94,8 +94,10 @@ fn timed_updates(
 /// use (its CPU affinity, as `std::thread::available_parallelism` reads it) when that is more.
 pub fn thread_candidates() -> Vec<usize> {
     let cores = std::thread::available_parallelism().map_or(1, |n| n.get());
-    let cores = cores.min(crate::config::MAX_THREADS);
-    (1..=cores).filter(|&n| n == 1 || n == cores).collect()
+    match cores.min(crate::config::MAX_THREADS) {
+        1 => vec![1],
+        cores => vec![1, cores],
+    }
 }
 
 /// `threads = "auto"`: of [`thread_candidates`], the count that ran `updates` updates of

@@ -58,11 +58,11 @@ impl fmt::Display for Alpha {
 }
 
 /// The learner's threads: a count, or `"auto"`, the faster of one thread and every core this
-/// process may use, measured when a session of the run first needs them
-/// ([`crate::bench::fastest_threads`]). The count never changes a run's bits, only its speed, so
+/// process may use, measured once per session, when `trainer fit` starts or else at the first
+/// update ([`crate::bench::fastest_threads`]). The count never changes a run's bits, only its speed, so
 /// a run resumed on another machine measures again there.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
-#[serde(untagged)]
+#[serde(untagged, expecting = "\"auto\" or a thread count")]
 pub enum Threads {
     /// This many.
     Count(usize),
@@ -200,7 +200,7 @@ pub struct Config {
     pub eval_episodes: usize,
     /// Environment steps between checkpoints (taken at the next episode end; 0: only at the end).
     pub checkpoint_interval: u64,
-    /// The learner's threads: a count, or "auto" (measured at the start of each session).
+    /// The learner's threads: a count, or "auto" (measured once per session).
     pub threads: Threads,
     /// The learner's product precision: "auto", "f32", "bf16" or "bf16x3" (a run records the
     /// mode `auto` stood for).

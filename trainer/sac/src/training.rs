@@ -154,8 +154,9 @@ impl Trainer {
 
     /// This session's learner threads: `config.threads`, or for `"auto"` the fastest of
     /// [`crate::bench::thread_candidates`] measured now (random transitions: the run's state is
-    /// not touched), chosen once per session; with each candidate's updates per second when
-    /// this call measured them (else empty).
+    /// not touched), chosen once per session (a later change of `config.threads` takes effect
+    /// at the next session); with each candidate's updates per second when this call measured
+    /// them (else empty).
     pub fn choose_threads(&mut self) -> Result<(usize, Vec<(usize, f64)>), ConfigError> {
         if let Some(n) = self.threads {
             return Ok((n, vec![]));

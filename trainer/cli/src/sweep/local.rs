@@ -3,9 +3,10 @@
 //!
 //! The pool: `parallel` scoped worker threads take the next entry from one shared index (in plan
 //! order; no lock is held while a run goes on) and send its outcome over a channel; this thread
-//! prints one line per finished run. Runs side by side learn on one thread each (`--threads 1`
-//! added to a run whose config leaves `threads = "auto"`: its measurement would see the other
-//! runs, and the count never changes the bits).
+//! prints one line per finished run. Runs side by side learn on one thread each: a run whose
+//! plan leaves `threads = "auto"` gets `--set threads=1` (the last setting wins) when more than
+//! one run goes at a time, since its measurement would see the others, and `--set threads=auto`
+//! otherwise, so a run resumed alone measures again (the count never changes the bits).
 
 use super::plan::PlanEntry;
 use crate::run_dir::{RunDir, LOGS};
@@ -53,7 +54,7 @@ pub fn run(plan: &[PlanEntry], parallel: usize) {
 }
 
 /// Runs one entry's next command (fresh or resumed), with one learner thread when runs go side
-/// by side (`parallel` > 1) and its config leaves the count to `auto`; its output appended to
+/// by side (`parallel` > 1) and its plan leaves the count to `auto`; its output appended to
 /// `fit.log` and its exit status written to `fit.exit`.
 fn run_entry(entry: &PlanEntry, parallel: usize) -> anyhow::Result<()> {
     let dir = entry.dir();
@@ -62,9 +63,9 @@ fn run_entry(entry: &PlanEntry, parallel: usize) -> anyhow::Result<()> {
     set_aside_aborted_logs(&dir).with_context(|| dir.path().display().to_string())?;
     let mut command = entry.next_command().to_vec();
     let threads = entry.config.as_ref().and_then(|c| c.get("threads"));
-    let auto = threads.and_then(|t| t.as_str()) == Some(&Threads::AUTO.to_string()[..]);
-    if parallel > 1 && auto {
-        command.extend(["--threads".to_string(), "1".to_string()]);
+    if threads.and_then(|t| t.as_str()) == Some(&Threads::AUTO.to_string()[..]) {
+        let session = if parallel > 1 { "1" } else { "auto" };
+        command.extend(["--set".to_string(), format!("threads={session}")]);
     }
     let log_path = dir.fit_log();
     let open_log = || {

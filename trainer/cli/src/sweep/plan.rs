@@ -180,18 +180,18 @@ pub fn read(dir: &Path) -> anyhow::Result<Vec<PlanEntry>> {
 }
 
 /// Writes the plan into `dir` atomically (a temporary file renamed over it). A plan already there
-/// must describe the same runs (only the program's path may differ): a sweep folder holds one
-/// sweep, and its runs are never mixed with another's.
+/// must describe the same runs (only the program's path and the thread count may differ): a sweep
+/// folder holds one sweep, and its runs are never mixed with another's.
 pub fn write(dir: &Path, plan: &[PlanEntry]) -> anyhow::Result<()> {
     let file = path(dir);
     if file.exists() {
         let old = read(dir)?;
-        let runs = |p: &[PlanEntry]| -> Vec<PlanEntry> { p.iter().map(without_program).collect() };
+        let runs = |p: &[PlanEntry]| -> Vec<PlanEntry> { p.iter().map(as_compared).collect() };
         if runs(&old) != runs(plan) {
             let differs = old
                 .iter()
                 .zip(plan)
-                .find(|(a, b)| without_program(a) != without_program(b))
+                .find(|(a, b)| as_compared(a) != as_compared(b))
                 .map(|(a, _)| format!("run {} differs", a.name))
                 .unwrap_or_else(|| format!("{} runs there, {} now", old.len(), plan.len()));
             bail!(
@@ -210,11 +210,15 @@ pub fn write(dir: &Path, plan: &[PlanEntry]) -> anyhow::Result<()> {
     std::fs::rename(&temporary, &file).with_context(|| format!("write {}", file.display()))
 }
 
-/// The entry with its program's path blanked (for comparing plans across builds).
-fn without_program(entry: &PlanEntry) -> PlanEntry {
+/// The entry as plans are compared across builds: its program's path blanked, and its thread
+/// count left out (it changes no bit, and its default went from 1 to "auto").
+fn as_compared(entry: &PlanEntry) -> PlanEntry {
     let mut entry = entry.clone();
     entry.command[0].clear();
     entry.resume_command[0].clear();
+    if let Some(config) = entry.config.as_mut().and_then(|c| c.as_object_mut()) {
+        config.remove("threads");
+    }
     entry
 }
 

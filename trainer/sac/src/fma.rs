@@ -123,8 +123,14 @@ fn pack(m: Mat<'_>, side: Side, parts: Option<&[Part]>, packed: &mut Vec<f32>) -
                     &converted[..]
                 }
             };
+            let lines = Lines { data, ..lines };
             // SAFETY: `available()` was checked by `matmul`.
-            unsafe { fill(Lines { data, ..lines }, width, (depth, s), packed) };
+            unsafe {
+                match side {
+                    Side::A => fill::<MR>(lines, (depth, s), packed),
+                    Side::B => fill::<NR>(lines, (depth, s), packed),
+                }
+            }
         }
     });
     depth
@@ -135,29 +141,105 @@ thread_local! {
     static CONVERTED: RefCell<Vec<f32>> = Default::default();
 }
 
-/// Segment `s` of every block: each element at [block][s k + p][lane].
+/// Segment `s` of every block of `W` lanes: each element at [block][s k + p][lane].
 #[target_feature(enable = "avx2,fma")]
-unsafe fn fill(lines: Lines<'_>, width: usize, (depth, s): (usize, usize), packed: &mut [f32]) {
+unsafe fn fill<const W: usize>(lines: Lines<'_>, (depth, s): (usize, usize), packed: &mut [f32]) {
     let (k, data) = (lines.k, lines.data);
-    for block in 0..lines.outer.div_ceil(width) {
-        let lanes = width.min(lines.outer - block * width);
-        let dst = &mut packed[(block * depth + s * k) * width..][..k * width];
-        let first = block * width * lines.outer_stride;
+    for block in 0..lines.outer.div_ceil(W) {
+        let lanes = W.min(lines.outer - block * W);
+        let dst = &mut packed[(block * depth + s * k) * W..][..k * W];
+        let first = block * W * lines.outer_stride;
         if lines.outer_stride == 1 {
             // the block's lanes are neighbours in memory: one short run per p
-            for (p, row) in dst.chunks_exact_mut(width).enumerate() {
+            for (p, row) in dst.chunks_exact_mut(W).enumerate() {
                 let src = &data[first + p * lines.k_stride..][..lanes];
-                row[..lanes].copy_from_slice(src);
+                let row: &mut [f32; W] = row.try_into().expect("chunks of W");
+                match lanes == W {
+                    true => row.copy_from_slice(src), // a fixed-size move, not a call
+                    false => row[..lanes].copy_from_slice(src),
+                }
             }
-            continue;
-        }
-        for lane in 0..lanes {
-            let line = first + lane * lines.outer_stride;
-            let rows = dst.chunks_exact_mut(width);
-            let src = (0..k).map(|p| data[line + p * lines.k_stride]);
-            rows.zip(src).for_each(|(row, x)| row[lane] = x);
+        } else if lines.k_stride == 1 {
+            // each lane's line is contiguous along k
+            fill_transposed::<W>(&data[first..], (lanes, lines.outer_stride, k), dst);
+        } else {
+            for lane in 0..lanes {
+                let line = first + lane * lines.outer_stride;
+                let rows = dst.chunks_exact_mut(W);
+                let src = (0..k).map(|p| data[line + p * lines.k_stride]);
+                rows.zip(src).for_each(|(row, x)| row[lane] = x);
+            }
         }
     }
+}
+
+/// One block of `lanes` lines, line `l` at `data[l * stride..][..k]`, into `dst` as [p][lane]:
+/// eight lines by eight k at a time through an 8 x 8 register transpose, the last k % 8 one by one.
+#[target_feature(enable = "avx2,fma")]
+unsafe fn fill_transposed<const W: usize>(
+    data: &[f32],
+    (lanes, stride, k): (usize, usize, usize),
+    dst: &mut [f32],
+) {
+    let whole = k - k % 8;
+    for group in (0..W).step_by(8) {
+        let (stored, loaded) = ((W - group).min(8), lanes.saturating_sub(group).min(8));
+        let index = _mm256_setr_epi32(0, 1, 2, 3, 4, 5, 6, 7);
+        let mask = _mm256_cmpgt_epi32(_mm256_set1_epi32(stored as i32), index);
+        for p0 in (0..whole).step_by(8) {
+            let mut rows = [_mm256_setzero_ps(); 8]; // padding lanes stay zero
+            for (l, row) in rows.iter_mut().enumerate().take(loaded) {
+                *row = _mm256_loadu_ps(data[(group + l) * stride + p0..][..8].as_ptr());
+            }
+            let columns = transpose8(rows);
+            for (j, column) in columns.into_iter().enumerate() {
+                let at = &mut dst[(p0 + j) * W + group..][..stored];
+                _mm256_maskstore_ps(at.as_mut_ptr(), mask, column);
+            }
+        }
+    }
+    for lane in 0..lanes {
+        for p in whole..k {
+            dst[p * W + lane] = data[lane * stride + p];
+        }
+    }
+}
+
+/// The transpose of eight rows of eight: element j of row i becomes element i of row j.
+#[target_feature(enable = "avx2,fma")]
+unsafe fn transpose8(r: [__m256; 8]) -> [__m256; 8] {
+    // t: rows 2q and 2q + 1 interleaved (columns 0 1 | 4 5 from unpacklo, 2 3 | 6 7 from unpackhi)
+    let t = [
+        _mm256_unpacklo_ps(r[0], r[1]),
+        _mm256_unpackhi_ps(r[0], r[1]),
+        _mm256_unpacklo_ps(r[2], r[3]),
+        _mm256_unpackhi_ps(r[2], r[3]),
+        _mm256_unpacklo_ps(r[4], r[5]),
+        _mm256_unpackhi_ps(r[4], r[5]),
+        _mm256_unpacklo_ps(r[6], r[7]),
+        _mm256_unpackhi_ps(r[6], r[7]),
+    ];
+    // s: one column of four rows in each 128-bit half (columns j | j + 4)
+    let s = [
+        _mm256_shuffle_ps::<0x44>(t[0], t[2]),
+        _mm256_shuffle_ps::<0xEE>(t[0], t[2]),
+        _mm256_shuffle_ps::<0x44>(t[1], t[3]),
+        _mm256_shuffle_ps::<0xEE>(t[1], t[3]),
+        _mm256_shuffle_ps::<0x44>(t[4], t[6]),
+        _mm256_shuffle_ps::<0xEE>(t[4], t[6]),
+        _mm256_shuffle_ps::<0x44>(t[5], t[7]),
+        _mm256_shuffle_ps::<0xEE>(t[5], t[7]),
+    ];
+    [
+        _mm256_permute2f128_ps::<0x20>(s[0], s[4]),
+        _mm256_permute2f128_ps::<0x20>(s[1], s[5]),
+        _mm256_permute2f128_ps::<0x20>(s[2], s[6]),
+        _mm256_permute2f128_ps::<0x20>(s[3], s[7]),
+        _mm256_permute2f128_ps::<0x31>(s[0], s[4]),
+        _mm256_permute2f128_ps::<0x31>(s[1], s[5]),
+        _mm256_permute2f128_ps::<0x31>(s[2], s[6]),
+        _mm256_permute2f128_ps::<0x31>(s[3], s[7]),
+    ]
 }
 
 /// Output columns of panel `panel`, over all row bands.
@@ -196,5 +278,44 @@ unsafe fn block(depth: usize, a: *const f32, b: *const f32, c: &mut [f32; MR * N
     for (i, row) in acc.iter().enumerate() {
         _mm256_storeu_ps(c.as_mut_ptr().add(i * NR), row[0]);
         _mm256_storeu_ps(c.as_mut_ptr().add(i * NR + 8), row[1]);
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn packing_by_register_transposes_lays_out_what_the_element_loop_does() {
+        if !available() {
+            eprintln!("skipped: this CPU has no AVX2 and FMA");
+            return;
+        }
+        // lines of 19 k (two whole groups of 8 and a tail of 3), 23 apart: a full block of 16
+        // lanes, a partial one of 11, A's 6 and a partial 5; into a zeroed buffer, as `pack` does
+        let data: Vec<f32> = (1..=40 * 23).map(|i| i as f32).collect();
+        let (k, stride) = (19, 23);
+        for (width, lanes) in [(NR, 16), (NR, 11), (MR, 6), (MR, 5)] {
+            let mut ours = vec![0.0; k * width];
+            // SAFETY: available() was checked.
+            unsafe {
+                match width {
+                    NR => fill_transposed::<NR>(&data, (lanes, stride, k), &mut ours),
+                    _ => fill_transposed::<MR>(&data, (lanes, stride, k), &mut ours),
+                }
+            }
+            let element = |p: usize, lane: usize| match lane < lanes {
+                true => data[lane * stride + p],
+                false => 0.0,
+            };
+            for (i, x) in ours.iter().enumerate() {
+                let (p, lane) = (i / width, i % width);
+                assert_eq!(
+                    *x,
+                    element(p, lane),
+                    "width {width} lanes {lanes}: p {p} lane {lane}"
+                );
+            }
+        }
     }
 }

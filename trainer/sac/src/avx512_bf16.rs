@@ -37,9 +37,9 @@ const POSITIVE_ZERO: u16 = 0x0000;
 /// One register block: c (MR x NR) = Σ_q over `pairs` packed pairs of a band of A and a panel of B.
 type Block = unsafe fn(usize, *const u32, *const u32, &mut [f32; MR * NR]);
 
-/// Whether this CPU has AVX-512F and AVX-512 BF16.
+/// Whether this CPU has AVX-512F, AVX-512 BF16 and AVX-512 BW (the packing's 16-bit permutes).
 pub fn available() -> bool {
-    is_x86_feature_detected!("avx512f") && is_x86_feature_detected!("avx512bf16")
+    is_x86_feature_detected!("avx512f") && bf16::available()
 }
 
 /// Whether this CPU's `vdpbf16ps` computes the arithmetic `bf16` defines, checked once per
@@ -54,8 +54,6 @@ pub fn sums_in_the_defined_order() -> bool {
 thread_local! {
     /// The packed operands of the last product on this thread (reused buffers).
     static PACKED: RefCell<(Vec<u32>, Vec<u32>)> = Default::default();
-    /// An operand's bf16 parts (hi, lo) as bits in its own layout (reused buffers).
-    static CONVERTED: RefCell<[Vec<u16>; 2]> = Default::default();
 }
 
 /// `out (+)= a b`, `out` dense row-major `a.rows x b.cols`. Caller checks `available()`.
@@ -115,54 +113,149 @@ fn product(
 
 /// Packs A (bands of MR rows) or B (panels of NR columns) as pairs along the depth: the u32 of
 /// line `lane` of a block at pair q holds the bf16 of depth 2q in its high half and 2q + 1 in its
-/// low half, at [block][q][lane]; the depth runs over the segments `parts` one after the other.
-/// Lines past the operand are zero, depths past it the side's pad. Returns the pair count.
+/// low half, at [block][q][lane]. Each segment of `parts` is its own run of ceil(k / 2) pairs,
+/// an odd k ending in the side's pad (whose product -0 changes no sum, so the order of sums is
+/// the segments' depths one after the other). Lines past the operand are zero. Returns the
+/// pair count of all segments together.
 fn pack(m: Mat<'_>, side: Side, parts: &[Part], packed: &mut Vec<u32>) -> usize {
     let lines = Lines::of(m, side);
-    let (width, pad) = match side {
-        Side::A => (MR, NEGATIVE_ZERO),
-        Side::B => (NR, POSITIVE_ZERO),
+    let layout = Layout {
+        width: match side {
+            Side::A => MR,
+            Side::B => NR,
+        },
+        pad: match side {
+            Side::A => NEGATIVE_ZERO,
+            Side::B => POSITIVE_ZERO,
+        },
+        segment_pairs: lines.k.div_ceil(2),
+        pairs: parts.len() * lines.k.div_ceil(2),
     };
-    let depth = parts.len() * lines.k;
-    let pairs = depth.div_ceil(2);
-    let blocks = lines.outer.div_ceil(width);
     packed.clear();
-    packed.resize(blocks * pairs * width, 0);
+    packed.resize(
+        lines.outer.div_ceil(layout.width) * layout.pairs * layout.width,
+        0,
+    );
     if lines.outer == 0 || lines.k == 0 {
-        return pairs;
+        return layout.pairs;
     }
-    let span = (lines.outer - 1) * lines.outer_stride + (lines.k - 1) * lines.k_stride + 1;
-    CONVERTED.with_borrow_mut(|converted| {
-        for (part, bits) in [Part::Hi, Part::Lo].into_iter().zip(converted.iter_mut()) {
-            bits.clear();
-            if parts.contains(&part) {
-                let data = lines.data[..span].iter();
-                bits.extend(data.map(|&x| (bf16::part(x, part).to_bits() >> 16) as u16));
+    for (segment, &part) in parts.iter().enumerate() {
+        let first = segment * layout.segment_pairs;
+        // SAFETY: `matmul` asserted `available()`; both read only elements of `lines` and
+        // write only inside `packed`, sized above for every block.
+        unsafe {
+            // a `Mat` has a unit stride along its rows or its columns
+            match lines.k_stride == 1 {
+                true => pack_along_k(lines, part, layout, first, packed),
+                false => pack_along_outer(lines, part, layout, first, packed),
             }
         }
-        // depth d: the converted part of its segment, and its offset along a line
-        let at = |d: usize| {
-            let part = parts.get(d / lines.k)?;
-            Some((
-                &converted[*part as usize][..],
-                (d % lines.k) * lines.k_stride,
-            ))
-        };
-        for block in 0..blocks {
-            let first = block * width * lines.outer_stride;
-            let lanes = width.min(lines.outer - block * width);
-            for q in 0..pairs {
-                let (high, low) = (at(2 * q), at(2 * q + 1));
-                let dst = &mut packed[(block * pairs + q) * width..][..lanes];
-                for (lane, pair) in dst.iter_mut().enumerate() {
-                    let line = first + lane * lines.outer_stride;
-                    let half = |d: Option<(&[u16], usize)>| d.map_or(pad, |(c, p)| c[line + p]);
-                    *pair = (half(high) as u32) << 16 | half(low) as u32;
-                }
+    }
+    layout.pairs
+}
+
+/// Where a side's packed pairs go.
+#[derive(Clone, Copy)]
+struct Layout {
+    /// Lines per block (MR or NR).
+    width: usize,
+    /// The bf16 bits past an odd depth.
+    pad: u16,
+    /// Pairs per segment, ceil(k / 2).
+    segment_pairs: usize,
+    /// Pairs per block, all segments.
+    pairs: usize,
+}
+
+/// [`pack`]'s segment `part` (its pairs from `first` on) for lines that are neighbours along the
+/// outer dimension (unit outer stride): for each pair, 16 lines at a time from the two depths' rows, converted together.
+#[target_feature(enable = "avx512f,avx512bw,avx512bf16")]
+unsafe fn pack_along_outer(
+    lines: Lines<'_>,
+    part: Part,
+    layout: Layout,
+    first: usize,
+    packed: &mut [u32],
+) {
+    let at_depth = |p: usize, o: usize, mask| match p < lines.k {
+        true => _mm512_maskz_loadu_ps(mask, lines.data[p * lines.k_stride + o..].as_ptr()),
+        false => _mm512_setzero_ps(),
+    };
+    let pad = _mm512_set1_epi32(layout.pad as i32);
+    for o in (0..lines.outer).step_by(16) {
+        let valid = bf16::mask((lines.outer - o).min(16));
+        let (block, lane) = (o / layout.width, o % layout.width);
+        for q in 0..layout.segment_pairs {
+            let mut v = bf16::pairs_of(
+                at_depth(2 * q + 1, o, valid),
+                at_depth(2 * q, o, valid),
+                part,
+            );
+            if 2 * q + 1 == lines.k {
+                v = _mm512_or_si512(v, pad);
+            }
+            let at = (block * layout.pairs + first + q) * layout.width + lane;
+            store_lanes(packed, at, v, valid, layout);
+        }
+    }
+}
+
+/// [`pack`]'s segment `part` (its pairs from `first` on) for lines contiguous along the depth:
+/// 16 lines x 32 depths converted line by line, then transposed in registers so that each
+/// pair's 16 lines lie in one register.
+#[target_feature(enable = "avx512f,avx512bw,avx512bf16")]
+unsafe fn pack_along_k(
+    lines: Lines<'_>,
+    part: Part,
+    layout: Layout,
+    first: usize,
+    packed: &mut [u32],
+) {
+    for o in (0..lines.outer).step_by(16) {
+        let valid = bf16::mask((lines.outer - o).min(16));
+        let (block, lane) = (o / layout.width, o % layout.width);
+        for k0 in (0..lines.k).step_by(32) {
+            let depths = (lines.k - k0).min(32);
+            let mut v = [_mm512_setzero_si512(); 16];
+            for (line, v) in v.iter_mut().enumerate().take(lines.outer - o) {
+                let src = lines.data[(o + line) * lines.outer_stride + k0..].as_ptr();
+                let low = _mm512_maskz_loadu_ps(bf16::mask(depths), src);
+                let high =
+                    _mm512_maskz_loadu_ps(bf16::mask(depths.saturating_sub(16)), src.add(16));
+                // the conversion's u32 lane q holds depth 2q low and 2q + 1 high: swap
+                *v = _mm512_rol_epi32::<16>(bf16::convert(low, high, part));
+            }
+            bf16::transpose(&mut v);
+            if depths % 2 == 1 {
+                // the last pair's low half is the pad (zero so far) in every line
+                v[depths / 2] =
+                    _mm512_or_si512(v[depths / 2], _mm512_set1_epi32(layout.pad as i32));
+            }
+            for (q, v) in v.iter().enumerate().take(depths.div_ceil(2)) {
+                let at = (block * layout.pairs + first + k0 / 2 + q) * layout.width + lane;
+                store_lanes(packed, at, *v, valid, layout);
             }
         }
-    });
-    pairs
+    }
+}
+
+/// Stores the `valid` lanes of 16 consecutive lines' u32 at `at`: in one panel of NR lines, or
+/// split over two bands of MR lines (the second band's pair lies `pairs` x MR further on).
+#[target_feature(enable = "avx512f")]
+unsafe fn store_lanes(packed: &mut [u32], at: usize, v: __m512i, valid: __mmask16, layout: Layout) {
+    let mut store = |at: usize, v: __m512i, valid: __mmask16| {
+        _mm512_mask_storeu_epi32(packed[at..].as_mut_ptr() as *mut i32, valid, v)
+    };
+    match layout.width {
+        NR => store(at, v, valid),
+        _ => {
+            store(at, v, valid & 0xff);
+            if valid >> MR != 0 {
+                let upper_half_down = _mm512_shuffle_i64x2::<0b01_00_11_10>(v, v);
+                store(at + layout.pairs * MR, upper_half_down, valid >> MR);
+            }
+        }
+    }
 }
 
 /// c (MR x NR) = Σ_q a[q] ⊗ b[q] over `pairs` packed pairs, one `vdpbf16ps` chain per element.
@@ -241,15 +334,24 @@ mod tests {
         }
     }
 
+    /// Whether this CPU packs (the packing converts with AVX-512 BF16); says so when it does not.
+    fn packs_here(test: &str) -> bool {
+        if !available() {
+            eprintln!("{test} skipped: this CPU has no AVX-512 BF16 (vdpbf16ps, and the packing's conversion)");
+        }
+        available()
+    }
+
     #[test]
     fn the_packed_pairs_in_the_documented_order_give_the_reference_bits() {
-        gives_the_reference_bits(documented_block);
+        if packs_here("the packing against the documented vdpbf16ps") {
+            gives_the_reference_bits(documented_block);
+        }
     }
 
     #[test]
     fn vdpbf16ps_gives_the_reference_bits() {
-        if !available() {
-            eprintln!("skipped: this CPU has no AVX-512 BF16 (vdpbf16ps)");
+        if !packs_here("vdpbf16ps against the reference") {
             return;
         }
         gives_the_reference_bits(pairs_block);
@@ -263,12 +365,10 @@ mod tests {
         let a = [-2f32.powi(-70), 0.0, 0.0];
         let b = [2f32.powi(-60), -1.0, -1.0];
         let (a, b) = (Mat::new(&a, 1, 3), Mat::new(&b, 3, 1));
-        let mut blocks: Vec<Block> = vec![documented_block];
-        match available() {
-            true => blocks.push(pairs_block),
-            false => eprintln!("vdpbf16ps not checked: this CPU has no AVX-512 BF16"),
+        if !packs_here("the odd depth's -0 sum") {
+            return;
         }
-        for block in blocks {
+        for block in [documented_block, pairs_block] {
             let mut c = [1.0f32];
             product(&mut c, Output::Overwrite, (a, b), Precision::Bf16, 1, block);
             assert_eq!(c[0].to_bits(), (-0.0f32).to_bits());
@@ -277,6 +377,9 @@ mod tests {
 
     #[test]
     fn packing_puts_the_even_depth_in_the_high_half_and_pads_by_side() {
+        if !packs_here("the packing's layout") {
+            return;
+        }
         // small integers are exact in bf16; 3 x 5 with k = 5: pairs (0, 1), (2, 3), (4, pad)
         let data: Vec<f32> = (1..=15).map(|v| v as f32).collect();
         let m = Mat::new(&data, 3, 5);
@@ -299,6 +402,35 @@ mod tests {
             packed[NR + 4],
             pair(bits(15.0), POSITIVE_ZERO),
             "column 4's pad"
+        );
+        // bf16x3's segments hi, hi, lo: each its own 3 pairs, each odd end padded
+        let parts = [Part::Hi, Part::Hi, Part::Lo];
+        assert_eq!(pack(m, Side::A, &parts, &mut packed), 9);
+        assert_eq!(
+            packed[3 * MR],
+            pair(bits(1.0), bits(2.0)),
+            "segment 1, pair 0"
+        );
+        assert_eq!(
+            packed[5 * MR],
+            pair(bits(5.0), NEGATIVE_ZERO),
+            "segment 1's pad"
+        );
+        assert_eq!(
+            packed[8 * MR],
+            pair(0, NEGATIVE_ZERO),
+            "the lo part of 5, then the pad"
+        );
+        // two bands: row 9 of a 10 x 5 operand lies in band 1, lane 1
+        let data: Vec<f32> = (1..=50).map(|v| v as f32).collect();
+        assert_eq!(
+            pack(Mat::new(&data, 10, 5), Side::A, &[Part::Hi], &mut packed),
+            3
+        );
+        assert_eq!(
+            packed[3 * MR + 1],
+            pair(bits(46.0), bits(47.0)),
+            "band 1, row 9, pair 0"
         );
     }
 }

@@ -210,10 +210,6 @@ unsafe fn pair_block(
     } else if outer > 0 {
         // Contiguous along outer: for pair q, 16 lines at k = 2q and 2q + 1, i.e. column q of P.
         let lanes = mask(outer);
-        let pairs = _mm512_set_epi16(
-            31, 15, 30, 14, 29, 13, 28, 12, 27, 11, 26, 10, 25, 9, 24, 8, 23, 7, 22, 6, 21, 5, 20,
-            4, 19, 3, 18, 2, 17, 1, 16, 0,
-        );
         for (q, v) in v.iter_mut().enumerate().take(ks.div_ceil(2)) {
             let line = |p: usize| match p < ks {
                 true => _mm512_maskz_loadu_ps(
@@ -222,7 +218,7 @@ unsafe fn pair_block(
                 ),
                 false => _mm512_setzero_ps(),
             };
-            *v = _mm512_permutexvar_epi16(pairs, convert(line(2 * q), line(2 * q + 1), part));
+            *v = pairs_of(line(2 * q), line(2 * q + 1), part);
         }
     }
     // v holds rows of P (or its columns); A tiles are P, B tiles are P transposed
@@ -235,10 +231,22 @@ unsafe fn pair_block(
     }
 }
 
+/// 16 pairs of bf16 parts: u32 lane j holds the `part` of `high[j]` in its upper 16 bits and of
+/// `low[j]` in its lower 16 bits.
+#[target_feature(enable = "avx512f,avx512bw,avx512bf16")]
+pub(crate) unsafe fn pairs_of(low: __m512, high: __m512, part: Part) -> __m512i {
+    // 16-bit lane 2j takes low's value j (lane j of the conversion), lane 2j + 1 high's (16 + j)
+    let interleave = _mm512_set_epi16(
+        31, 15, 30, 14, 29, 13, 28, 12, 27, 11, 26, 10, 25, 9, 24, 8, 23, 7, 22, 6, 21, 5, 20, 4,
+        19, 3, 18, 2, 17, 1, 16, 0,
+    );
+    _mm512_permutexvar_epi16(interleave, convert(low, high, part))
+}
+
 /// Transposes 16 x 16 u32 in registers: four butterfly stages, each swapping bit s of the row
 /// index with bit s of the column index (s = 8, 4, 2, 1).
 #[target_feature(enable = "avx512f")]
-unsafe fn transpose(v: &mut [__m512i; TILE]) {
+pub(crate) unsafe fn transpose(v: &mut [__m512i; TILE]) {
     for s in [8, 4, 2, 1] {
         // low row i (bit s clear) keeps its columns with bit s clear and takes row i + s's
         // columns c - s for c with bit s set; the high row the other way round
@@ -262,7 +270,7 @@ unsafe fn transpose(v: &mut [__m512i; TILE]) {
 
 /// 32 bf16 (as 16-bit lanes: `lo`'s 16 values, then `hi`'s) of the chosen part.
 #[target_feature(enable = "avx512f,avx512bw,avx512bf16")]
-unsafe fn convert(lo: __m512, hi: __m512, part: Part) -> __m512i {
+pub(crate) unsafe fn convert(lo: __m512, hi: __m512, part: Part) -> __m512i {
     let rounded: __m512i = std::mem::transmute(_mm512_cvtne2ps_pbh(hi, lo));
     if part == Part::Hi {
         return rounded;
@@ -278,7 +286,8 @@ unsafe fn convert(lo: __m512, hi: __m512, part: Part) -> __m512i {
     ))
 }
 
-fn mask(valid: usize) -> __mmask16 {
+/// The first `valid` of 16 lanes (all 16 from 16 on).
+pub(crate) fn mask(valid: usize) -> __mmask16 {
     if valid >= 16 {
         0xffff
     } else {

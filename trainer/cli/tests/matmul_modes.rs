@@ -102,12 +102,12 @@ fn each_mode_is_the_same_bits_across_runs_threads_and_resume() {
 }
 
 #[test]
-fn auto_is_recorded_as_f32_for_now() {
+fn auto_is_recorded_as_bf16() {
     let dir = scratch();
     let run = dir.path().join("auto");
     short(&run, &["--total-steps", "310", "--set", "matmul=auto"]);
     let config = std::fs::read_to_string(run.join("config.toml")).unwrap();
-    assert!(config.contains("matmul = \"f32\""), "{config}");
+    assert!(config.contains("matmul = \"bf16\""), "{config}");
 }
 
 #[test]

@@ -101,7 +101,8 @@ impl fmt::Display for Threads {
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
 #[serde(rename_all = "lowercase")]
 pub enum Matmul {
-    /// The default: f32 for now (no learning curves measured yet show bf16 learning as well).
+    /// The default: bf16 (its curves lie inside f32's seed-to-seed spread, and it is the faster
+    /// mode on both CPU kinds of this project's machines: AMX and AVX-512 BF16).
     #[default]
     Auto,
     /// f32: the AVX-512 kernel where the CPU has it, else the FMA kernel (the same bits).
@@ -116,7 +117,7 @@ impl Matmul {
     /// The mode `auto` stands for; other modes are themselves.
     pub fn resolved(self) -> Matmul {
         match self {
-            Matmul::Auto => Matmul::F32,
+            Matmul::Auto => Matmul::Bf16,
             mode => mode,
         }
     }

@@ -127,6 +127,6 @@ fn auto_is_recorded_as_the_mode_it_stands_for() {
         common::OBS_DIM,
         common::ACTION_DIM,
     );
-    assert_eq!(trainer.config.matmul, Matmul::F32);
-    assert!(trainer.config.to_toml().contains("matmul = \"f32\""));
+    assert_eq!(trainer.config.matmul, Matmul::Bf16);
+    assert!(trainer.config.to_toml().contains("matmul = \"bf16\""));
 }

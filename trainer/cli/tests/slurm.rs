@@ -147,6 +147,47 @@ fn same_sweep_same_plan_another_refused(out: &Path, fmu: &str) {
     assert_eq!(std::fs::read(out.join("plan.jsonl")).unwrap(), before);
 }
 
+#[test]
+fn a_plan_pins_auto_and_one_planned_when_auto_meant_f32_continues_only_as_f32() {
+    let dir = scratch();
+    let (fmu, out) = (pendulum_fmu(), dir.path().join("sweep"));
+    let (fmu_s, out_s) = (fmu.to_str().unwrap(), out.to_str().unwrap());
+    trainer(&[plan_args(out_s, fmu_s, "400"), vec!["--plan"]].concat());
+    let plan = read_plan(&out);
+    let pinned = ["--set", "matmul=\"bf16\""];
+    assert_eq!(plan[0]["config"]["matmul"], "bf16", "auto stands for bf16");
+    assert!(command(&plan[0], "command").windows(2).any(|w| w == pinned));
+    // the same plan as a build before the pin wrote it: `auto` in the config, no `--set`
+    let legacy: String = plan
+        .iter()
+        .map(|entry| {
+            let mut entry = entry.clone();
+            let words = command(&entry, "command");
+            // (the tau = 7 run has no config, so nothing to pin)
+            if let Some(at) = words.windows(2).position(|w| w == pinned) {
+                let kept = [&words[..at], &words[at + 2..]].concat();
+                entry["command"] = serde_json::json!(kept);
+                entry["config"]["matmul"] = "auto".into();
+            }
+            format!("{entry}\n")
+        })
+        .collect();
+    std::fs::write(out.join("plan.jsonl"), &legacy).unwrap();
+    let error = failure(&[plan_args(out_s, fmu_s, "400"), vec!["--plan"]].concat());
+    assert!(
+        error.contains("trains with matmul = \"f32\", this sweep with \"bf16\"")
+            && error.contains("add --set matmul=\"f32\""),
+        "{error}"
+    );
+    assert_eq!(
+        std::fs::read_to_string(out.join("plan.jsonl")).unwrap(),
+        legacy
+    );
+    let as_f32 = ["--set", "matmul=\"f32\"", "--plan"];
+    trainer(&[plan_args(out_s, fmu_s, "400"), as_f32.to_vec()].concat());
+    assert_eq!(read_plan(&out)[1]["config"]["matmul"], "f32");
+}
+
 /// Collect says that nothing ran, then, after one entry's `fresh` command ran by hand (any engine
 /// may run a plan entry), that one of three finished.
 fn collect_before_and_after_one_run(out: &Path, fresh: &[String]) {

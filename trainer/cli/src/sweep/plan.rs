@@ -8,6 +8,7 @@ use super::grid::Point;
 use crate::run_dir::RunDir;
 use anyhow::{bail, Context};
 use clap::Parser;
+use sac::Matmul;
 use serde::{Deserialize, Serialize};
 use std::path::{Path, PathBuf};
 
@@ -113,7 +114,7 @@ pub fn build(spec: &SweepSpec, out: &Path) -> anyhow::Result<Vec<PlanEntry>> {
             let mut resume: Vec<String> = common.to_vec();
             resume.push("--resume".into());
             resume.extend(binding_args);
-            let (config, config_error) = match effective_config(&fresh[1..]) {
+            let (config, config_error) = match pinned_config(&mut fresh) {
                 Ok(config) => (Some(config), None),
                 Err(e) => (None, Some(format!("{e:#}"))),
             };
@@ -133,6 +134,19 @@ pub fn build(spec: &SweepSpec, out: &Path) -> anyhow::Result<Vec<PlanEntry>> {
         }
     }
     Ok(plan)
+}
+
+/// The config the fresh command `fit ARGS` trains with, as JSON; a `matmul = "auto"` is pinned in
+/// the command to the mode it stands for in this build (`--set matmul=...`), so that a sweep
+/// continued by a later build, whose `auto` may mean another mode, keeps its numerics.
+fn pinned_config(fresh: &mut Vec<String>) -> anyhow::Result<serde_json::Value> {
+    let config = effective_config(&fresh[1..])?;
+    if config["matmul"] != Matmul::Auto.to_string() {
+        return Ok(config);
+    }
+    let resolved = Matmul::Auto.resolved();
+    fresh.extend(["--set".to_string(), format!("matmul=\"{resolved}\"")]);
+    effective_config(&fresh[1..])
 }
 
 /// The config `trainer fit ARGS` would train with, as JSON.
@@ -192,7 +206,13 @@ pub fn write(dir: &Path, plan: &[PlanEntry]) -> anyhow::Result<()> {
                 .iter()
                 .zip(plan)
                 .find(|(a, b)| as_compared(a) != as_compared(b))
-                .map(|(a, _)| format!("run {} differs", a.name))
+                .map(|(a, b)| match (mode(a), mode(b)) {
+                    (Some(then), Some(now)) if then != now => format!(
+                        "run {} differs: it trains with matmul = \"{then}\", this sweep with \"{now}\"; add --set matmul=\"{then}\" to continue it",
+                        a.name
+                    ),
+                    _ => format!("run {} differs", a.name),
+                })
                 .unwrap_or_else(|| format!("{} runs there, {} now", old.len(), plan.len()));
             bail!(
                 "{} holds another sweep's plan ({differs}): use another --out, or delete that plan to replace it",
@@ -210,16 +230,39 @@ pub fn write(dir: &Path, plan: &[PlanEntry]) -> anyhow::Result<()> {
     std::fs::rename(&temporary, &file).with_context(|| format!("write {}", file.display()))
 }
 
-/// The entry as plans are compared across builds: its program's path blanked, and its thread
-/// count left out (it changes no bit, and its default went from 1 to "auto").
+/// The entry as plans are compared across builds: its program's path blanked, its thread count
+/// left out (it changes no bit, and its default went from 1 to "auto"), and its product mode
+/// compared through the config alone, where a plan written before modes were pinned says `auto`,
+/// which then meant `f32`.
 fn as_compared(entry: &PlanEntry) -> PlanEntry {
     let mut entry = entry.clone();
     entry.command[0].clear();
     entry.resume_command[0].clear();
     if let Some(config) = entry.config.as_mut().and_then(|c| c.as_object_mut()) {
         config.remove("threads");
+        if config.get("matmul").and_then(|m| m.as_str()) == Some("auto") {
+            config.insert("matmul".into(), Matmul::F32.to_string().into());
+        }
+    }
+    let words = std::mem::take(&mut entry.command);
+    let mut i = 0;
+    while i < words.len() {
+        let next = words.get(i + 1).map(String::as_str);
+        match words[i] == "--set" && next.is_some_and(|w| w.starts_with("matmul=")) {
+            true => i += 2,
+            false => {
+                entry.command.push(words[i].clone());
+                i += 1;
+            }
+        }
     }
     entry
+}
+
+/// The product mode of a compared entry's config, if it has one.
+fn mode(entry: &PlanEntry) -> Option<String> {
+    let config = as_compared(entry).config?;
+    Some(config.get("matmul")?.as_str()?.to_string())
 }
 
 impl PlanEntry {

@@ -11,9 +11,9 @@
 //! `#[target_feature]` code sound. Other targets run the scalar kernel (which the compiler
 //! vectorises for their baseline SIMD, e.g. NEON).
 //!
-//! [`Kernel::best`] is AVX where the CPU has it, also on AVX-512 CPUs: the AVX-512 kernel is
-//! tested for its bits but not yet timed against AVX on an AVX-512 machine (`cargo bench -p
-//! policy-ffi --bench act_table` there decides).
+//! [`Kernel::best`] is AVX where the CPU has it, also on AVX-512 CPUs: timed on Zen 5 (`cargo
+//! bench -p policy-ffi --bench act_table`), the AVX-512 kernel took 6.3 µs per Hopper action
+//! against AVX's 3.3. For batches, [`Kernel::best_batch`] is AVX-512 where the CPU has it.
 
 use crate::dense::{Dense, Overflow};
 
@@ -58,6 +58,12 @@ impl Kernel {
         Kernel::avx().unwrap_or(Kernel::SCALAR)
     }
 
+    /// The fastest kernel for [`crate::Policy::act_batch`]: AVX-512 where the CPU has it (its
+    /// blocks of 16 lanes: 2.2 against 3.3 µs per Hopper observation on Zen 5), else [`Kernel::best`].
+    pub fn best_batch() -> Kernel {
+        Kernel::avx512().unwrap_or(Kernel::best())
+    }
+
     /// Every kernel this CPU runs, scalar first.
     pub fn available() -> impl Iterator<Item = Kernel> {
         [Some(Kernel::SCALAR), Kernel::avx(), Kernel::avx512()]
@@ -73,6 +79,15 @@ impl Kernel {
             Kind::Avx(_) => "avx",
             #[cfg(target_arch = "x86_64")]
             Kind::Avx512(_) => "avx512",
+        }
+    }
+
+    /// The AVX-512 token of the AVX-512 kernel (for the batch kernel's 16 lanes).
+    #[cfg(target_arch = "x86_64")]
+    pub(crate) fn zmm(self) -> Option<crate::simd512::Avx512> {
+        match self.0 {
+            Kind::Avx512(avx512) => Some(avx512),
+            _ => None,
         }
     }
 

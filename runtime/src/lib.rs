@@ -18,12 +18,13 @@
 //! ```
 #![no_std]
 // Unsafe code lives only in `simd` and `simd512` (the AVX and AVX-512 kernels, their CPU
-// detection) and in `no-panic`'s link-time probe (verification builds only).
+// detection), in `across`'s register trait and in `no-panic`'s link-time probe (verification builds only).
 #![deny(unsafe_code)]
 
 #[cfg(feature = "alloc")]
 extern crate alloc;
 
+mod across;
 mod action_range;
 mod batch;
 pub mod dense;

@@ -12,14 +12,17 @@
 #![allow(unsafe_code)]
 
 use core::arch::x86_64::{
-    __m512, _mm256_castps_pd, _mm256_loadu_ps, _mm512_add_ps, _mm512_broadcast_f64x4,
-    _mm512_castpd_ps, _mm512_castps256_ps512, _mm512_castps_pd, _mm512_insertf64x4,
-    _mm512_mask_loadu_ps, _mm512_maskz_loadu_ps, _mm512_mul_ps, _mm512_setzero_ps,
-    _mm512_storeu_ps,
+    __m512, _mm256_castps_pd, _mm256_loadu_ps, _mm512_abs_ps, _mm512_add_ps,
+    _mm512_broadcast_f64x4, _mm512_castpd_ps, _mm512_castps256_ps512, _mm512_castps_pd,
+    _mm512_cmp_ps_mask, _mm512_insertf64x4, _mm512_loadu_ps, _mm512_mask_loadu_ps,
+    _mm512_maskz_loadu_ps, _mm512_maskz_mov_ps, _mm512_mul_ps, _mm512_set1_ps, _mm512_setzero_ps,
+    _mm512_storeu_ps, _CMP_GT_OQ, _CMP_LT_OQ,
 };
 use core::sync::atomic::AtomicU8;
 
+use crate::across::Lanes;
 use crate::dense::{pairwise_sum, Dense, Overflow, LANES};
+use crate::format::Activation;
 
 /// Output rows computed together.
 const ROWS: usize = 16;
@@ -44,6 +47,79 @@ impl Avx512 {
     pub fn forward(self, layer: &Dense, x: &[f32], y: &mut [f32], overflow: &mut Overflow) {
         // SAFETY: an `Avx512` exists only once `avx512_usable()` held.
         unsafe { forward_avx512(layer, x, y, overflow) }
+    }
+
+    /// The batch kernel ([`crate::across::forward`]) on 16 lanes, one 512-bit register.
+    #[inline(always)]
+    pub fn forward_across(
+        self,
+        layer: &Dense,
+        x: &[[f32; 16]],
+        y: &mut [[f32; 16]],
+        overflow: &mut [usize; 16],
+    ) {
+        // SAFETY: an `Avx512` exists only once `avx512_usable()` held.
+        unsafe { across_avx512(layer, x, y, overflow) }
+    }
+}
+
+/// [`crate::across::forward`] compiled for AVX-512F.
+///
+/// # Safety
+/// The CPU must run AVX-512F (`avx512_usable()`).
+#[target_feature(enable = "avx512f")]
+unsafe fn across_avx512(
+    layer: &Dense,
+    x: &[[f32; 16]],
+    y: &mut [[f32; 16]],
+    overflow: &mut [usize; 16],
+) {
+    // SAFETY: the caller's promise is what `__m512`'s operations need.
+    unsafe { crate::across::forward::<16, __m512>(layer, x, y, overflow) }
+}
+
+impl Lanes<16> for __m512 {
+    #[inline(always)]
+    unsafe fn zero() -> Self {
+        unsafe { _mm512_setzero_ps() }
+    }
+    #[inline(always)]
+    unsafe fn load(x: &[f32; 16]) -> Self {
+        unsafe { _mm512_loadu_ps(x.as_ptr()) }
+    }
+    #[inline(always)]
+    unsafe fn add_product(self, w: f32, x: Self) -> Self {
+        unsafe { _mm512_add_ps(self, _mm512_mul_ps(_mm512_set1_ps(w), x)) }
+    }
+    #[inline(always)]
+    unsafe fn add(self, other: Self) -> Self {
+        unsafe { _mm512_add_ps(self, other) }
+    }
+    #[inline(always)]
+    unsafe fn lanes(self) -> [f32; 16] {
+        let mut out = [0.0; 16];
+        unsafe { _mm512_storeu_ps(out.as_mut_ptr(), self) };
+        out
+    }
+    #[inline(always)]
+    unsafe fn finish(self, bias: f32, activation: Activation) -> ([f32; 16], bool) {
+        unsafe {
+            let z = _mm512_add_ps(self, _mm512_set1_ps(bias));
+            // |z| < inf is false for an infinity and for NaN
+            let finite =
+                _mm512_cmp_ps_mask::<_CMP_LT_OQ>(_mm512_abs_ps(z), _mm512_set1_ps(f32::INFINITY));
+            let y = match activation {
+                Activation::Identity => z,
+                // z where z > 0, else +0 (NaN and -0 included), as `Activation::apply`
+                Activation::Relu => {
+                    _mm512_maskz_mov_ps(_mm512_cmp_ps_mask::<_CMP_GT_OQ>(z, _mm512_setzero_ps()), z)
+                }
+                Activation::Tanh => {
+                    return crate::across::finish_lanes(self.lanes(), bias, activation)
+                }
+            };
+            (y.lanes(), finite == 0xffff)
+        }
     }
 }
 

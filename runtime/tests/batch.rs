@@ -82,6 +82,9 @@ fn the_hopper_sized_actor_in_batches_of_1_to_300_rows() {
     for rows in [
         1,
         2,
+        7,
+        8,
+        9,
         BATCH_BLOCK - 1,
         BATCH_BLOCK,
         BATCH_BLOCK + 1,
@@ -103,6 +106,17 @@ fn the_first_refused_row_and_its_error_are_acts() {
     check(&policy, &rows, 1);
     rows[5][2] = 1e38; // an earlier row overflows
     check(&policy, &rows, 0);
+}
+
+#[test]
+fn a_policy_wider_than_a_sixteen_lane_block_holds_runs_in_eight_lanes() {
+    // 600 > WIDE_BLOCK_WIDTH: the AVX-512 kernel's batch falls back to 8 lanes (AVX)
+    let def = mlp(11, &[15, 600, 3], vec![-1.0; 3], vec![1.0; 3]);
+    let bytes = def.encode().unwrap();
+    let policy = Policy::parse(&bytes).unwrap();
+    for rows in [1, 8, 9, 17, 40] {
+        check(&policy, &observations(15, rows, rows as u64 + 5), 2);
+    }
 }
 
 /// The error of row `row`: an observation (or action, `action`) of `found` floats, not the Hopper's.

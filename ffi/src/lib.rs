@@ -207,8 +207,8 @@ pub unsafe extern "C" fn policy_act(
 /// Computes the actions of `rows` observations at once, the bits of `policy_act` on each:
 /// observation i is read from `observations + i * observation_stride`, its action written to
 /// `actions + i * action_stride` (strides in floats, at least the observation and action sizes).
-/// Each layer's weights are read once per block of rows for 8 observations, which is what makes
-/// a batch faster than a loop of `policy_act`. On an error, `*failed_row` (when not NULL) is
+/// Each layer's weights are read once per block of observations (16 in a register's lanes on
+/// AVX-512 CPUs, else 8), which is what makes a batch faster than a loop of `policy_act`. On an error, `*failed_row` (when not NULL) is
 /// the first row `policy_act` would refuse, and the status is its error; the rows before it
 /// hold their actions. `rows` 0 is `POLICY_OK`.
 ///

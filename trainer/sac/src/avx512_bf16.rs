@@ -168,7 +168,8 @@ struct Layout {
 }
 
 /// [`pack`]'s segment `part` (its pairs from `first` on) for lines that are neighbours along the
-/// outer dimension (unit outer stride): for each pair, 16 lines at a time from the two depths' rows, converted together.
+/// outer dimension (unit outer stride): for each pair, 16 lines at a time from the rows of its
+/// two depths, converted together.
 #[target_feature(enable = "avx512f,avx512bw,avx512bf16")]
 unsafe fn pack_along_outer(
     lines: Lines<'_>,
@@ -220,8 +221,11 @@ unsafe fn pack_along_k(
             for (line, v) in v.iter_mut().enumerate().take(lines.outer - o) {
                 let src = lines.data[(o + line) * lines.outer_stride + k0..].as_ptr();
                 let low = _mm512_maskz_loadu_ps(bf16::mask(depths), src);
-                let high =
-                    _mm512_maskz_loadu_ps(bf16::mask(depths.saturating_sub(16)), src.add(16));
+                // (masked: past a short line's end nothing is read; the address may lie outside it)
+                let high = _mm512_maskz_loadu_ps(
+                    bf16::mask(depths.saturating_sub(16)),
+                    src.wrapping_add(16),
+                );
                 // the conversion's u32 lane q holds depth 2q low and 2q + 1 high: swap
                 *v = _mm512_rol_epi32::<16>(bf16::convert(low, high, part));
             }

@@ -7,7 +7,7 @@
 //!   to some rows, `Dense::rows`, has the whole layer's bits);
 //! - lanes (16 observations, the AVX-512 kernel, policies at most [`WIDE_BLOCK_WIDTH`] wide):
 //!   each observation in one lane of a 512-bit register through every layer (`crate::across`),
-//!   each weight read once per block and broadcast; 1.5x the rows' speed on Zen 5.
+//!   each weight read once per block and broadcast; 2.5x the rows' speed on Zen 5.
 //!
 //! Either way the activations of a block live on the stack (64 KiB).
 

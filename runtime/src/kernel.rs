@@ -12,8 +12,8 @@
 //! vectorises for their baseline SIMD, e.g. NEON).
 //!
 //! [`Kernel::best`] is AVX where the CPU has it, also on AVX-512 CPUs: timed on Zen 5 (`cargo
-//! bench -p policy-ffi --bench act_table`), the AVX-512 kernel took 6.3 µs per Hopper action
-//! against AVX's 3.3. For batches, [`Kernel::best_batch`] is AVX-512 where the CPU has it.
+//! bench -p policy-ffi --bench act_table`), the AVX-512 kernel took 5.76 µs per Hopper action
+//! against AVX's 3.02. For batches, [`Kernel::best_batch`] is AVX-512 where the CPU has it.
 
 use crate::dense::{Dense, Overflow};
 
@@ -59,7 +59,7 @@ impl Kernel {
     }
 
     /// The fastest kernel for [`crate::Policy::act_batch`]: AVX-512 where the CPU has it (its
-    /// blocks of 16 lanes: 2.2 against 3.3 µs per Hopper observation on Zen 5), else [`Kernel::best`].
+    /// blocks of 16 lanes: 1.15 against 2.86 µs per Hopper observation on Zen 5), else [`Kernel::best`].
     pub fn best_batch() -> Kernel {
         Kernel::avx512().unwrap_or(Kernel::best())
     }

@@ -59,7 +59,8 @@ impl Kernel {
     }
 
     /// The fastest kernel for [`crate::Policy::act_batch`]: AVX-512 where the CPU has it (its
-    /// blocks of 16 lanes: 1.15 against 2.86 µs per Hopper observation on Zen 5), else [`Kernel::best`].
+    /// blocks of 16 lanes: 1.15 against 2.86 µs per Hopper observation on Zen 5), else
+    /// [`Kernel::best`].
     pub fn best_batch() -> Kernel {
         Kernel::avx512().unwrap_or(Kernel::best())
     }

@@ -8,7 +8,8 @@
 //! - `trainer sweep --collect OUT`: table.md, curves.png and a summary from the runs that finished.
 //!
 //! A failed run is reported and left out of the statistics. Running a plan again continues every
-//! run from its checkpoint (a finished run is only re-read).
+//! run from its checkpoint (a finished run is only re-read). A stop signal (Ctrl-C) stops the
+//! local engine's runs at their checkpoints (see `local`).
 
 mod collect;
 mod curves;
@@ -18,6 +19,7 @@ mod plan;
 mod slurm;
 mod summary;
 
+use crate::stop_signal::StopSignal;
 use anyhow::{bail, Context};
 use clap::Args;
 use grid::Axis;
@@ -117,7 +119,8 @@ pub fn run(args: &SweepArgs) -> anyhow::Result<()> {
         plan.len() - pending.len(),
         args.parallel
     );
-    local::run(&pending, args.parallel);
+    let stop_signal = StopSignal::install().context("install the SIGINT/SIGTERM/SIGHUP handler")?;
+    local::run(&pending, args.parallel, &stop_signal)?;
     collect::collect(out)
 }
 

@@ -2,7 +2,9 @@
 //! 512-bit register (row o in lanes 0..8, row o + 1 in lanes 8..16), so that one `vmulps` and one
 //! `vaddps` (never an FMA) advance two rows, x's chunk broadcast to both halves. The `n mod 8`
 //! last inputs are one more chunk whose missing entries are masked loads of +0, as the scalar
-//! kernel pads them; each half is reduced as `((s0 + s1) + (s2 + s3)) + ((s4 + s5) + (s6 + s7))`.
+//! kernel pads them; each half is reduced as `((s0 + s1) + (s2 + s3)) + ((s4 + s5) + (s6 + s7))`
+//! in registers (storing the sums and loading halves back stalled store-to-load forwarding: 5.76
+//! µs per Hopper action, against 3.71 now).
 //! Sixteen rows are computed together (eight registers of sums in flight); a short last block
 //! repeats its last row (the repeats' sums are dropped).
 //!
@@ -16,12 +18,13 @@ use core::arch::x86_64::{
     _mm512_broadcast_f64x4, _mm512_castpd_ps, _mm512_castps256_ps512, _mm512_castps_pd,
     _mm512_cmp_ps_mask, _mm512_insertf64x4, _mm512_loadu_ps, _mm512_mask_loadu_ps,
     _mm512_maskz_loadu_ps, _mm512_maskz_mov_ps, _mm512_mul_ps, _mm512_set1_ps, _mm512_setzero_ps,
-    _mm512_storeu_ps, _CMP_GT_OQ, _CMP_LT_OQ,
+    _mm512_storeu_ps, _mm512_loadu_si512, _mm512_permute_ps, _mm512_permutex2var_ps,
+    _mm512_shuffle_f32x4, _CMP_GT_OQ, _CMP_LT_OQ,
 };
 use core::sync::atomic::AtomicU8;
 
 use crate::across::Lanes;
-use crate::dense::{pairwise_sum, Dense, Overflow, LANES};
+use crate::dense::{Dense, Overflow, LANES};
 use crate::format::Activation;
 
 /// Output rows computed together.
@@ -164,8 +167,8 @@ trait RowPairs: Copy {
     unsafe fn twice(x: *const f32) -> Self;
     /// `self + w·x` lane by lane: a multiply, then an add (two roundings).
     unsafe fn add_product(self, w: Self, x: Self) -> Self;
-    /// The two rows' lanes.
-    unsafe fn halves(self) -> [[f32; LANES]; 2];
+    /// Each row's `((s0 + s1) + (s2 + s3)) + ((s4 + s5) + (s6 + s7))`, rows in register order.
+    unsafe fn row_sums(acc: &[Self; PAIRS]) -> [f32; ROWS];
 }
 
 /// `y_o = act(Σ_i W[o][i]·x[i] + b_o)` for every row `o`, in the lane order, sixteen rows at a
@@ -218,12 +221,8 @@ unsafe fn forward_pairs<R: RowPairs>(
                 }
             }
         }
-        let mut sums = [0.0f32; ROWS];
         // SAFETY: as for the sums above.
-        let halves = acc.iter().flat_map(|a| unsafe { a.halves() });
-        for (sum, lanes) in sums.iter_mut().zip(halves) {
-            *sum = pairwise_sum(lanes);
-        }
+        let sums = unsafe { R::row_sums(&acc) };
         let block = first..(first + ROWS).min(m);
         if let (Some(y), Some(b)) = (y.get_mut(block.clone()), layer.bias.get(block)) {
             if !layer.finish(sums, b, y) {
@@ -281,11 +280,34 @@ impl RowPairs for Zmm {
         unsafe { Zmm(_mm512_add_ps(self.0, _mm512_mul_ps(w.0, x.0))) }
     }
 
+    /// In registers (a store and narrower loads back would stall store-to-load forwarding):
+    /// three rounds of a shuffle and an add leave each half's sum in its first lane, and three
+    /// rounds of two-register permutes gather the 16 sums into one register.
     #[inline(always)]
-    unsafe fn halves(self) -> [[f32; LANES]; 2] {
-        let mut lanes = [[0.0f32; LANES]; 2];
-        unsafe { _mm512_storeu_ps(lanes.as_mut_ptr().cast::<f32>(), self.0) };
-        lanes
+    unsafe fn row_sums(acc: &[Zmm; PAIRS]) -> [f32; ROWS] {
+        unsafe {
+            // lane 2j: s2j + s2j+1; lanes 0, 4: (s0 + s1) + (s2 + s3), (s4 + s5) + (s6 + s7);
+            // lane 0 (8): the low (high) row's sum, the adds in the order of the scalar kernel
+            let total = acc.map(|Zmm(s)| {
+                let pairs = _mm512_add_ps(s, _mm512_permute_ps::<0xb1>(s));
+                let quads = _mm512_add_ps(pairs, _mm512_permute_ps::<0x4e>(pairs));
+                _mm512_add_ps(quads, _mm512_shuffle_f32x4::<0xb1>(quads, quads))
+            });
+            let gather = |a: __m512, lanes: [i32; 16], b: __m512| {
+                let index = _mm512_loadu_si512(lanes.as_ptr().cast());
+                _mm512_permutex2var_ps(a, index, b)
+            };
+            // rows 0-3 of two registers, then 0-7 of four, then all 16 (16 + k: lane k of b)
+            let fours = [0, 8, 16, 24, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0];
+            let eights = [0, 1, 2, 3, 16, 17, 18, 19, 0, 0, 0, 0, 0, 0, 0, 0];
+            let all = [0, 1, 2, 3, 4, 5, 6, 7, 16, 17, 18, 19, 20, 21, 22, 23];
+            let quarter = |k: usize| gather(total[2 * k], fours, total[2 * k + 1]);
+            let low = gather(quarter(0), eights, quarter(1));
+            let high = gather(quarter(2), eights, quarter(3));
+            let mut sums = [0.0f32; ROWS];
+            _mm512_storeu_ps(sums.as_mut_ptr(), gather(low, all, high));
+            sums
+        }
     }
 }
 
@@ -293,6 +315,7 @@ impl RowPairs for Zmm {
 mod tests {
     extern crate std;
     use super::*;
+    use crate::dense::pairwise_sum;
     use crate::format::Activation;
     use crate::reader::LeF32;
     use std::vec::Vec;
@@ -322,8 +345,13 @@ mod tests {
             let lane = |h: usize, k: usize| self.0[h][k] + w.0[h][k] * x.0[h][k];
             Plain([0, 1].map(|h| core::array::from_fn(|k| lane(h, k))))
         }
-        unsafe fn halves(self) -> [[f32; LANES]; 2] {
-            self.0
+        unsafe fn row_sums(acc: &[Plain; PAIRS]) -> [f32; ROWS] {
+            let mut sums = [0.0f32; ROWS];
+            let halves = acc.iter().flat_map(|a| a.0);
+            for (sum, lanes) in sums.iter_mut().zip(halves) {
+                *sum = pairwise_sum(lanes);
+            }
+            sums
         }
     }
 

@@ -16,10 +16,10 @@
 use core::arch::x86_64::{
     __m512, _mm256_castps_pd, _mm256_loadu_ps, _mm512_abs_ps, _mm512_add_ps,
     _mm512_broadcast_f64x4, _mm512_castpd_ps, _mm512_castps256_ps512, _mm512_castps_pd,
-    _mm512_cmp_ps_mask, _mm512_insertf64x4, _mm512_loadu_ps, _mm512_mask_loadu_ps,
-    _mm512_maskz_loadu_ps, _mm512_maskz_mov_ps, _mm512_mul_ps, _mm512_set1_ps, _mm512_setzero_ps,
-    _mm512_storeu_ps, _mm512_loadu_si512, _mm512_permute_ps, _mm512_permutex2var_ps,
-    _mm512_shuffle_f32x4, _CMP_GT_OQ, _CMP_LT_OQ,
+    _mm512_cmp_ps_mask, _mm512_insertf64x4, _mm512_loadu_ps, _mm512_loadu_si512,
+    _mm512_mask_loadu_ps, _mm512_maskz_loadu_ps, _mm512_maskz_mov_ps, _mm512_mul_ps,
+    _mm512_permute_ps, _mm512_permutex2var_ps, _mm512_set1_ps, _mm512_setzero_ps,
+    _mm512_shuffle_f32x4, _mm512_storeu_ps, _CMP_GT_OQ, _CMP_LT_OQ,
 };
 use core::sync::atomic::AtomicU8;
 

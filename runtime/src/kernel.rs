@@ -35,7 +35,7 @@ impl Kernel {
     /// Plain Rust, four rows at a time; runs everywhere.
     pub const SCALAR: Kernel = Kernel(Kind::Scalar);
 
-    /// The AVX kernel (8 lanes in one 256-bit register, eight rows at a time), if this CPU runs it.
+    /// The AVX kernel (8 lanes in one 256-bit register, four rows at a time), if this CPU runs it.
     pub fn avx() -> Option<Kernel> {
         #[cfg(target_arch = "x86_64")]
         if let Some(avx) = crate::simd::Avx::detect() {

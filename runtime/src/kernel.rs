@@ -44,7 +44,7 @@ impl Kernel {
         None
     }
 
-    /// The AVX-512 kernel (two rows' 8 lanes in one 512-bit register, sixteen rows at a time),
+    /// The AVX-512 kernel (two rows' 8 lanes in one 512-bit register, four rows at a time),
     /// if this CPU runs it.
     pub fn avx512() -> Option<Kernel> {
         #[cfg(target_arch = "x86_64")]

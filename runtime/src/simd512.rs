@@ -4,8 +4,8 @@
 //! last inputs are one more chunk whose missing entries are masked loads of +0, as the scalar
 //! kernel pads them; each half is reduced as `((s0 + s1) + (s2 + s3)) + ((s4 + s5) + (s6 + s7))`
 //! in registers (storing the sums and loading halves back stalled store-to-load forwarding: 5.76
-//! µs per Hopper action, against 3.71 now).
-//! Sixteen rows are computed together (eight registers of sums in flight); a short last block
+//! µs per Hopper action, against 3.71 with sums in registers, both at sixteen rows).
+//! Four rows are computed together (two registers of sums in flight); a short last block
 //! repeats its last row (the repeats' sums are dropped).
 //!
 //! The block loop is written once, over [`RowPairs`] (a register of two rows' lanes): [`Zmm`] is
@@ -27,8 +27,9 @@ use crate::across::Lanes;
 use crate::dense::{Dense, Overflow, LANES};
 use crate::format::Activation;
 
-/// Output rows computed together.
-const ROWS: usize = 16;
+/// Output rows computed together (the weights stream from L2 in four runs, as in `simd`: 2.78
+/// µs per Hopper action on Zen 5, against 3.71 with sixteen).
+const ROWS: usize = 4;
 /// Registers of two rows per block.
 const PAIRS: usize = ROWS / 2;
 
@@ -171,7 +172,7 @@ trait RowPairs: Copy {
     unsafe fn row_sums(acc: &[Self; PAIRS]) -> [f32; ROWS];
 }
 
-/// `y_o = act(Σ_i W[o][i]·x[i] + b_o)` for every row `o`, in the lane order, sixteen rows at a
+/// `y_o = act(Σ_i W[o][i]·x[i] + b_o)` for every row `o`, in the lane order, four rows at a
 /// time in registers `R`, each block finished by [`Dense::finish`].
 ///
 /// # Safety
@@ -293,20 +294,15 @@ impl RowPairs for Zmm {
                 let quads = _mm512_add_ps(pairs, _mm512_permute_ps::<0x4e>(pairs));
                 _mm512_add_ps(quads, _mm512_shuffle_f32x4::<0xb1>(quads, quads))
             });
-            let gather = |a: __m512, lanes: [i32; 16], b: __m512| {
-                let index = _mm512_loadu_si512(lanes.as_ptr().cast());
-                _mm512_permutex2var_ps(a, index, b)
-            };
-            // rows 0-3 of two registers, then 0-7 of four, then all 16 (16 + k: lane k of b)
-            let fours = [0, 8, 16, 24, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0];
-            let eights = [0, 1, 2, 3, 16, 17, 18, 19, 0, 0, 0, 0, 0, 0, 0, 0];
-            let all = [0, 1, 2, 3, 4, 5, 6, 7, 16, 17, 18, 19, 20, 21, 22, 23];
-            let quarter = |k: usize| gather(total[2 * k], fours, total[2 * k + 1]);
-            let low = gather(quarter(0), eights, quarter(1));
-            let high = gather(quarter(2), eights, quarter(3));
-            let mut sums = [0.0f32; ROWS];
-            _mm512_storeu_ps(sums.as_mut_ptr(), gather(low, all, high));
-            sums
+            // rows 0-3 into lanes 0-3 (index 16 + k: lane k of the second register)
+            let rows = [0, 8, 16, 24, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0];
+            let index = _mm512_loadu_si512(rows.as_ptr().cast());
+            let mut lanes = [0.0f32; 16];
+            _mm512_storeu_ps(
+                lanes.as_mut_ptr(),
+                _mm512_permutex2var_ps(total[0], index, total[1]),
+            );
+            core::array::from_fn(|k| lanes[k])
         }
     }
 }

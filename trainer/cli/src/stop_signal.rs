@@ -1,6 +1,7 @@
 //! The signals that stop `trainer fit` with a checkpoint: SIGINT (Ctrl-C), SIGTERM (`kill`,
-//! `timeout`, systemd, Docker, Slurm at the time limit) and SIGHUP (a closed terminal). The first
-//! one asks the run to stop after the current step; a second one ends the process at once.
+//! `timeout`, systemd, Docker, Slurm at the time limit) and SIGHUP (a closed terminal), unless
+//! SIGHUP was ignored when the process started (`nohup`), which it then stays. The first one asks
+//! the run to stop after the current step; a second one ends the process at once.
 
 use signal_hook::consts::{SIGHUP, SIGINT, SIGTERM};
 use signal_hook::flag;
@@ -47,6 +48,9 @@ impl StopSignal {
         let stopping = Arc::new(AtomicBool::new(false));
         let received = Arc::new(AtomicUsize::new(0));
         for (signal, _) in STOP_SIGNALS {
+            if signal == SIGHUP && ignored(SIGHUP)? {
+                continue;
+            }
             // In this order: the shutdown checks the flag before the first signal sets it.
             flag::register_conditional_shutdown(signal, 128 + signal, stopping.clone())?;
             flag::register_usize(signal, received.clone(), signal as usize)?;
@@ -66,4 +70,15 @@ impl StopSignal {
             .find(|(signal, _)| *signal == number)
             .map(|&(number, name)| Stop { name, number })
     }
+}
+
+/// Whether the disposition of `signal` is to ignore it (as `nohup` leaves SIGHUP).
+fn ignored(signal: i32) -> std::io::Result<bool> {
+    // SAFETY: `sigaction` is a plain C struct, for which all zeroes is a valid value.
+    let mut current: libc::sigaction = unsafe { std::mem::zeroed() };
+    // SAFETY: with a null new action, sigaction(2) only writes the current one into `current`.
+    if unsafe { libc::sigaction(signal, std::ptr::null(), &mut current) } != 0 {
+        return Err(std::io::Error::last_os_error());
+    }
+    Ok(current.sa_sigaction == libc::SIG_IGN)
 }

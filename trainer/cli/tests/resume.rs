@@ -74,15 +74,9 @@ fn resume_changes_the_schedule_only() {
     assert!(config.contains("checkpoint_interval = 50"), "{config}");
 }
 
-/// Starts `trainer fit` on the pendulum into `run_dir` for 1500 steps, sends `signal` (a `kill`
-/// name) once learning has started, and returns its stdout after asserting the exit status.
-fn fit_stopped_by(signal: &str, run_dir: &Path, exit_code: i32) -> String {
-    let child = fit_command(&pendulum_fmu(), run_dir, &run("1500"))
-        .stdout(Stdio::piped())
-        .spawn()
-        .expect("start trainer");
-    // interrupt once learning has started: when a losses.csv row is on disk, which also shows that
-    // the logs are flushed while the run goes on (every --log-interval steps, 100 here)
+/// Waits until learning has started: when a losses.csv row is on disk, which also shows that the
+/// logs are flushed while the run goes on (every --log-interval steps, 100 here).
+fn wait_until_learning(run_dir: &Path) {
     let losses = run_dir.join("losses.csv");
     let logged = || std::fs::read_to_string(&losses).is_ok_and(|text| text.lines().count() > 1);
     let started = Instant::now();
@@ -90,11 +84,26 @@ fn fit_stopped_by(signal: &str, run_dir: &Path, exit_code: i32) -> String {
         std::thread::sleep(Duration::from_millis(20));
     }
     assert!(logged(), "no losses.csv row on disk 120 s into the run");
+}
+
+/// Sends `signal` (a `kill` name) to `child`.
+fn send(signal: &str, child: &std::process::Child) {
     let status = Command::new("kill")
         .args([&format!("-{signal}"), &child.id().to_string()])
         .status()
         .expect("kill");
     assert!(status.success());
+}
+
+/// Starts `trainer fit` on the pendulum into `run_dir` for 1500 steps, sends `signal` (a `kill`
+/// name) once learning has started, and returns its stdout after asserting the exit status.
+fn fit_stopped_by(signal: &str, run_dir: &Path, exit_code: i32) -> String {
+    let child = fit_command(&pendulum_fmu(), run_dir, &run("1500"))
+        .stdout(Stdio::piped())
+        .spawn()
+        .expect("start trainer");
+    wait_until_learning(run_dir);
+    send(signal, &child);
     let output = child.wait_with_output().expect("trainer exits");
     assert_eq!(
         output.status.code(),
@@ -149,4 +158,39 @@ fn sigterm_writes_a_checkpoint_that_resumes_bit_identically() {
 #[test]
 fn sighup_writes_a_checkpoint_that_resumes_bit_identically() {
     stop_and_resume_is_bit_identical("HUP", 129);
+}
+
+/// Under `nohup` (SIGHUP ignored when the process starts, here by the shell's `trap '' HUP`, kept
+/// across `exec`) a hangup stays ignored: the run goes on, and SIGINT still stops it at a checkpoint.
+#[test]
+fn a_hangup_ignored_at_start_stays_ignored() {
+    let dir = scratch();
+    let run_dir = dir.path().join("nohup");
+    let (fmu, folder) = (pendulum_fmu(), run_dir.to_str().unwrap().to_string());
+    let child = Command::new("sh")
+        .args([
+            "-c",
+            "trap '' HUP; exec \"$0\" \"$@\"",
+            env!("CARGO_BIN_EXE_trainer"),
+        ])
+        .args(["fit", fmu.to_str().unwrap(), "--run-dir", &folder])
+        .args(run("100000"))
+        .stdout(Stdio::piped())
+        .spawn()
+        .expect("start sh");
+    wait_until_learning(&run_dir);
+    send("HUP", &child);
+    std::thread::sleep(Duration::from_secs(2));
+    assert!(
+        !run_dir.join("checkpoint.bin").exists(),
+        "the run stopped at a checkpoint on an ignored SIGHUP"
+    );
+    send("INT", &child);
+    let output = child.wait_with_output().expect("trainer exits");
+    assert_eq!(
+        output.status.code(),
+        Some(130),
+        "SIGINT still stops the run"
+    );
+    assert!(run_dir.join("checkpoint.bin").is_file());
 }

@@ -4,6 +4,7 @@
 
 mod common;
 use common::{checkpoint, fit, fit_command, pendulum_fmu, scratch, SHORT_RUN};
+use std::os::unix::process::CommandExt;
 use std::path::Path;
 use std::process::{Command, Stdio};
 use std::time::{Duration, Instant};
@@ -98,7 +99,17 @@ fn send(signal: &str, child: &std::process::Child) {
 /// Starts `trainer fit` on the pendulum into `run_dir` for 1500 steps, sends `signal` (a `kill`
 /// name) once learning has started, and returns its stdout after asserting the exit status.
 fn fit_stopped_by(signal: &str, run_dir: &Path, exit_code: i32) -> String {
-    let child = fit_command(&pendulum_fmu(), run_dir, &run("1500"))
+    let mut command = fit_command(&pendulum_fmu(), run_dir, &run("1500"));
+    // SAFETY: between fork and exec the closure only calls signal(2), which is async-signal-safe.
+    // SIGHUP back to its default action, should this test run under `nohup` (the run would
+    // otherwise keep it ignored, as it must).
+    unsafe {
+        command.pre_exec(|| {
+            libc::signal(libc::SIGHUP, libc::SIG_DFL);
+            Ok(())
+        })
+    };
+    let child = command
         .stdout(Stdio::piped())
         .spawn()
         .expect("start trainer");

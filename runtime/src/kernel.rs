@@ -12,9 +12,9 @@
 //! vectorises for their baseline SIMD, e.g. NEON).
 //!
 //! [`Kernel::best`] is AVX where the CPU has it, also on AVX-512 CPUs: timed on Zen 5 (`cargo
-//! bench -p policy-ffi --bench act_table`), the AVX-512 kernel takes 3.71-3.76 µs per Hopper
-//! action against AVX's 3.15-3.20 (its second row's half costs a shuffle per register). For
-//! batches, [`Kernel::best_batch`] is AVX-512 where the CPU has it.
+//! bench -p policy-ffi --bench act_table`), the AVX-512 kernel ties it (2.88 against 2.85 µs per
+//! Hopper action: half the multiplies and adds, but a shuffle per register, and both wait on L2).
+//! For batches, [`Kernel::best_batch`] is AVX-512 where the CPU has it.
 
 use crate::dense::{Dense, Overflow};
 

@@ -28,7 +28,8 @@ use crate::dense::{Dense, Overflow, LANES};
 use crate::format::Activation;
 
 /// Output rows computed together (the weights stream from L2 in four runs, as in `simd`: 2.78
-/// µs per Hopper action on Zen 5, against 3.71 with sixteen).
+/// µs per Hopper action on Zen 5, against 3.71 with sixteen); `row_sums` gathers exactly two
+/// registers.
 const ROWS: usize = 4;
 /// Registers of two rows per block.
 const PAIRS: usize = ROWS / 2;
@@ -282,8 +283,8 @@ impl RowPairs for Zmm {
     }
 
     /// In registers (a store and narrower loads back would stall store-to-load forwarding):
-    /// three rounds of a shuffle and an add leave each half's sum in its first lane, and three
-    /// rounds of two-register permutes gather the 16 sums into one register.
+    /// three rounds of a shuffle and an add leave each half's sum in its first lane, and one
+    /// two-register permute gathers the four sums.
     #[inline(always)]
     unsafe fn row_sums(acc: &[Zmm; PAIRS]) -> [f32; ROWS] {
         unsafe {

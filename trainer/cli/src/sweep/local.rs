@@ -143,14 +143,13 @@ fn run_entry(
     std::fs::write(&exit_path, format!("{code}\n"))
         .with_context(|| format!("write {}", exit_path.display()))?;
     match passed_on {
-        Some(stop) if code == i32::from(stop.exit_code()) => return Ok(Ended::Stopped(stop)),
-        _ if status.success() => return Ok(Ended::Finished),
-        _ => {}
+        Some(stop) if code == i32::from(stop.exit_code()) => Ok(Ended::Stopped(stop)),
+        _ if status.success() => Ok(Ended::Finished),
+        _ => bail!(
+            "trainer fit exited with {status}; see {}",
+            log_path.display()
+        ),
     }
-    bail!(
-        "trainer fit exited with {status}; see {}",
-        log_path.display()
-    )
 }
 
 /// Waits for `child`, passing on to it once the first stop signal the sweep receives; its exit

@@ -3,11 +3,14 @@
 //! that of a run stopped by Ctrl-C, SIGTERM or SIGHUP and resumed.
 
 mod common;
-use common::{checkpoint, fit, fit_command, pendulum_fmu, scratch, SHORT_RUN};
+use common::{
+    checkpoint, command_ignoring, fit, fit_command, pendulum_fmu, scratch, send,
+    wait_until_learning, SHORT_RUN,
+};
 use std::os::unix::process::CommandExt;
 use std::path::Path;
-use std::process::{Command, Stdio};
-use std::time::{Duration, Instant};
+use std::process::Stdio;
+use std::time::Duration;
 
 /// The runs of these tests: short, seed 3, each with its own --total-steps.
 fn run(total_steps: &str) -> Vec<&str> {
@@ -75,27 +78,6 @@ fn resume_changes_the_schedule_only() {
     assert!(config.contains("checkpoint_interval = 50"), "{config}");
 }
 
-/// Waits until learning has started: when a losses.csv row is on disk, which also shows that the
-/// logs are flushed while the run goes on (every --log-interval steps, 100 here).
-fn wait_until_learning(run_dir: &Path) {
-    let losses = run_dir.join("losses.csv");
-    let logged = || std::fs::read_to_string(&losses).is_ok_and(|text| text.lines().count() > 1);
-    let started = Instant::now();
-    while !logged() && started.elapsed() < Duration::from_secs(120) {
-        std::thread::sleep(Duration::from_millis(20));
-    }
-    assert!(logged(), "no losses.csv row on disk 120 s into the run");
-}
-
-/// Sends `signal` (a `kill` name) to `child`.
-fn send(signal: &str, child: &std::process::Child) {
-    let status = Command::new("kill")
-        .args([&format!("-{signal}"), &child.id().to_string()])
-        .status()
-        .expect("kill");
-    assert!(status.success());
-}
-
 /// Starts `trainer fit` on the pendulum into `run_dir` for 1500 steps, sends `signal` (a `kill`
 /// name) once learning has started, and returns its stdout after asserting the exit status.
 fn fit_stopped_by(signal: &str, run_dir: &Path, exit_code: i32) -> String {
@@ -113,7 +95,7 @@ fn fit_stopped_by(signal: &str, run_dir: &Path, exit_code: i32) -> String {
         .stdout(Stdio::piped())
         .spawn()
         .expect("start trainer");
-    wait_until_learning(run_dir);
+    wait_until_learning(&[run_dir]);
     send(signal, &child);
     let output = child.wait_with_output().expect("trainer exits");
     assert_eq!(
@@ -177,19 +159,18 @@ fn sighup_writes_a_checkpoint_that_resumes_bit_identically() {
 fn a_hangup_ignored_at_start_stays_ignored() {
     let dir = scratch();
     let run_dir = dir.path().join("nohup");
-    let (fmu, folder) = (pendulum_fmu(), run_dir.to_str().unwrap().to_string());
-    let child = Command::new("sh")
-        .args([
-            "-c",
-            "trap '' HUP; exec \"$0\" \"$@\"",
-            env!("CARGO_BIN_EXE_trainer"),
-        ])
-        .args(["fit", fmu.to_str().unwrap(), "--run-dir", &folder])
-        .args(run("100000"))
+    let fmu = pendulum_fmu();
+    let fit = [
+        "fit",
+        fmu.to_str().unwrap(),
+        "--run-dir",
+        run_dir.to_str().unwrap(),
+    ];
+    let child = command_ignoring("HUP", &[&fit[..], &run("100000")].concat())
         .stdout(Stdio::piped())
         .spawn()
         .expect("start sh");
-    wait_until_learning(&run_dir);
+    wait_until_learning(&[&run_dir]);
     send("HUP", &child);
     std::thread::sleep(Duration::from_secs(2));
     assert!(

@@ -4,10 +4,9 @@
 
 mod common;
 
-use common::{pendulum_fmu, scratch};
+use common::{command, command_ignoring, pendulum_fmu, scratch, send, wait_until_learning};
 use std::path::Path;
-use std::process::{Command, Output, Stdio};
-use std::time::{Duration, Instant};
+use std::process::{Output, Stdio};
 
 /// Three runs (gamma 0.9, 0.95, 0.99; one seed), two at a time, long enough to be stopped while
 /// they learn.
@@ -34,37 +33,6 @@ fn sweep_args(fmu: &Path, out: &Path) -> Vec<String> {
     args
 }
 
-/// `trainer sweep` started the way `cmd &` in a script starts it: with SIGINT ignored, a
-/// disposition it inherits (the shell's `trap "" INT`, kept across `exec`).
-fn sweep_with_sigint_ignored(args: &[String]) -> std::process::Child {
-    Command::new("sh")
-        .args([
-            "-c",
-            "trap '' INT; exec \"$0\" \"$@\"",
-            env!("CARGO_BIN_EXE_trainer"),
-        ])
-        .args(args)
-        .stdout(Stdio::piped())
-        .stderr(Stdio::piped())
-        .spawn()
-        .expect("start sh")
-}
-
-/// Waits until each of `runs` has a losses.csv row on disk (it is learning), at most 120 s.
-fn wait_until_learning(runs: &[&Path]) {
-    let learning = |run: &&Path| {
-        std::fs::read_to_string(run.join("losses.csv")).is_ok_and(|t| t.lines().count() > 1)
-    };
-    let started = Instant::now();
-    while !runs.iter().all(learning) && started.elapsed() < Duration::from_secs(120) {
-        std::thread::sleep(Duration::from_millis(20));
-    }
-    assert!(
-        runs.iter().all(learning),
-        "the runs did not start learning in 120 s"
-    );
-}
-
 /// The sweep's stderr, after asserting it exited with `code`.
 fn stderr_of(output: &Output, code: i32) -> String {
     let stderr = String::from_utf8_lossy(&output.stderr).into_owned();
@@ -82,13 +50,15 @@ fn a_stopped_sweep_stops_its_runs_at_checkpoints_and_the_same_command_continues_
         out.join("gamma-0.95/seed0"),
         out.join("gamma-0.99/seed0"),
     );
-    let sweep = sweep_with_sigint_ignored(&args);
+    // started the way `cmd &` in a script starts it: with SIGINT ignored
+    let args: Vec<&str> = args.iter().map(String::as_str).collect();
+    let sweep = command_ignoring("INT", &args)
+        .stdout(Stdio::piped())
+        .stderr(Stdio::piped())
+        .spawn()
+        .expect("start sh");
     wait_until_learning(&[&first, &second]);
-    let kill = Command::new("kill")
-        .args(["-INT", &sweep.id().to_string()])
-        .status()
-        .expect("kill");
-    assert!(kill.success());
+    send("INT", &sweep);
     let stderr = stderr_of(&sweep.wait_with_output().expect("sweep exits"), 130);
     assert!(
         stderr.contains("sweep stopped by SIGINT: 1 of 3 runs not started"),
@@ -107,10 +77,7 @@ fn a_stopped_sweep_stops_its_runs_at_checkpoints_and_the_same_command_continues_
         "each run going on is reported stopped, not failed: {stderr}"
     );
     assert!(!third.exists(), "a run started after the stop signal");
-    let again = Command::new(env!("CARGO_BIN_EXE_trainer"))
-        .args(&args)
-        .output()
-        .expect("run trainer");
+    let again = command(&args).output().expect("run trainer");
     let stderr = stderr_of(&again, 0);
     assert!(
         stderr.contains("3 runs of 10000 steps (0 finished before)"),

@@ -3,7 +3,8 @@
 #![allow(dead_code)] // each test file uses its own subset
 
 use std::path::{Path, PathBuf};
-use std::process::{Command, Output};
+use std::process::{Child, Command, Output};
+use std::time::{Duration, Instant};
 
 /// target/fmu/pendulum.fmu, built by `cargo xtask fmu`; panics with how to get it if missing.
 pub fn pendulum_fmu() -> PathBuf {
@@ -85,4 +86,39 @@ pub fn fit_failure(run_dir: &Path, extra: &[&str]) -> String {
 /// The bytes of a run's checkpoint.
 pub fn checkpoint(run_dir: &Path) -> Vec<u8> {
     std::fs::read(run_dir.join("checkpoint.bin")).expect("checkpoint written")
+}
+
+/// The `trainer` binary with `args`, not yet run, started by `sh -c "trap '' SIGNAL; exec ..."`:
+/// with `signal` (e.g. "INT", "HUP") ignored, a disposition it inherits as from `cmd &` or `nohup`.
+pub fn command_ignoring(signal: &str, args: &[&str]) -> Command {
+    let script = format!("trap '' {signal}; exec \"$0\" \"$@\"");
+    let mut command = Command::new("sh");
+    command.args(["-c", &script, env!("CARGO_BIN_EXE_trainer")]);
+    command.args(args);
+    command
+}
+
+/// Waits until each run folder of `runs` has a losses.csv row on disk (it is learning, and its
+/// logs are flushed while it goes on), at most 120 s.
+pub fn wait_until_learning(runs: &[&Path]) {
+    let learning = |run: &&Path| {
+        std::fs::read_to_string(run.join("losses.csv")).is_ok_and(|t| t.lines().count() > 1)
+    };
+    let started = Instant::now();
+    while !runs.iter().all(learning) && started.elapsed() < Duration::from_secs(120) {
+        std::thread::sleep(Duration::from_millis(20));
+    }
+    assert!(
+        runs.iter().all(learning),
+        "no losses.csv row on disk 120 s into the runs"
+    );
+}
+
+/// Sends `signal` (a `kill` name, e.g. "INT") to `child`.
+pub fn send(signal: &str, child: &Child) {
+    let status = Command::new("kill")
+        .args([&format!("-{signal}"), &child.id().to_string()])
+        .status()
+        .expect("kill");
+    assert!(status.success());
 }

@@ -1,9 +1,10 @@
-//! act() latency of the shipped Hopper policy (15-256-256-3), one observation, in one run: the
-//! runtime's scalar, AVX and (where the CPU has it) AVX-512 kernels, the C ABI called from Rust,
-//! candle's CPU forward, and `benches/c/act_bench.c` calling the static library from C. Per-call
-//! time of 2000 batches of 20 calls, minimum and median; the Rust rows take their batches in
-//! turn, so that a burst of load on the machine hits every row alike. `cargo bench -p policy-ffi
-//! --bench act_table`.
+//! act() latency of the shipped Hopper policy (15-256-256-3), in one run: the runtime's scalar,
+//! AVX and (where the CPU has it) AVX-512 row kernels and the columns kernel of a packed policy
+//! (`Policy::pack`, what the C ABI runs on AVX-512 CPUs), one observation and batches of 256 (per
+//! observation), the C ABI called from Rust, candle's CPU forward, and `benches/c/act_bench.c`
+//! calling the static library from C. Per-call time of 2000 batches of 20 calls, minimum and
+//! median; the Rust rows take their batches in turn, so that a burst of load on the machine hits
+//! every row alike. `cargo bench -p policy-ffi --bench act_table`.
 
 #[path = "../../runtime/tests/support/candle_actor.rs"]
 mod candle_actor;
@@ -19,7 +20,7 @@ use std::time::Instant;
 
 use candle_actor::CandleActor;
 use policy_ffi::{policy_act, policy_free, policy_load_bytes, PolicyHandle, POLICY_OK};
-use policy_runtime::{Kernel, Policy, PolicyDef};
+use policy_runtime::{Batch, Kernel, Policy, PolicyDef};
 
 const BATCHES: usize = 2000;
 const CALLS: usize = 20;
@@ -40,22 +41,27 @@ impl Row {
     }
 }
 
-/// Times `calls` in turn, batch by batch; each closure is one call.
-fn interleaved(mut calls: Vec<(String, Box<dyn FnMut() + '_>)>) -> Vec<Row> {
+/// A row to time: its name, the observations one call computes, and the call.
+type Call<'a> = (String, usize, Box<dyn FnMut() + 'a>);
+
+/// Times `calls` in turn, batch by batch; each closure is one call, its time divided by its
+/// observations.
+fn interleaved(mut calls: Vec<Call<'_>>) -> Vec<Row> {
     let mut times = vec![Vec::with_capacity(BATCHES); calls.len()];
     for _ in 0..BATCHES {
-        for ((_, call), times) in calls.iter_mut().zip(&mut times) {
+        for ((_, observations, call), times) in calls.iter_mut().zip(&mut times) {
             let start = Instant::now();
             for _ in 0..CALLS {
                 call();
             }
-            times.push(start.elapsed().as_secs_f64() / CALLS as f64);
+            let calls = (CALLS * *observations) as f64;
+            times.push(start.elapsed().as_secs_f64() / calls);
         }
     }
     calls
         .into_iter()
         .zip(times)
-        .map(|((name, _), mut times)| {
+        .map(|((name, _, _), mut times)| {
             times.sort_by(f64::total_cmp);
             Row { name, times }
         })
@@ -138,25 +144,76 @@ fn main() {
         assert_eq!(status, POLICY_OK);
         black_box(action);
     };
+    let mut buffer = vec![0.0f32; policy.packed_len()];
+    let packed = policy.pack(&mut buffer).unwrap();
+    let rows_in_batch = 256;
+    let batch = Batch {
+        rows: rows_in_batch,
+        observation_stride: 15,
+        action_stride: 3,
+    };
+    // the C bench's batch: the observation, shifted by 0.001 every row
+    let batch_values: Vec<f32> = (0..rows_in_batch * 15)
+        .map(|i| observation[i % 15] + 0.001 * (i / 15) as f32)
+        .collect();
+    let batch_observations = &batch_values[..];
+    let mut actions = vec![0.0f32; rows_in_batch * 3];
+    let mut batch_actions = actions.clone();
     // each kernel this CPU runs, then AVX on weights off the 64-byte line
-    let mut calls: Vec<(String, Box<dyn FnMut() + '_>)> = Kernel::available()
+    let mut calls: Vec<Call<'_>> = Kernel::available()
         .map(|kernel| {
             let row = format!("runtime, {} kernel", kernel.name());
             let call: Box<dyn FnMut()> = Box::new(move || act(kernel.name(), kernel, &policy));
-            (row, call)
+            (row, 1, call)
         })
         .collect();
-    if Kernel::avx512().is_none() {
-        eprintln!("no avx512 kernel row: this CPU has no AVX-512F");
+    let (packed, observation_ref) = (&packed, &observation);
+    match Kernel::avx512() {
+        Some(avx512) => calls.extend([
+            (
+                "runtime, packed policy, columns kernel (avx512)".into(),
+                1,
+                Box::new(move || {
+                    let mut action = [0.0f32; 3];
+                    packed
+                        .act_with(avx512, black_box(observation_ref), &mut action)
+                        .unwrap();
+                    black_box(action);
+                }) as Box<dyn FnMut()>,
+            ),
+            (
+                "runtime, act_batch of 256, lanes kernel (avx512, per observation)".into(),
+                rows_in_batch,
+                Box::new(move || {
+                    let obs = black_box(batch_observations);
+                    policy
+                        .act_batch_with(avx512, obs, &mut actions, batch)
+                        .unwrap();
+                }),
+            ),
+            (
+                "runtime, packed act_batch of 256, columns kernel (avx512, per observation)".into(),
+                rows_in_batch,
+                Box::new(move || {
+                    let obs = black_box(batch_observations);
+                    packed
+                        .act_batch_with(avx512, obs, &mut batch_actions, batch)
+                        .unwrap();
+                }),
+            ),
+        ]),
+        None => eprintln!("no avx512 or columns kernel rows: this CPU has no AVX-512F"),
     }
     calls.extend([
         (
             "runtime, avx kernel, weights not line-aligned".into(),
+            1,
             Box::new(|| act("avx, unaligned", avx, &unaligned)) as Box<dyn FnMut()>,
         ),
-        ("Rust -> C ABI policy_act (avx)".into(), Box::new(ffi)),
+        ("Rust -> C ABI policy_act".into(), 1, Box::new(ffi)),
         (
             "candle-core CPU".into(),
+            1,
             Box::new(|| {
                 black_box(candle.act(black_box(&observation)));
             }),
@@ -173,7 +230,7 @@ fn main() {
 /// The rows as the README's markdown table, each against the first row's median.
 fn print_table(rows: &[Row]) {
     let anchor = rows[0].median();
-    println!("act(), Hopper policy 15-256-256-3, one observation | min µs | median µs | scalar / row (median)");
+    println!("| act(), Hopper policy 15-256-256-3, per observation | min µs | median µs | scalar / row (median) |");
     println!("|---|---|---|---|");
     for row in rows {
         println!(

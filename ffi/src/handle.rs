@@ -20,7 +20,7 @@
 
 use std::sync::RwLock;
 
-use policy_runtime::Policy;
+use policy_runtime::{ActError, Batch, BatchError, Kernel, Packed, Policy};
 
 use crate::status::{
     policy_status, POLICY_ERR_INVALID_HANDLE, POLICY_ERR_NULL_HANDLE, POLICY_ERR_OUT_OF_MEMORY,
@@ -32,23 +32,114 @@ pub struct PolicyHandle {
     _opaque: [u8; 0],
 }
 
-/// A validated policy and the bytes it borrows, which it owns.
-struct Loaded {
-    policy: Policy<'static>,
+/// A validated policy, the bytes it borrows and, on CPUs with AVX-512, its layers packed by
+/// columns (`Policy::pack`: the same bits, faster), all owned.
+pub struct Loaded {
+    /// The policy, borrowing `bytes`.
+    pub policy: Policy<'static>,
+    /// The policy packed, borrowing `floats` (`None` where the row kernels are faster).
+    packed: Option<Packed<'static, 'static>>,
     bytes: (*mut u8, usize, usize),
+    floats: (*mut f32, usize, usize),
 }
 
-// SAFETY: the bytes are owned by `Loaded`, never mutated, and freed only by its `drop`.
+// SAFETY: the buffers are owned by `Loaded`, never mutated after loading, and freed only by its
+// `drop`.
 unsafe impl Send for Loaded {}
-// SAFETY: `Policy` is immutable; `act` takes `&self`.
+// SAFETY: `Policy` and `Packed` are immutable; `act` takes `&self`.
 unsafe impl Sync for Loaded {}
+
+/// A `Vec` taken apart: its pointer, length and capacity, freed by `free_parts`.
+fn parts<T>(v: Vec<T>) -> (*mut T, usize, usize) {
+    let mut v = std::mem::ManuallyDrop::new(v);
+    (v.as_mut_ptr(), v.len(), v.capacity())
+}
+
+/// Frees what `parts` took apart.
+///
+/// # Safety
+/// `parts` came from `parts` and nothing borrows the buffer any more.
+unsafe fn free_parts<T>((ptr, len, capacity): (*mut T, usize, usize)) {
+    // SAFETY: the caller's promise.
+    drop(unsafe { Vec::from_raw_parts(ptr, len, capacity) });
+}
 
 impl Drop for Loaded {
     fn drop(&mut self) {
-        let (ptr, len, capacity) = self.bytes;
-        // SAFETY: the parts of the `Vec` that `register` took apart; `policy`, the only
-        // borrower, goes away with `self`.
-        drop(unsafe { Vec::from_raw_parts(ptr, len, capacity) });
+        // SAFETY: the parts of the `Vec`s that `Loaded::new` took apart; `policy` and `packed`,
+        // their only borrowers, go away with `self`.
+        unsafe {
+            free_parts(self.floats);
+            free_parts(self.bytes);
+        }
+    }
+}
+
+impl Loaded {
+    /// Validates `bytes[start..]` and, on an AVX-512 CPU, packs it.
+    fn new(bytes: Vec<u8>, start: usize) -> Result<Loaded, policy_status> {
+        let bytes = parts(bytes);
+        let start = start.min(bytes.1);
+        // SAFETY: the buffer stays allocated, unmoved and unmutated until `Loaded::drop`.
+        let borrowed: &'static [u8] =
+            unsafe { std::slice::from_raw_parts(bytes.0.add(start), bytes.1 - start) };
+        let policy = match Policy::parse(borrowed) {
+            Ok(policy) => policy,
+            Err(error) => {
+                // SAFETY: the parts of `bytes`, which nothing borrows any more.
+                unsafe { free_parts(bytes) };
+                return Err(error.code());
+            }
+        };
+        let mut loaded = Loaded {
+            policy,
+            packed: None,
+            bytes,
+            floats: parts(Vec::new()),
+        };
+        if Kernel::avx512().is_some() {
+            loaded.pack()?;
+        }
+        Ok(loaded)
+    }
+
+    /// Packs the policy into a buffer of its own (`POLICY_ERR_OUT_OF_MEMORY` if none is left).
+    fn pack(&mut self) -> Result<(), policy_status> {
+        let mut floats: Vec<f32> = Vec::new();
+        let len = self.policy.packed_len();
+        floats
+            .try_reserve_exact(len)
+            .map_err(|_| POLICY_ERR_OUT_OF_MEMORY)?;
+        floats.resize(len, 0.0);
+        // SAFETY: the old buffer is empty and borrowed by nothing (`packed` is `None`).
+        unsafe { free_parts(std::mem::replace(&mut self.floats, parts(floats))) };
+        let (ptr, len, _) = self.floats;
+        // SAFETY: the buffer stays allocated and unmoved until `Loaded::drop`; this is its only
+        // mutable borrow, and `Packed` reads it only after `pack` returns.
+        let buffer: &'static mut [f32] = unsafe { std::slice::from_raw_parts_mut(ptr, len) };
+        self.packed = self.policy.pack(buffer);
+        Ok(())
+    }
+
+    /// `Policy::act`, on the packed layout where there is one.
+    pub fn act(&self, observation: &[f32], action: &mut [f32]) -> Result<(), ActError> {
+        match &self.packed {
+            Some(packed) => packed.act(observation, action),
+            None => self.policy.act(observation, action),
+        }
+    }
+
+    /// `Policy::act_batch`, on the packed layout where there is one.
+    pub fn act_batch(
+        &self,
+        observations: &[f32],
+        actions: &mut [f32],
+        batch: Batch,
+    ) -> Result<(), BatchError> {
+        match &self.packed {
+            Some(packed) => packed.act_batch(observations, actions, batch),
+            None => self.policy.act_batch(observations, actions, batch),
+        }
     }
 }
 
@@ -96,23 +187,7 @@ fn mix(x: usize) -> usize {
 
 /// Validates `bytes[start..]` (the handle then owns `bytes`) and registers it under a new id.
 pub fn register(bytes: Vec<u8>, start: usize) -> Result<*mut PolicyHandle, policy_status> {
-    let mut bytes = std::mem::ManuallyDrop::new(bytes);
-    let parts = (bytes.as_mut_ptr(), bytes.len(), bytes.capacity());
-    let start = start.min(parts.1);
-    // SAFETY: the buffer stays allocated, unmoved and unmutated until `Loaded::drop`.
-    let borrowed: &'static [u8] =
-        unsafe { std::slice::from_raw_parts(parts.0.add(start), parts.1 - start) };
-    let loaded = match Policy::parse(borrowed) {
-        Ok(policy) => Loaded {
-            policy,
-            bytes: parts,
-        },
-        Err(error) => {
-            // SAFETY: the parts of `bytes`, which nothing borrows any more.
-            drop(unsafe { Vec::from_raw_parts(parts.0, parts.1, parts.2) });
-            return Err(error.code());
-        }
-    };
+    let loaded = Loaded::new(bytes, start)?;
     let mut registry = REGISTRY.write().unwrap_or_else(|e| e.into_inner());
     // the one load count whose id would be NULL is skipped; the count never wraps
     let mut loads = registry.loads.checked_add(1);
@@ -133,14 +208,14 @@ pub fn register(bytes: Vec<u8>, start: usize) -> Result<*mut PolicyHandle, polic
 /// error status.
 pub fn with_live(
     handle: *const PolicyHandle,
-    f: impl FnOnce(&Policy) -> policy_status,
+    f: impl FnOnce(&Loaded) -> policy_status,
 ) -> policy_status {
     if handle.is_null() {
         return POLICY_ERR_NULL_HANDLE;
     }
     let registry = REGISTRY.read().unwrap_or_else(|e| e.into_inner());
     match registry.find(handle) {
-        Some(index) => f(&registry.live[index].1.policy),
+        Some(index) => f(&registry.live[index].1),
         None => POLICY_ERR_INVALID_HANDLE,
     }
 }

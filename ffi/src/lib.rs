@@ -153,12 +153,12 @@ unsafe fn write_size(
     size: fn(&Policy<'_>) -> usize,
 ) -> policy_status {
     guarded(|| {
-        handle::with_live(handle, |policy| {
+        handle::with_live(handle, |loaded| {
             if out.is_null() {
                 return POLICY_ERR_NULL_ARGUMENT;
             }
             // SAFETY: non-NULL, and the caller guarantees it is writable.
-            unsafe { *out = size(policy) };
+            unsafe { *out = size(&loaded.policy) };
             POLICY_OK
         })
     })
@@ -179,7 +179,8 @@ pub unsafe extern "C" fn policy_act(
     action_len: usize,
 ) -> policy_status {
     guarded(|| {
-        handle::with_live(handle, |policy| {
+        handle::with_live(handle, |loaded| {
+            let policy = &loaded.policy;
             if observation.is_null() || action.is_null() {
                 return POLICY_ERR_NULL_ARGUMENT;
             }
@@ -196,7 +197,7 @@ pub unsafe extern "C" fn policy_act(
                     std::slice::from_raw_parts_mut(action, action_len),
                 )
             };
-            match policy.act(observation, action) {
+            match loaded.act(observation, action) {
                 Ok(()) => POLICY_OK,
                 Err(error) => error.code(),
             }
@@ -227,7 +228,8 @@ pub unsafe extern "C" fn policy_act_batch(
     failed_row: *mut usize,
 ) -> policy_status {
     guarded(|| {
-        handle::with_live(handle, |policy| {
+        handle::with_live(handle, |loaded| {
+            let policy = &loaded.policy;
             if observations.is_null() || actions.is_null() {
                 return POLICY_ERR_NULL_ARGUMENT;
             }
@@ -263,7 +265,7 @@ pub unsafe extern "C" fn policy_act_batch(
                     std::slice::from_raw_parts_mut(actions, actions_len),
                 )
             };
-            match policy.act_batch(observations, actions, batch) {
+            match loaded.act_batch(observations, actions, batch) {
                 Ok(()) => POLICY_OK,
                 Err(error) => {
                     if !failed_row.is_null() {
@@ -334,7 +336,8 @@ impl NameList {
         name_len: *mut usize,
     ) -> policy_status {
         guarded(|| {
-            handle::with_live(handle, |policy| {
+            handle::with_live(handle, |loaded| {
+                let policy = &loaded.policy;
                 let name = match self {
                     NameList::Observations => {
                         policy.observation_names().map(|mut names| names.nth(index))

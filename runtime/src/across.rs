@@ -37,28 +37,30 @@ pub(crate) trait Lanes<const B: usize>: Copy {
     unsafe fn add(self, other: Self) -> Self;
     /// The lanes as an array.
     unsafe fn lanes(self) -> [f32; B];
+    /// `v` in every lane.
+    unsafe fn splat(v: f32) -> Self;
     /// `act(self + bias)` lane by lane ([`Activation::apply`]'s operations), and whether every
     /// lane's `self + bias` is finite.
-    unsafe fn finish(self, bias: f32, activation: Activation) -> ([f32; B], bool);
+    unsafe fn finish(self, bias: Self, activation: Activation) -> ([f32; B], bool);
 }
 
 /// [`Lanes::finish`] one lane at a time.
 #[inline(always)]
 pub(crate) fn finish_lanes<const B: usize>(
     sum: [f32; B],
-    bias: f32,
+    bias: [f32; B],
     activation: Activation,
 ) -> ([f32; B], bool) {
     let mut finite = true;
+    let mut bias = bias.into_iter();
     let y = sum.map(|sum| {
-        let z = sum + bias;
+        let z = sum + bias.next().unwrap_or(0.0);
         finite &= z.is_finite();
         activation.apply(z)
     });
     (y, finite)
 }
 
-#[cfg(test)]
 impl<const B: usize> Lanes<B> for [f32; B] {
     #[inline(always)]
     unsafe fn zero() -> Self {
@@ -77,7 +79,11 @@ impl<const B: usize> Lanes<B> for [f32; B] {
         core::array::from_fn(|l| self[l] + other[l])
     }
     #[inline(always)]
-    unsafe fn finish(self, bias: f32, activation: Activation) -> ([f32; B], bool) {
+    unsafe fn splat(v: f32) -> Self {
+        [v; B]
+    }
+    #[inline(always)]
+    unsafe fn finish(self, bias: Self, activation: Activation) -> ([f32; B], bool) {
         finish_lanes(self, bias, activation)
     }
     #[inline(always)]
@@ -163,7 +169,7 @@ unsafe fn finish<const B: usize, L: Lanes<B>>(
         let low = pair(pair(s[0], s[1]), pair(s[2], s[3]));
         let sum = pair(low, pair(pair(s[4], s[5]), pair(s[6], s[7])));
         let finite;
-        (*y, finite) = sum.finish(bias, layer.activation);
+        (*y, finite) = sum.finish(L::splat(bias), layer.activation);
         if !finite {
             note_overflow(o, sum.lanes(), bias, overflow);
         }

@@ -67,6 +67,27 @@ impl Policy<'_> {
         actions: &mut [f32],
         batch: Batch,
     ) -> Result<(), BatchError> {
+        self.check_strides(batch)?;
+        #[cfg(target_arch = "x86_64")]
+        if let Some(avx512) = kernel.zmm() {
+            if self
+                .layers()
+                .all(|l| l.inputs.max(l.outputs) <= WIDE_BLOCK_WIDTH)
+            {
+                return self.act_batch_in_lanes(avx512, observations, actions, batch);
+            }
+        }
+        let mut start = 0;
+        while start < batch.rows {
+            let end = batch.rows.min(start + BATCH_BLOCK);
+            self.block(kernel, (start, end), observations, actions, batch)?;
+            start = end;
+        }
+        Ok(())
+    }
+
+    /// The batch's strides hold an observation and an action (else row 0's length error).
+    pub(crate) fn check_strides(&self, batch: Batch) -> Result<(), BatchError> {
         let (observation_size, action_size) = (self.observation_size(), self.action_size());
         let first_row = |error| BatchError { row: 0, error };
         if batch.observation_stride < observation_size {
@@ -82,21 +103,6 @@ impl Policy<'_> {
                 expected: action_size,
                 found,
             }));
-        }
-        #[cfg(target_arch = "x86_64")]
-        if let Some(avx512) = kernel.zmm() {
-            if self
-                .layers()
-                .all(|l| l.inputs.max(l.outputs) <= WIDE_BLOCK_WIDTH)
-            {
-                return self.act_batch_in_lanes(avx512, observations, actions, batch);
-            }
-        }
-        let mut start = 0;
-        while start < batch.rows {
-            let end = batch.rows.min(start + BATCH_BLOCK);
-            self.block(kernel, (start, end), observations, actions, batch)?;
-            start = end;
         }
         Ok(())
     }

@@ -18,7 +18,7 @@
 //! ```
 #![no_std]
 // Unsafe code lives only in `simd` and `simd512` (the AVX and AVX-512 kernels, their CPU
-// detection), in `across`'s register trait and in `no-panic`'s link-time probe (verification builds only).
+// detection), in `across`'s register trait and `columns`' use of it and in `no-panic`'s link-time probe (verification builds only).
 #![deny(unsafe_code)]
 
 #[cfg(feature = "alloc")]
@@ -27,6 +27,7 @@ extern crate alloc;
 mod across;
 mod action_range;
 mod batch;
+mod columns;
 pub mod dense;
 #[cfg(feature = "alloc")]
 mod encode;
@@ -44,6 +45,7 @@ mod simd512;
 
 pub use action_range::ActionRange;
 pub use batch::{Batch, BatchError, BATCH_BLOCK};
+pub use columns::Packed;
 #[cfg(feature = "alloc")]
 pub use encode::{EncodeError, LayerDef, NamesDef, NormalisationDef, PolicyDef};
 pub use error::{ActError, LoadError};

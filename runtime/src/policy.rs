@@ -180,7 +180,11 @@ impl<'a> Policy<'a> {
     }
 
     /// `observation` and `action` have the policy's sizes.
-    fn check_lengths(&self, observation: &[f32], action: &[f32]) -> Result<(), ActError> {
+    pub(crate) fn check_lengths(
+        &self,
+        observation: &[f32],
+        action: &[f32],
+    ) -> Result<(), ActError> {
         let expected = self.observation_size();
         if observation.len() != expected {
             return Err(ActError::ObservationLength {
@@ -225,6 +229,11 @@ impl<'a> Policy<'a> {
     /// Values in an action.
     pub fn action_size(&self) -> usize {
         self.layers().last().map_or(0, |layer| layer.outputs)
+    }
+
+    /// How many linear layers.
+    pub fn layer_count(&self) -> usize {
+        self.layer_count
     }
 
     /// The linear layers, input first.

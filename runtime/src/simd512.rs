@@ -14,16 +14,19 @@
 #![allow(unsafe_code)]
 
 use core::arch::x86_64::{
-    __m512, _mm256_castps_pd, _mm256_loadu_ps, _mm512_abs_ps, _mm512_add_ps,
-    _mm512_broadcast_f64x4, _mm512_castpd_ps, _mm512_castps256_ps512, _mm512_castps_pd,
-    _mm512_cmp_ps_mask, _mm512_insertf64x4, _mm512_loadu_ps, _mm512_loadu_si512,
-    _mm512_mask_loadu_ps, _mm512_maskz_loadu_ps, _mm512_maskz_mov_ps, _mm512_mul_ps,
-    _mm512_permute_ps, _mm512_permutex2var_ps, _mm512_set1_ps, _mm512_setzero_ps,
-    _mm512_shuffle_f32x4, _mm512_storeu_ps, _CMP_GT_OQ, _CMP_LT_OQ,
+    __m512, __mmask16, _mm256_castps_pd, _mm256_loadu_ps, _mm512_abs_ps, _mm512_add_epi32,
+    _mm512_add_ps, _mm512_broadcast_f64x4, _mm512_castpd_ps, _mm512_castps256_ps512,
+    _mm512_castps_pd, _mm512_cmp_ps_mask, _mm512_insertf64x4, _mm512_loadu_ps, _mm512_loadu_si512,
+    _mm512_mask_cmp_ps_mask, _mm512_mask_loadu_ps, _mm512_mask_storeu_epi32, _mm512_mask_storeu_ps,
+    _mm512_maskz_compress_epi32, _mm512_maskz_compress_ps, _mm512_maskz_loadu_ps,
+    _mm512_maskz_mov_ps, _mm512_mul_ps, _mm512_permute_ps, _mm512_permutex2var_ps,
+    _mm512_set1_epi32, _mm512_set1_ps, _mm512_setr_epi32, _mm512_setzero_ps, _mm512_shuffle_f32x4,
+    _mm512_storeu_ps, _CMP_GT_OQ, _CMP_LT_OQ, _CMP_NEQ_UQ,
 };
 use core::sync::atomic::AtomicU8;
 
 use crate::across::Lanes;
+use crate::columns::Entries;
 use crate::dense::{Dense, Overflow, LANES};
 use crate::format::Activation;
 
@@ -54,6 +57,38 @@ impl Avx512 {
         unsafe { forward_avx512(layer, x, y, overflow) }
     }
 
+    /// A group of `size` blocks of a packed layer ([`crate::columns::group_of_size`]) in
+    /// 512-bit registers; `false` if a pre-activation is not finite.
+    #[inline(always)]
+    pub(crate) fn columns_group<const STEPS: usize>(
+        self,
+        size: usize,
+        weights: (&[[f32; 16]], &[[f32; 16]]),
+        entries: &Entries<STEPS>,
+        activation: Activation,
+        y: &mut [f32],
+    ) -> bool {
+        // SAFETY: an `Avx512` exists only once `avx512_usable()` held.
+        unsafe { columns_avx512(size, weights, entries, activation, y) }
+    }
+
+    /// The positions (from `first`) and values of the nonzero `inputs`, written to the front
+    /// of `lane` 16 inputs at a time (compare, compress, masked store); how many. Nothing is
+    /// written if `lane` could not hold them all.
+    #[inline(always)]
+    pub(crate) fn compress_nonzero<const STEPS: usize>(
+        self,
+        inputs: &[f32],
+        first: usize,
+        lane: (&mut [u32; STEPS], &mut [f32; STEPS]),
+    ) -> usize {
+        if inputs.len() > STEPS || first + inputs.len() > u32::MAX as usize {
+            return 0;
+        }
+        // SAFETY: an `Avx512` exists only once `avx512_usable()` held; the lengths checked.
+        unsafe { compress_avx512(inputs, first as u32, lane) }
+    }
+
     /// The batch kernel ([`crate::across::forward`]) on 16 lanes, one 512-bit register.
     #[inline(always)]
     pub fn forward_across(
@@ -66,6 +101,58 @@ impl Avx512 {
         // SAFETY: an `Avx512` exists only once `avx512_usable()` held.
         unsafe { across_avx512(layer, x, y, overflow) }
     }
+}
+
+/// [`crate::columns::group_of_size`] compiled for AVX-512F.
+///
+/// # Safety
+/// The CPU must run AVX-512F (`avx512_usable()`).
+#[target_feature(enable = "avx512f")]
+unsafe fn columns_avx512<const STEPS: usize>(
+    size: usize,
+    weights: (&[[f32; 16]], &[[f32; 16]]),
+    entries: &Entries<STEPS>,
+    activation: Activation,
+    y: &mut [f32],
+) -> bool {
+    // SAFETY: the caller's promise is what `__m512`'s operations need.
+    unsafe { crate::columns::group_of_size::<__m512, STEPS>(size, weights, entries, activation, y) }
+}
+
+/// [`Avx512::compress_nonzero`]'s loop.
+///
+/// # Safety
+/// The CPU must run AVX-512F; `inputs.len() <= STEPS` and `first + inputs.len()` fits a `u32`.
+#[target_feature(enable = "avx512f")]
+unsafe fn compress_avx512<const STEPS: usize>(
+    inputs: &[f32],
+    first: u32,
+    (positions, values): (&mut [u32; STEPS], &mut [f32; STEPS]),
+) -> usize {
+    let iota = _mm512_setr_epi32(0, 1, 2, 3, 4, 5, 6, 7, 8, 9, 10, 11, 12, 13, 14, 15);
+    let mut length = 0;
+    for (c, chunk) in inputs.chunks(16).enumerate() {
+        let present: __mmask16 = ((1u32 << chunk.len()) - 1) as __mmask16;
+        // SAFETY: the masked load reads only `chunk`; the masked stores write `kept` slots from
+        // `length`, and length + kept <= inputs.len() <= STEPS.
+        unsafe {
+            let x = _mm512_maskz_loadu_ps(present, chunk.as_ptr());
+            let nonzero = _mm512_mask_cmp_ps_mask::<_CMP_NEQ_UQ>(present, x, _mm512_setzero_ps());
+            let at = _mm512_add_epi32(iota, _mm512_set1_epi32((first + 16 * c as u32) as i32));
+            let kept = nonzero.count_ones() as usize;
+            let store: __mmask16 = ((1u32 << kept) - 1) as __mmask16;
+            let compressed_at = _mm512_maskz_compress_epi32(nonzero, at);
+            let compressed_x = _mm512_maskz_compress_ps(nonzero, x);
+            _mm512_mask_storeu_epi32(
+                positions.as_mut_ptr().add(length).cast(),
+                store,
+                compressed_at,
+            );
+            _mm512_mask_storeu_ps(values.as_mut_ptr().add(length), store, compressed_x);
+            length += kept;
+        }
+    }
+    length
 }
 
 /// [`crate::across::forward`] compiled for AVX-512F.
@@ -107,9 +194,13 @@ impl Lanes<16> for __m512 {
         out
     }
     #[inline(always)]
-    unsafe fn finish(self, bias: f32, activation: Activation) -> ([f32; 16], bool) {
+    unsafe fn splat(v: f32) -> Self {
+        unsafe { _mm512_set1_ps(v) }
+    }
+    #[inline(always)]
+    unsafe fn finish(self, bias: Self, activation: Activation) -> ([f32; 16], bool) {
         unsafe {
-            let z = _mm512_add_ps(self, _mm512_set1_ps(bias));
+            let z = _mm512_add_ps(self, bias);
             // |z| < inf is false for an infinity and for NaN
             let finite =
                 _mm512_cmp_ps_mask::<_CMP_LT_OQ>(_mm512_abs_ps(z), _mm512_set1_ps(f32::INFINITY));
@@ -120,7 +211,7 @@ impl Lanes<16> for __m512 {
                     _mm512_maskz_mov_ps(_mm512_cmp_ps_mask::<_CMP_GT_OQ>(z, _mm512_setzero_ps()), z)
                 }
                 Activation::Tanh => {
-                    return crate::across::finish_lanes(self.lanes(), bias, activation)
+                    return crate::across::finish_lanes(self.lanes(), bias.lanes(), activation)
                 }
             };
             (y.lanes(), finite == 0xffff)

@@ -3,7 +3,8 @@
 //! run on the golden cases with the scalar and (where the CPU has them) the AVX and AVX-512
 //! kernels. Both
 //! builds enable the `no-panic` feature with fat LTO, so they link only if the optimiser proves
-//! that `Policy::parse`, `Policy::act` and `Policy::act_with` contain no panic path at all.
+//! that `Policy::parse`, `Policy::act`, `Policy::act_with`, `Policy::pack` and
+//! `Packed::act_with` contain no panic path at all. The packed policy runs on every kernel too.
 
 use std::path::{Path, PathBuf};
 use std::process::{Command, Stdio};
@@ -87,7 +88,10 @@ fn native_and_baseline_builds_give_the_golden_bits_and_have_no_panic_path() {
     let golden = std::fs::read_to_string(support::data_dir().join("golden_actions.txt")).unwrap();
     let baseline = build_probe("baseline", "");
     let native = build_probe("native", "-C target-cpu=native");
-    for kernel in kernels() {
+    let packed: Vec<String> = kernels().iter().map(|k| format!("packed-{k}")).collect();
+    let plain = kernels().into_iter().map(String::from);
+    for kernel in plain.chain(packed) {
+        let kernel = kernel.as_str();
         assert_eq!(
             run_probe(&baseline, kernel),
             golden,

@@ -1,0 +1,96 @@
+//! An observation's nonzero inputs to one layer, lane by lane: what the columns kernel
+//! iterates over instead of every input.
+
+use crate::dense::LANES;
+use crate::kernel::Kernel;
+
+/// The nonzero inputs of a layer, lane by lane: lane k's j-th nonzero input (its position and
+/// value) at `[k][j]`, for j < `steps`; a lane with fewer is padded with (0, +0), a product that
+/// leaves its sum unchanged. Every position is below `inputs` (what makes [`group`]'s unchecked
+/// reads of the weights sound).
+pub(crate) struct Entries<const STEPS: usize> {
+    /// The layer's inputs (positions lie below).
+    pub(super) inputs: usize,
+    /// Steps in use: the most nonzero inputs of a lane.
+    pub(super) steps: usize,
+    /// Each lane's nonzero inputs.
+    pub(super) lengths: [usize; LANES],
+    pub(super) positions: [[u32; STEPS]; LANES],
+    pub(super) values: [[f32; STEPS]; LANES],
+}
+
+impl<const STEPS: usize> Entries<STEPS> {
+    /// No entries.
+    pub(super) const EMPTY: Self = Entries {
+        inputs: 0,
+        steps: 0,
+        lengths: [0; LANES],
+        positions: [[0; STEPS]; LANES],
+        values: [[0.0; STEPS]; LANES],
+    };
+
+    /// The inputs `x[..n]` (lane order) that are not ±0, without a branch per input; on the
+    /// AVX-512 kernel 16 at a time (`simd512`'s compress).
+    #[inline(always)]
+    pub(super) fn fill(&mut self, kernel: Kernel, x: &[f32], n: usize) {
+        let n = n.min(x.len()).min(LANES * STEPS);
+        let mut lengths = [0usize; LANES];
+        let (mut lane_start, lanes) = (0, self.positions.iter_mut().zip(&mut self.values));
+        for (k, (lane, length)) in lanes.zip(&mut lengths).enumerate() {
+            let lane_end = lane_start + (n + LANES - 1 - k) / LANES;
+            let inputs = x.get(lane_start..lane_end).unwrap_or(&[]);
+            *length = compress_nonzero(kernel, inputs, lane_start, lane);
+            lane_start = lane_end;
+        }
+        self.inputs = n;
+        self.lengths = lengths;
+        self.steps = lengths.iter().copied().max().unwrap_or(0).min(STEPS);
+        let lanes = self.positions.iter_mut().zip(&mut self.values);
+        for ((positions, values), length) in lanes.zip(lengths) {
+            // 16 at a time (one register each; a call of memset costs more than these few)
+            for pad in (length..self.steps).step_by(16) {
+                if let Some(positions) = positions
+                    .get_mut(pad..)
+                    .and_then(|p| p.first_chunk_mut::<16>())
+                {
+                    *positions = [0; 16];
+                } else {
+                    positions.get_mut(pad..).unwrap_or(&mut []).fill(0);
+                }
+                if let Some(values) = values
+                    .get_mut(pad..)
+                    .and_then(|v| v.first_chunk_mut::<16>())
+                {
+                    *values = [0.0; 16];
+                } else {
+                    values.get_mut(pad..).unwrap_or(&mut []).fill(0.0);
+                }
+            }
+        }
+    }
+}
+
+/// Writes the positions (from `first`) and values of the nonzero `inputs` to the front of
+/// `lane` (which holds them all: `inputs.len() <= STEPS`); how many.
+#[inline(always)]
+fn compress_nonzero<const STEPS: usize>(
+    kernel: Kernel,
+    inputs: &[f32],
+    first: usize,
+    (positions, values): (&mut [u32; STEPS], &mut [f32; STEPS]),
+) -> usize {
+    #[cfg(target_arch = "x86_64")]
+    if let Some(avx512) = kernel.zmm() {
+        return avx512.compress_nonzero(inputs, first, (positions, values));
+    }
+    let _ = kernel;
+    let mut length = 0;
+    for (p, value) in (first..).zip(inputs) {
+        // written at the next slot, kept only if nonzero
+        if let (Some(position), Some(slot)) = (positions.get_mut(length), values.get_mut(length)) {
+            (*position, *slot) = (p as u32, *value);
+        }
+        length += usize::from(*value != 0.0);
+    }
+    length
+}

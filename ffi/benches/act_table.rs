@@ -20,7 +20,7 @@ use std::time::Instant;
 
 use candle_actor::CandleActor;
 use policy_ffi::{policy_act, policy_free, policy_load_bytes, PolicyHandle, POLICY_OK};
-use policy_runtime::{Batch, Kernel, Policy, PolicyDef};
+use policy_runtime::{Batch, Kernel, Packed, Policy, PolicyDef};
 
 const BATCHES: usize = 2000;
 const CALLS: usize = 20;
@@ -125,17 +125,7 @@ fn main() {
     let candle = CandleActor::new(&PolicyDef::from_policy(&policy));
     let avx = Kernel::avx().expect("this bench compares the AVX kernel");
     let observation: Vec<f32> = (0..15).map(|i| 0.1 * i as f32 - 0.7).collect();
-    let mut handle: *mut PolicyHandle = std::ptr::null_mut();
-    // SAFETY: a buffer of its length and a writable handle pointer.
-    let loaded = unsafe { policy_load_bytes(file.as_ptr(), file.len(), &mut handle) };
-    assert_eq!(loaded, POLICY_OK);
-
-    let act = |policy: &'static str, kernel: Kernel, p: &Policy<'_>| {
-        let mut action = [0.0f32; 3];
-        p.act_with(kernel, black_box(&observation), &mut action)
-            .unwrap_or_else(|e| panic!("{policy}: {e}"));
-        black_box(action);
-    };
+    let handle = load(&file);
     let ffi = || {
         let mut action = [0.0f32; 3];
         // SAFETY: a live handle and buffers of the lengths passed.
@@ -146,69 +136,20 @@ fn main() {
     };
     let mut buffer = vec![0.0f32; policy.packed_len()];
     let packed = policy.pack(&mut buffer).unwrap();
-    let rows_in_batch = 256;
-    let batch = Batch {
-        rows: rows_in_batch,
-        observation_stride: 15,
-        action_stride: 3,
-    };
-    // the C bench's batch: the observation, shifted by 0.001 every row
-    let batch_values: Vec<f32> = (0..rows_in_batch * 15)
-        .map(|i| observation[i % 15] + 0.001 * (i / 15) as f32)
-        .collect();
-    let batch_observations = &batch_values[..];
-    let mut actions = vec![0.0f32; rows_in_batch * 3];
-    let mut batch_actions = actions.clone();
-    // each kernel this CPU runs, then AVX on weights off the 64-byte line
+    let batch = batch_of(&observation, 256);
+    // each kernel this CPU runs, the packed policy and batches, then AVX on weights off the line
     let mut calls: Vec<Call<'_>> = Kernel::available()
         .map(|kernel| {
             let row = format!("runtime, {} kernel", kernel.name());
-            let call: Box<dyn FnMut()> = Box::new(move || act(kernel.name(), kernel, &policy));
-            (row, 1, call)
+            (row, 1, act(kernel, policy, &observation))
         })
         .collect();
-    let (packed, observation_ref) = (&packed, &observation);
-    match Kernel::avx512() {
-        Some(avx512) => calls.extend([
-            (
-                "runtime, packed policy, columns kernel (avx512)".into(),
-                1,
-                Box::new(move || {
-                    let mut action = [0.0f32; 3];
-                    packed
-                        .act_with(avx512, black_box(observation_ref), &mut action)
-                        .unwrap();
-                    black_box(action);
-                }) as Box<dyn FnMut()>,
-            ),
-            (
-                "runtime, act_batch of 256, lanes kernel (avx512, per observation)".into(),
-                rows_in_batch,
-                Box::new(move || {
-                    let obs = black_box(batch_observations);
-                    policy
-                        .act_batch_with(avx512, obs, &mut actions, batch)
-                        .unwrap();
-                }),
-            ),
-            (
-                "runtime, packed act_batch of 256, columns kernel (avx512, per observation)".into(),
-                rows_in_batch,
-                Box::new(move || {
-                    let obs = black_box(batch_observations);
-                    packed
-                        .act_batch_with(avx512, obs, &mut batch_actions, batch)
-                        .unwrap();
-                }),
-            ),
-        ]),
-        None => eprintln!("no avx512 or columns kernel rows: this CPU has no AVX-512F"),
-    }
+    calls.extend(avx512_calls((policy, &packed), &observation, &batch));
     calls.extend([
         (
             "runtime, avx kernel, weights not line-aligned".into(),
             1,
-            Box::new(|| act("avx, unaligned", avx, &unaligned)) as Box<dyn FnMut()>,
+            act(avx, unaligned, &observation),
         ),
         ("Rust -> C ABI policy_act".into(), 1, Box::new(ffi)),
         (
@@ -225,6 +166,92 @@ fn main() {
     assert_eq!(unsafe { policy_free(handle) }, POLICY_OK);
 
     print_table(&rows);
+}
+
+/// One `act` of `policy` on `kernel`.
+fn act<'a>(kernel: Kernel, policy: Policy<'a>, observation: &'a [f32]) -> Box<dyn FnMut() + 'a> {
+    Box::new(move || {
+        let mut action = [0.0f32; 3];
+        policy
+            .act_with(kernel, black_box(observation), &mut action)
+            .unwrap_or_else(|e| panic!("{}: {e}", kernel.name()));
+        black_box(action);
+    })
+}
+
+/// The C bench's batch: `rows` copies of the observation, shifted by 0.001 every row.
+fn batch_of(observation: &[f32], rows: usize) -> Vec<f32> {
+    let size = observation.len();
+    (0..rows * size)
+        .map(|i| observation[i % size] + 0.001 * (i / size) as f32)
+        .collect()
+}
+
+/// The policy loaded through the C ABI.
+fn load(file: &[u8]) -> *mut PolicyHandle {
+    let mut handle: *mut PolicyHandle = std::ptr::null_mut();
+    // SAFETY: a buffer of its length and a writable handle pointer.
+    let loaded = unsafe { policy_load_bytes(file.as_ptr(), file.len(), &mut handle) };
+    assert_eq!(loaded, POLICY_OK);
+    handle
+}
+
+/// The rows only AVX-512 CPUs have (none elsewhere): the packed policy's columns kernel, one
+/// observation and a batch, and the lanes kernel's batch.
+fn avx512_calls<'a>(
+    (policy, packed): (Policy<'a>, &'a Packed<'a, 'a>),
+    observation: &'a [f32],
+    observations: &'a [f32],
+) -> Vec<Call<'a>> {
+    let Some(avx512) = Kernel::avx512() else {
+        eprintln!("no avx512 or columns kernel rows: this CPU has no AVX-512F");
+        return Vec::new();
+    };
+    let rows = observations.len() / observation.len();
+    let batch = Batch {
+        rows,
+        observation_stride: observation.len(),
+        action_stride: 3,
+    };
+    let (mut actions, mut packed_actions) = (vec![0.0f32; rows * 3], vec![0.0f32; rows * 3]);
+    let single = move || {
+        let mut action = [0.0f32; 3];
+        let result = packed.act_with(avx512, black_box(observation), &mut action);
+        black_box((result.unwrap(), action));
+    };
+    let lanes = move || {
+        let obs = black_box(observations);
+        policy
+            .act_batch_with(avx512, obs, &mut actions, batch)
+            .unwrap();
+        black_box(&actions);
+    };
+    let columns = move || {
+        let obs = black_box(observations);
+        packed
+            .act_batch_with(avx512, obs, &mut packed_actions, batch)
+            .unwrap();
+        black_box(&packed_actions);
+    };
+    vec![
+        (
+            "runtime, packed policy, columns kernel (avx512)".into(),
+            1,
+            Box::new(single),
+        ),
+        (
+            format!("runtime, act_batch of {rows}, lanes kernel (avx512, per observation)"),
+            rows,
+            Box::new(lanes),
+        ),
+        (
+            format!(
+                "runtime, packed act_batch of {rows}, columns kernel (avx512, per observation)"
+            ),
+            rows,
+            Box::new(columns),
+        ),
+    ]
 }
 
 /// The rows as the README's markdown table, each against the first row's median.

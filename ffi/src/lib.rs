@@ -165,7 +165,9 @@ unsafe fn write_size(
 }
 
 /// Computes the action for an observation: `observation_len` must equal the observation size
-/// and `action_len` the action size (checked before either buffer is touched).
+/// and `action_len` the action size (checked before either buffer is touched). On AVX-512 CPUs
+/// the policy was packed by columns at load (inputs that are zero after a ReLU cost nothing);
+/// every CPU gives the same bits.
 ///
 /// # Safety
 /// `observation` must point to `observation_len` readable floats, `action` to `action_len`
@@ -208,10 +210,11 @@ pub unsafe extern "C" fn policy_act(
 /// Computes the actions of `rows` observations at once, the bits of `policy_act` on each:
 /// observation i is read from `observations + i * observation_stride`, its action written to
 /// `actions + i * action_stride` (strides in floats, at least the observation and action sizes).
-/// Each layer's weights are read once per block of observations (16 in a register's lanes on
-/// AVX-512 CPUs, else 8), which is what makes a batch faster than a loop of `policy_act`. On an error, `*failed_row` (when not NULL) is
-/// the first row `policy_act` would refuse, and the status is its error; the rows before it
-/// hold their actions. `rows` 0 is `POLICY_OK`.
+/// Each group of a layer's rows is computed for a block of 8 observations before the next group
+/// is read (64 rows on AVX-512 CPUs, whose policies are packed by columns at load; else about
+/// 16 KiB of weights). On an error, `*failed_row` (when not NULL) is the
+/// first row `policy_act` would refuse, and the status is its error; the rows before it hold
+/// their actions. `rows` 0 is `POLICY_OK`.
 ///
 /// # Safety
 /// `observations` must point to `(rows - 1) * observation_stride + observation size` readable

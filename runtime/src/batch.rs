@@ -9,7 +9,8 @@
 //!   each observation in one lane of a 512-bit register through every layer (`crate::across`),
 //!   each weight read once per block and broadcast; 2.5x the rows' speed on Zen 5.
 //!
-//! Either way the activations of a block live on the stack (64 KiB).
+//! Either way the activations of a block live on the stack (64 KiB). A packed policy
+//! (`crate::columns`) has its own batch path, faster again on AVX-512 CPUs.
 
 use crate::dense::Dense;
 use crate::error::ActError;

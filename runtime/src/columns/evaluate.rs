@@ -40,7 +40,7 @@ const BATCH: usize = 8;
 type Block = Scratch<BATCH, NARROW, { NARROW / LANES }>;
 
 impl Packed<'_, '_> {
-    /// [`Policy::act`]'s result, on the fastest kernel this CPU runs for packed layers.
+    /// [`crate::Policy::act`]'s result, on the fastest kernel this CPU runs for packed layers.
     pub fn act(&self, observation: &[f32], action: &mut [f32]) -> Result<(), ActError> {
         self.act_with(Kernel::best_batch(), observation, action)
     }
@@ -84,7 +84,7 @@ impl Packed<'_, '_> {
         widths.max().unwrap_or(0)
     }
 
-    /// [`Policy::act_batch`]'s result, in blocks of 8 observations on [`Packed::act`]'s
+    /// [`crate::Policy::act_batch`]'s result, in blocks of 8 observations on [`Packed::act`]'s
     /// kernel (each group of rows' weights read once per block).
     pub fn act_batch(
         &self,
@@ -162,6 +162,29 @@ impl Packed<'_, '_> {
             .write_actions(rows, &mut failed, copy, actions, batch)
     }
 
+    /// `x_0` of each observation into `front` (in lane order for a packed first layer), through
+    /// `back` (natural order); each observation's error as `act` gives it.
+    fn inputs<const B: usize, const W: usize>(
+        &self,
+        observations: [Result<&[f32], usize>; B],
+        [front, back]: &mut [[[f32; W]; B]; 2],
+    ) -> [Option<ActError>; B] {
+        let lane_order = self.policy.layer_count() > 1;
+        let n = self.policy.observation_size();
+        let mut failed = [None; B];
+        let buffers = front.iter_mut().zip(back.iter_mut());
+        for ((observation, failed), (x, natural)) in
+            observations.into_iter().zip(&mut failed).zip(buffers)
+        {
+            *failed = self.policy.input(observation, natural).err();
+            for (p, x) in x.iter_mut().enumerate().take(n) {
+                let i = if lane_order { input_at(n, p) } else { p };
+                *x = natural.get(i).copied().unwrap_or(0.0);
+            }
+        }
+        failed
+    }
+
     /// The last layer's outputs for B observations (`Err(found)`: the buffer holds only `found`
     /// of its floats), into `scratch.buffers[1]`; each observation's error as `act` gives it.
     fn outputs<const B: usize, const W: usize, const STEPS: usize>(
@@ -170,22 +193,9 @@ impl Packed<'_, '_> {
         observations: [Result<&[f32], usize>; B],
         scratch: &mut Scratch<B, W, STEPS>,
     ) -> [Option<ActError>; B] {
-        let [front, back] = &mut scratch.buffers;
+        let mut failed = self.inputs(observations, &mut scratch.buffers);
         let packed = self.policy.layer_count().saturating_sub(1);
-        let n = self.policy.observation_size();
-        let mut failed = [None; B];
-        for ((observation, failed), (x, natural)) in observations
-            .into_iter()
-            .zip(&mut failed)
-            .zip(front.iter_mut().zip(back.iter_mut()))
-        {
-            // x_0 in natural order, then in lane order for a packed first layer
-            *failed = self.policy.input(observation, natural).err();
-            for (p, x) in x.iter_mut().enumerate().take(n) {
-                let i = if packed == 0 { p } else { input_at(n, p) };
-                *x = natural.get(i).copied().unwrap_or(0.0);
-            }
-        }
+        let [front, back] = &mut scratch.buffers;
         let (mut x, mut y) = (front, back);
         let layers = self.policy.layers().zip(self.starts);
         for (stage, (layer, start)) in (1..).zip(layers).take(packed) {

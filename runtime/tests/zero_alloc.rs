@@ -1,4 +1,5 @@
-//! A counting global allocator proves `Policy::parse` and `act()` allocate nothing. It counts per
+//! A counting global allocator proves `Policy::parse`, `act()`, `Policy::pack` and the packed
+//! policy's `act()` and `act_batch()` allocate nothing. It counts per
 //! thread, so the test harness's own threads do not disturb the count.
 
 mod support;
@@ -6,7 +7,7 @@ mod support;
 use std::alloc::{GlobalAlloc, Layout, System};
 use std::cell::Cell;
 
-use policy_runtime::Policy;
+use policy_runtime::{Batch, Policy};
 
 /// Forwards to the system allocator, counting every allocation and reallocation.
 struct CountingAllocator;
@@ -70,4 +71,30 @@ fn parse_and_act_allocate_nothing() {
         "allocations during parse + {} act() calls",
         cases.len()
     );
+}
+
+#[test]
+fn pack_and_the_packed_act_allocate_nothing() {
+    let bytes = support::hopper_def().encode().unwrap();
+    let policy = Policy::parse(&bytes).unwrap();
+    let cases = support::observations(15, 64, 5);
+    let flat: Vec<f32> = cases.iter().flatten().copied().collect();
+    let (mut buffer, mut actions) = (vec![0.0f32; policy.packed_len()], vec![0.0f32; 64 * 3]);
+    let mut action = [0.0f32; 3];
+    let batch = Batch {
+        rows: 64,
+        observation_stride: 15,
+        action_stride: 3,
+    };
+
+    let before = allocations();
+    let packed = policy.pack(&mut buffer).unwrap();
+    for observation in &cases {
+        packed.act(observation, &mut action).unwrap();
+    }
+    packed.act_batch(&flat, &mut actions, batch).unwrap();
+    let after = allocations();
+
+    assert_eq!(&actions[63 * 3..], &action[..], "the loops really ran");
+    assert_eq!(after - before, 0, "allocations during pack, 64 act() and one act_batch()");
 }

@@ -26,7 +26,7 @@ use core::arch::x86_64::{
 use core::sync::atomic::AtomicU8;
 
 use crate::across::Lanes;
-use crate::columns::Entries;
+use crate::columns::{Entries, GroupJob, Lane};
 use crate::dense::{Dense, Overflow, LANES};
 use crate::format::Activation;
 
@@ -60,33 +60,21 @@ impl Avx512 {
     /// A group of `size` blocks of a packed layer ([`crate::columns::group_of_size`]) in
     /// 512-bit registers; `false` if a pre-activation is not finite.
     #[inline(always)]
-    pub(crate) fn columns_group<const STEPS: usize>(
-        self,
-        size: usize,
-        weights: (&[[f32; 16]], &[[f32; 16]]),
-        entries: &Entries<STEPS>,
-        activation: Activation,
-        y: &mut [f32],
-    ) -> bool {
+    pub(crate) fn columns_group<const STEPS: usize>(self, job: GroupJob<STEPS>) -> bool {
         // SAFETY: an `Avx512` exists only once `avx512_usable()` held.
-        unsafe { columns_avx512(size, weights, entries, activation, y) }
+        unsafe { columns_avx512(job) }
     }
 
-    /// The positions (from `first`) and values of the nonzero `inputs`, written to the front
-    /// of `lane` 16 inputs at a time (compare, compress, masked store); how many. Nothing is
-    /// written if `lane` could not hold them all.
+    /// [`Entries::fill`] with AVX-512's compress: 16 inputs at a time.
     #[inline(always)]
-    pub(crate) fn compress_nonzero<const STEPS: usize>(
+    pub(crate) fn fill_entries<const STEPS: usize>(
         self,
-        inputs: &[f32],
-        first: usize,
-        lane: (&mut [u32; STEPS], &mut [f32; STEPS]),
-    ) -> usize {
-        if inputs.len() > STEPS || first + inputs.len() > u32::MAX as usize {
-            return 0;
-        }
-        // SAFETY: an `Avx512` exists only once `avx512_usable()` held; the lengths checked.
-        unsafe { compress_avx512(inputs, first as u32, lane) }
+        entries: &mut Entries<STEPS>,
+        x: &[f32],
+        n: usize,
+    ) {
+        // SAFETY: an `Avx512` exists only once `avx512_usable()` held.
+        unsafe { fill_avx512(entries, x, n) }
     }
 
     /// The batch kernel ([`crate::across::forward`]) on 16 lanes, one 512-bit register.
@@ -108,26 +96,36 @@ impl Avx512 {
 /// # Safety
 /// The CPU must run AVX-512F (`avx512_usable()`).
 #[target_feature(enable = "avx512f")]
-unsafe fn columns_avx512<const STEPS: usize>(
-    size: usize,
-    weights: (&[[f32; 16]], &[[f32; 16]]),
-    entries: &Entries<STEPS>,
-    activation: Activation,
-    y: &mut [f32],
-) -> bool {
+unsafe fn columns_avx512<const STEPS: usize>(job: GroupJob<STEPS>) -> bool {
     // SAFETY: the caller's promise is what `__m512`'s operations need.
-    unsafe { crate::columns::group_of_size::<__m512, STEPS>(size, weights, entries, activation, y) }
+    unsafe { crate::columns::group_of_size::<__m512, STEPS>(job) }
 }
 
-/// [`Avx512::compress_nonzero`]'s loop.
+/// [`Avx512::fill_entries`], compiled for AVX-512F.
+///
+/// # Safety
+/// The CPU must run AVX-512F (`avx512_usable()`).
+#[target_feature(enable = "avx512f")]
+unsafe fn fill_avx512<const STEPS: usize>(entries: &mut Entries<STEPS>, x: &[f32], n: usize) {
+    entries.fill_with(x, n, |inputs, first, lane| {
+        if inputs.len() > STEPS || first + inputs.len() > u32::MAX as usize {
+            return 0;
+        }
+        // SAFETY: the caller's promise, and the lengths just checked.
+        unsafe { compress_avx512(inputs, first as u32, lane) }
+    });
+}
+
+/// The positions (from `first`) and values of the nonzero `inputs`, written to the front of
+/// `lane` 16 inputs at a time (compare, compress, masked store); how many.
 ///
 /// # Safety
 /// The CPU must run AVX-512F; `inputs.len() <= STEPS` and `first + inputs.len()` fits a `u32`.
-#[target_feature(enable = "avx512f")]
+#[inline(always)]
 unsafe fn compress_avx512<const STEPS: usize>(
     inputs: &[f32],
     first: u32,
-    (positions, values): (&mut [u32; STEPS], &mut [f32; STEPS]),
+    (positions, values): Lane<STEPS>,
 ) -> usize {
     let iota = _mm512_setr_epi32(0, 1, 2, 3, 4, 5, 6, 7, 8, 9, 10, 11, 12, 13, 14, 15);
     let mut length = 0;

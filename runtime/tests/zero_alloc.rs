@@ -96,5 +96,9 @@ fn pack_and_the_packed_act_allocate_nothing() {
     let after = allocations();
 
     assert_eq!(&actions[63 * 3..], &action[..], "the loops really ran");
-    assert_eq!(after - before, 0, "allocations during pack, 64 act() and one act_batch()");
+    assert_eq!(
+        after - before,
+        0,
+        "allocations during pack, 64 act() and one act_batch()"
+    );
 }

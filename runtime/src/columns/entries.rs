@@ -30,16 +30,34 @@ impl<const STEPS: usize> Entries<STEPS> {
     };
 
     /// The inputs `x[..n]` (lane order) that are not ±0, without a branch per input; on the
-    /// AVX-512 kernel 16 at a time (`simd512`'s compress).
+    /// AVX-512 kernel 16 at a time (`simd512`'s compress, the whole fill in one AVX-512
+    /// function).
     #[inline(always)]
     pub(super) fn fill(&mut self, kernel: Kernel, x: &[f32], n: usize) {
+        #[cfg(target_arch = "x86_64")]
+        if let Some(avx512) = kernel.zmm() {
+            return avx512.fill_entries(self, x, n);
+        }
+        let _ = kernel;
+        self.fill_with(x, n, compress_nonzero);
+    }
+
+    /// [`Entries::fill`] with `compress(inputs, first, lane)` writing the positions (from
+    /// `first`) and values of the nonzero `inputs` to the front of `lane`; how many.
+    #[inline(always)]
+    pub(crate) fn fill_with(
+        &mut self,
+        x: &[f32],
+        n: usize,
+        mut compress: impl FnMut(&[f32], usize, Lane<STEPS>) -> usize,
+    ) {
         let n = n.min(x.len()).min(LANES * STEPS);
         let mut lengths = [0usize; LANES];
         let (mut lane_start, lanes) = (0, self.positions.iter_mut().zip(&mut self.values));
         for (k, (lane, length)) in lanes.zip(&mut lengths).enumerate() {
             let lane_end = lane_start + (n + LANES - 1 - k) / LANES;
             let inputs = x.get(lane_start..lane_end).unwrap_or(&[]);
-            *length = compress_nonzero(kernel, inputs, lane_start, lane);
+            *length = compress(inputs, lane_start, lane);
             lane_start = lane_end;
         }
         self.inputs = n;
@@ -70,20 +88,17 @@ impl<const STEPS: usize> Entries<STEPS> {
     }
 }
 
+/// One lane's positions and values.
+pub(crate) type Lane<'l, const STEPS: usize> = (&'l mut [u32; STEPS], &'l mut [f32; STEPS]);
+
 /// Writes the positions (from `first`) and values of the nonzero `inputs` to the front of
 /// `lane` (which holds them all: `inputs.len() <= STEPS`); how many.
 #[inline(always)]
 fn compress_nonzero<const STEPS: usize>(
-    kernel: Kernel,
     inputs: &[f32],
     first: usize,
-    (positions, values): (&mut [u32; STEPS], &mut [f32; STEPS]),
+    (positions, values): Lane<STEPS>,
 ) -> usize {
-    #[cfg(target_arch = "x86_64")]
-    if let Some(avx512) = kernel.zmm() {
-        return avx512.compress_nonzero(inputs, first, (positions, values));
-    }
-    let _ = kernel;
     let mut length = 0;
     for (p, value) in (first..).zip(inputs) {
         // written at the next slot, kept only if nonzero

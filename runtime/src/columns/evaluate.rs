@@ -4,11 +4,11 @@
 #![allow(unsafe_code)]
 
 use super::group::PackedWeights;
-use super::{blocks, group_of_size, groups, input_at, Entries, Packed, BLOCK};
+use super::{blocks, group_of_size, groups, input_at, Entries, GroupJob, Packed, BLOCK};
 use crate::batch::{observation, Batch, BatchError};
 use crate::dense::{Dense, Overflow, LANES};
 use crate::error::ActError;
-use crate::format::{Activation, MAX_WIDTH};
+use crate::format::MAX_WIDTH;
 use crate::kernel::Kernel;
 
 /// What a block of B observations is computed in: two activation buffers of width W each, and
@@ -264,7 +264,16 @@ fn forward_packed<const B: usize, const W: usize, const STEPS: usize>(
         for (((y, entries), finite), _) in live.filter(|(_, failed)| failed.is_none()) {
             let rows = group.0 * BLOCK..layer.outputs.min(W);
             let y = y.get_mut(rows).unwrap_or(&mut []);
-            *finite &= group_on(kernel, group.1, group_weights, entries, layer.activation, y);
+            let (weights, bias) = group_weights;
+            let job = GroupJob {
+                size: group.1,
+                weights,
+                bias,
+                entries,
+                activation: layer.activation,
+                y,
+            };
+            *finite &= group_on(kernel, job);
         }
     }
     for ((x, finite), failed) in x.iter().zip(finite).zip(failed) {
@@ -277,21 +286,14 @@ fn forward_packed<const B: usize, const W: usize, const STEPS: usize>(
 
 /// [`group_of_size`] on `kernel`'s registers.
 #[inline(always)]
-fn group_on<const STEPS: usize>(
-    kernel: Kernel,
-    size: usize,
-    weights: (&[[f32; BLOCK]], &[[f32; BLOCK]]),
-    entries: &Entries<STEPS>,
-    activation: Activation,
-    y: &mut [f32],
-) -> bool {
+fn group_on<const STEPS: usize>(kernel: Kernel, job: GroupJob<STEPS>) -> bool {
     #[cfg(target_arch = "x86_64")]
     if let Some(avx512) = kernel.zmm() {
-        return avx512.columns_group(size, weights, entries, activation, y);
+        return avx512.columns_group(job);
     }
     let _ = kernel;
     // SAFETY: the array operations are plain Rust.
-    unsafe { group_of_size::<[f32; BLOCK], STEPS>(size, weights, entries, activation, y) }
+    unsafe { group_of_size::<[f32; BLOCK], STEPS>(job) }
 }
 
 /// The first output of `layer` whose pre-activation is not finite, for inputs `x` in lane order:

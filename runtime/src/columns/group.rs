@@ -15,12 +15,15 @@ use crate::format::Activation;
 /// # Safety
 /// The CPU must run `L`'s operations.
 #[inline(always)]
-pub(crate) unsafe fn group<L: Lanes<BLOCK>, const R: usize, const STEPS: usize>(
-    (weights, bias): (&[[f32; BLOCK]], &[[f32; BLOCK]]),
-    entries: &Entries<STEPS>,
-    activation: Activation,
-    y: &mut [f32],
-) -> bool {
+unsafe fn group<L: Lanes<BLOCK>, const R: usize, const STEPS: usize>(job: GroupJob<STEPS>) -> bool {
+    let GroupJob {
+        weights,
+        bias,
+        entries,
+        activation,
+        y,
+        ..
+    } = job;
     // SAFETY (every `L` operation below): the caller's promise.
     let mut sums = [[unsafe { L::zero() }; R]; LANES];
     let (positions, values) = (&entries.positions, &entries.values);
@@ -65,24 +68,37 @@ pub(crate) unsafe fn group<L: Lanes<BLOCK>, const R: usize, const STEPS: usize>(
     finite
 }
 
-/// [`group`] for a group of `size` blocks (4, 2 or 1).
+/// One group of blocks of a packed layer for one observation: its weights and bias, the
+/// observation's nonzero inputs and where its outputs go.
+pub(crate) struct GroupJob<'j, const STEPS: usize> {
+    /// Blocks in the group: 4, 2 or 1.
+    pub(crate) size: usize,
+    /// `[position][block]`.
+    pub(crate) weights: &'j [[f32; BLOCK]],
+    /// `[block]`.
+    pub(crate) bias: &'j [[f32; BLOCK]],
+    /// The observation's nonzero inputs to the layer.
+    pub(crate) entries: &'j Entries<STEPS>,
+    /// Applied to each output after the bias.
+    pub(crate) activation: Activation,
+    /// The group's outputs (up to the layer's last).
+    pub(crate) y: &'j mut [f32],
+}
+
+/// [`group`] for the job's number of blocks; `false` if a pre-activation is not finite.
 ///
 /// # Safety
 /// The CPU must run `L`'s operations.
 #[inline(always)]
 pub(crate) unsafe fn group_of_size<L: Lanes<BLOCK>, const STEPS: usize>(
-    size: usize,
-    weights: (&[[f32; BLOCK]], &[[f32; BLOCK]]),
-    entries: &Entries<STEPS>,
-    activation: Activation,
-    y: &mut [f32],
+    job: GroupJob<STEPS>,
 ) -> bool {
     // SAFETY (each arm): the caller's promise.
     unsafe {
-        match size {
-            GROUP => group::<L, GROUP, STEPS>(weights, entries, activation, y),
-            2 => group::<L, 2, STEPS>(weights, entries, activation, y),
-            _ => group::<L, 1, STEPS>(weights, entries, activation, y),
+        match job.size {
+            GROUP => group::<L, GROUP, STEPS>(job),
+            2 => group::<L, 2, STEPS>(job),
+            _ => group::<L, 1, STEPS>(job),
         }
     }
 }

@@ -30,8 +30,8 @@ mod entries;
 mod evaluate;
 mod group;
 
-pub(crate) use entries::Entries;
-pub(crate) use group::group_of_size;
+pub(crate) use entries::{Entries, Lane};
+pub(crate) use group::{group_of_size, GroupJob};
 
 use crate::dense::{Dense, LANES};
 use crate::format::MAX_LAYERS;

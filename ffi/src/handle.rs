@@ -20,7 +20,7 @@
 
 use std::sync::RwLock;
 
-use policy_runtime::{ActError, Batch, BatchError, Kernel, Packed, Policy};
+use policy_runtime::{ActError, Activation, Batch, BatchError, Kernel, Packed, Policy};
 
 use crate::status::{
     policy_status, POLICY_ERR_INVALID_HANDLE, POLICY_ERR_NULL_HANDLE, POLICY_ERR_OUT_OF_MEMORY,
@@ -36,7 +36,7 @@ pub struct PolicyHandle {
 /// columns (`Policy::pack`: the same bits, faster), all owned.
 pub struct Loaded {
     /// The policy, borrowing `bytes`.
-    pub policy: Policy<'static>,
+    policy: Policy<'static>,
     /// The policy packed, borrowing `floats` (`None` where the row kernels are faster).
     packed: Option<Packed<'static, 'static>>,
     bytes: (*mut u8, usize, usize),
@@ -76,7 +76,7 @@ impl Drop for Loaded {
 }
 
 impl Loaded {
-    /// Validates `bytes[start..]` and, on an AVX-512 CPU, packs it.
+    /// Validates `bytes[start..]` and, where that is faster, packs it.
     fn new(bytes: Vec<u8>, start: usize) -> Result<Loaded, policy_status> {
         let bytes = parts(bytes);
         let start = start.min(bytes.1);
@@ -97,19 +97,33 @@ impl Loaded {
             bytes,
             floats: parts(Vec::new()),
         };
-        if Kernel::avx512().is_some() {
-            loaded.pack()?;
-        }
+        loaded.pack();
         Ok(loaded)
     }
 
-    /// Packs the policy into a buffer of its own (`POLICY_ERR_OUT_OF_MEMORY` if none is left).
-    fn pack(&mut self) -> Result<(), policy_status> {
+    /// The policy (borrowing what `self` owns, for as long as `self` lives).
+    pub fn policy(&self) -> Policy<'_> {
+        self.policy
+    }
+
+    /// Packs the policy into a buffer of its own where that is faster: an AVX-512 CPU and ReLU
+    /// hidden layers (whose zeros the columns kernel skips; what was measured). Packing is only
+    /// for speed, so without memory for it the policy stays unpacked.
+    fn pack(&mut self) {
+        let hidden = self.policy.layers().count().saturating_sub(1);
+        let relu = self
+            .policy
+            .layers()
+            .take(hidden)
+            .all(|l| l.activation == Activation::Relu);
+        if Kernel::avx512().is_none() || !relu || self.packed.is_some() {
+            return;
+        }
         let mut floats: Vec<f32> = Vec::new();
         let len = self.policy.packed_len();
-        floats
-            .try_reserve_exact(len)
-            .map_err(|_| POLICY_ERR_OUT_OF_MEMORY)?;
+        if floats.try_reserve_exact(len).is_err() {
+            return;
+        }
         floats.resize(len, 0.0);
         // SAFETY: the old buffer is empty and borrowed by nothing (`packed` is `None`).
         unsafe { free_parts(std::mem::replace(&mut self.floats, parts(floats))) };
@@ -118,7 +132,6 @@ impl Loaded {
         // mutable borrow, and `Packed` reads it only after `pack` returns.
         let buffer: &'static mut [f32] = unsafe { std::slice::from_raw_parts_mut(ptr, len) };
         self.packed = self.policy.pack(buffer);
-        Ok(())
     }
 
     /// `Policy::act`, on the packed layout where there is one.

@@ -158,7 +158,7 @@ unsafe fn write_size(
                 return POLICY_ERR_NULL_ARGUMENT;
             }
             // SAFETY: non-NULL, and the caller guarantees it is writable.
-            unsafe { *out = size(&loaded.policy) };
+            unsafe { *out = size(&loaded.policy()) };
             POLICY_OK
         })
     })
@@ -182,7 +182,7 @@ pub unsafe extern "C" fn policy_act(
 ) -> policy_status {
     guarded(|| {
         handle::with_live(handle, |loaded| {
-            let policy = &loaded.policy;
+            let policy = loaded.policy();
             if observation.is_null() || action.is_null() {
                 return POLICY_ERR_NULL_ARGUMENT;
             }
@@ -210,9 +210,10 @@ pub unsafe extern "C" fn policy_act(
 /// Computes the actions of `rows` observations at once, the bits of `policy_act` on each:
 /// observation i is read from `observations + i * observation_stride`, its action written to
 /// `actions + i * action_stride` (strides in floats, at least the observation and action sizes).
-/// Each group of a layer's rows is computed for a block of 8 observations before the next group
-/// is read (64 rows on AVX-512 CPUs, whose policies are packed by columns at load; else about
-/// 16 KiB of weights). On an error, `*failed_row` (when not NULL) is the
+/// Each block of a layer's rows is computed for a block of observations before the next is read
+/// (policies packed at load, on AVX-512 CPUs, at most 256 wide: up to 64 rows for 8
+/// observations; otherwise 16 observations in a 512-bit register's lanes on AVX-512 CPUs, or
+/// about 16 KiB of weights for 8 observations). On an error, `*failed_row` (when not NULL) is the
 /// first row `policy_act` would refuse, and the status is its error; the rows before it hold
 /// their actions. `rows` 0 is `POLICY_OK`.
 ///
@@ -232,7 +233,7 @@ pub unsafe extern "C" fn policy_act_batch(
 ) -> policy_status {
     guarded(|| {
         handle::with_live(handle, |loaded| {
-            let policy = &loaded.policy;
+            let policy = loaded.policy();
             if observations.is_null() || actions.is_null() {
                 return POLICY_ERR_NULL_ARGUMENT;
             }
@@ -340,7 +341,7 @@ impl NameList {
     ) -> policy_status {
         guarded(|| {
             handle::with_live(handle, |loaded| {
-                let policy = &loaded.policy;
+                let policy = loaded.policy();
                 let name = match self {
                     NameList::Observations => {
                         policy.observation_names().map(|mut names| names.nth(index))

@@ -52,9 +52,8 @@ pub(crate) fn finish_lanes<const B: usize>(
     activation: Activation,
 ) -> ([f32; B], bool) {
     let mut finite = true;
-    let mut bias = bias.into_iter();
-    let y = sum.map(|sum| {
-        let z = sum + bias.next().unwrap_or(0.0);
+    let y = core::array::from_fn(|l| {
+        let z = sum[l] + bias[l];
         finite &= z.is_finite();
         activation.apply(z)
     });

@@ -12,8 +12,8 @@
 //! vectorises for their baseline SIMD, e.g. NEON).
 //!
 //! [`Kernel::best`] is AVX where the CPU has it, also on AVX-512 CPUs: timed on Zen 5 (`cargo
-//! bench -p policy-ffi --bench act_table`), the AVX-512 kernel ties it (2.88 against 2.85 µs per
-//! Hopper action: half the multiplies and adds, but a shuffle per register, and both wait on L2).
+//! bench -p policy-ffi --bench act_table`, the runtime README's table), the AVX-512 kernel ties
+//! it (half the multiplies and adds, but a shuffle per register, and both wait on L2).
 //! For batches and for a packed policy ([`crate::Packed`], whose columns kernel is AVX-512 code),
 //! [`Kernel::best_batch`] is AVX-512 where the CPU has it.
 
@@ -61,7 +61,7 @@ impl Kernel {
     }
 
     /// The fastest kernel for [`crate::Policy::act_batch`] and for [`crate::Packed`]: AVX-512
-    /// where the CPU has it (batches in blocks of 16 lanes: 1.15 against 2.86 µs per Hopper
+    /// where the CPU has it (batches in blocks of 16 lanes, 2.5x the rows path per Hopper
     /// observation on Zen 5; a packed policy's columns in 512-bit registers), else
     /// [`Kernel::best`].
     pub fn best_batch() -> Kernel {

@@ -18,7 +18,8 @@
 //! ```
 #![no_std]
 // Unsafe code lives only in `simd` and `simd512` (the AVX and AVX-512 kernels, their CPU
-// detection), in `across`'s register trait and `columns`' use of it and in `no-panic`'s link-time probe (verification builds only).
+// detection), in `across`'s register trait, in `columns` (its use of that trait and its
+// unchecked reads of packed weights) and in `no-panic`'s link-time probe (verification builds).
 #![deny(unsafe_code)]
 
 #[cfg(feature = "alloc")]

@@ -109,6 +109,7 @@ unsafe fn columns_avx512<const STEPS: usize>(job: GroupJob<STEPS>) -> bool {
 unsafe fn fill_avx512<const STEPS: usize>(entries: &mut Entries<STEPS>, x: &[f32], n: usize) {
     entries.fill_with(x, n, |inputs, first, lane| {
         if inputs.len() > STEPS || first + inputs.len() > u32::MAX as usize {
+            debug_assert!(false, "a lane of {} inputs from {first}", inputs.len());
             return 0;
         }
         // SAFETY: the caller's promise, and the lengths just checked.

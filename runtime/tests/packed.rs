@@ -157,16 +157,17 @@ fn errors_are_acts_packed() {
 
 #[test]
 fn an_overflow_in_a_packed_layer_names_acts_stage_and_output() {
-    // output 37 of layer 1 (outputs in lane order inside) or of layer 2 (natural order) overflows:
-    // its weight of input 3 is f32::MAX, and input 3 is large
-    for layer in [0, 1] {
+    // output 37 of layer 1 (outputs in lane order inside) or of layer 2 (natural order)
+    // overflows: its weight of one input is f32::MAX and that input is large; inputs 8 (of 9)
+    // and 66 (of 70) are in the last, partial chunk of 8
+    for (layer, input) in [(0, 3), (0, 8), (1, 3), (1, 66)] {
         let mut def = mlp(21, &[9, 70, 40, 2], vec![-1.0; 2], vec![1.0; 2]);
         let inputs = def.layers[layer].inputs;
-        def.layers[layer].weights[37 * inputs + 3] = f32::MAX;
+        def.layers[layer].weights[37 * inputs + input] = f32::MAX;
         let mut obs = vec![0.5f32; 9];
-        obs[3] = 4.0;
-        if layer == 1 {
-            def.layers[0].bias[3] = 1e30;
+        match layer {
+            0 => obs[input] = 4.0,
+            _ => def.layers[0].bias[input] = 1e30,
         }
         let bytes = def.encode().unwrap();
         let policy = Policy::parse(&bytes).unwrap();
@@ -174,7 +175,11 @@ fn an_overflow_in_a_packed_layer_names_acts_stage_and_output() {
             stage: layer + 1,
             index: 37,
         };
-        assert_eq!(expected(&policy, &obs), Err(overflow));
+        assert_eq!(
+            expected(&policy, &obs),
+            Err(overflow),
+            "layer {layer} input {input}"
+        );
         check(&policy, &[obs]);
     }
 }

@@ -6,8 +6,8 @@ use crate::kernel::Kernel;
 
 /// The nonzero inputs of a layer, lane by lane: lane k's j-th nonzero input (its position and
 /// value) at `[k][j]`, for j < `steps`; a lane with fewer is padded with (0, +0), a product that
-/// leaves its sum unchanged. Every position is below `inputs` (what makes [`group`]'s unchecked
-/// reads of the weights sound).
+/// leaves its sum unchanged. The invariant that makes `group`'s unchecked reads of the weights
+/// sound: `positions[k][..steps]` are all below `inputs` (only `fill` writes them).
 pub(crate) struct Entries<const STEPS: usize> {
     /// The layer's inputs (positions lie below).
     pub(super) inputs: usize,
@@ -15,7 +15,9 @@ pub(crate) struct Entries<const STEPS: usize> {
     pub(super) steps: usize,
     /// Each lane's nonzero inputs.
     pub(super) lengths: [usize; LANES],
+    /// Lane k's positions, `[k][..lengths[k]]` real, then pads up to `steps`.
     pub(super) positions: [[u32; STEPS]; LANES],
+    /// Their values.
     pub(super) values: [[f32; STEPS]; LANES],
 }
 
@@ -51,6 +53,10 @@ impl<const STEPS: usize> Entries<STEPS> {
         n: usize,
         mut compress: impl FnMut(&[f32], usize, Lane<STEPS>) -> usize,
     ) {
+        debug_assert!(
+            n <= x.len() && n <= LANES * STEPS,
+            "the scratch holds the layer"
+        );
         let n = n.min(x.len()).min(LANES * STEPS);
         let mut lengths = [0usize; LANES];
         let (mut lane_start, lanes) = (0, self.positions.iter_mut().zip(&mut self.values));
@@ -67,24 +73,22 @@ impl<const STEPS: usize> Entries<STEPS> {
         for ((positions, values), length) in lanes.zip(lengths) {
             // 16 at a time (one register each; a call of memset costs more than these few)
             for pad in (length..self.steps).step_by(16) {
-                if let Some(positions) = positions
-                    .get_mut(pad..)
-                    .and_then(|p| p.first_chunk_mut::<16>())
-                {
-                    *positions = [0; 16];
-                } else {
-                    positions.get_mut(pad..).unwrap_or(&mut []).fill(0);
-                }
-                if let Some(values) = values
-                    .get_mut(pad..)
-                    .and_then(|v| v.first_chunk_mut::<16>())
-                {
-                    *values = [0.0; 16];
-                } else {
-                    values.get_mut(pad..).unwrap_or(&mut []).fill(0.0);
-                }
+                zero_from(positions, pad);
+                zero_from(values, pad);
             }
         }
+    }
+}
+
+/// `lane[at..at + 16]` (or to its end) set to zero, as one 16-wide store where it fits.
+#[inline(always)]
+fn zero_from<T: Copy + Default, const STEPS: usize>(lane: &mut [T; STEPS], at: usize) {
+    match lane
+        .get_mut(at..)
+        .and_then(|rest| rest.first_chunk_mut::<16>())
+    {
+        Some(chunk) => *chunk = [T::default(); 16],
+        None => lane.get_mut(at..).unwrap_or(&mut []).fill(T::default()),
     }
 }
 

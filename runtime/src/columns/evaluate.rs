@@ -85,7 +85,8 @@ impl Packed<'_, '_> {
     }
 
     /// [`crate::Policy::act_batch`]'s result, in blocks of 8 observations on [`Packed::act`]'s
-    /// kernel (each group of rows' weights read once per block).
+    /// kernel (each group of rows' weights read once per block); a policy wider than 256 runs
+    /// `Policy::act_batch` itself.
     pub fn act_batch(
         &self,
         observations: &[f32],
@@ -103,11 +104,15 @@ impl Packed<'_, '_> {
         actions: &mut [f32],
         batch: Batch,
     ) -> Result<(), BatchError> {
-        self.policy.check_strides(batch)?;
-        match self.widest() <= NARROW {
-            true => self.in_blocks(kernel, (observations, actions), batch, &mut Block::new()),
-            false => self.in_blocks(kernel, (observations, actions), batch, &mut Wide::new()),
+        if self.widest() > NARROW {
+            // one observation at a time would be slower than the policy's own batch paths
+            // (15-512-512-3 on Zen 5: 6.05 against 4.61 µs per observation in lanes)
+            return self
+                .policy
+                .act_batch_with(kernel, observations, actions, batch);
         }
+        self.policy.check_strides(batch)?;
+        self.in_blocks(kernel, (observations, actions), batch, &mut Block::new())
     }
 
     /// The batch in blocks of B rows, each in `scratch`.
@@ -308,6 +313,12 @@ fn first_overflow(layer: &Dense, x: &[f32]) -> usize {
         }
     }
     let mut overflow = Overflow::NONE;
-    overflow.find(layer, 0, &natural);
-    overflow.result().err().unwrap_or(0)
+    // exactly the layer's inputs, as `Dense::forward` passes them (the last n mod 8 go to lanes)
+    overflow.find(layer, 0, natural.get(..layer.inputs).unwrap_or(&[]));
+    let first = overflow.result().err();
+    debug_assert!(
+        first.is_some(),
+        "the scalar kernel finds the packed layer's overflow"
+    );
+    first.unwrap_or(0)
 }

@@ -1,8 +1,8 @@
 //! The columns kernel: every layer but the last laid out again at load ([`Policy::pack`]) by
 //! columns of 16 rows, so that one register holds one lane sum of 16 rows and an input that is
-//! zero (about half of a hidden layer's inputs, after a ReLU) costs nothing: `policy_act` in
-//! 1.7 against 3.3 µs per Hopper action on Zen 5 (the row kernels read every weight; this one
-//! reads the weights of the nonzero inputs only).
+//! zero (about half of a hidden layer's inputs, after a ReLU) costs nothing: the row kernels read
+//! every weight, this one the weights of the nonzero inputs only (about twice as fast for the
+//! Hopper policy on Zen 5: the runtime README's act table).
 //!
 //! The sums are [`crate::dense`]'s, bit for bit. Output o's lane sum k is
 //! `s_k = (..((0 + W[o][k]·x[k]) + W[o][k+8]·x[k+8]) + ..)` over the inputs i ≡ k mod 8 in
@@ -69,8 +69,8 @@ pub(crate) fn input_at(n: usize, mut p: usize) -> usize {
     n
 }
 
-/// The groups of a layer with `blocks` blocks of rows: (first block, blocks in it), 8 at a time,
-/// then 4, 2, 1.
+/// The groups of a layer with `blocks` blocks of rows: (first block, blocks in it), 4 at a time,
+/// then 2, 1.
 fn groups(blocks: usize) -> impl Iterator<Item = (usize, usize)> {
     let mut first = 0;
     core::iter::from_fn(move || {

@@ -376,33 +376,63 @@ impl Policy {
     }
 
     /// The actions (n, actions) for n observations (n, observation_size): row by row, the bits of
-    /// `act`; the GIL is released meanwhile.
+    /// `act` (`Policy::act_batch`: blocks of observations at once, for a C-contiguous array);
+    /// the GIL is released meanwhile.
     fn act_batch<'py>(
         &self,
         py: Python<'py>,
         observations: PyReadonlyArray2<'py, f32>,
     ) -> PyResult<Bound<'py, PyArray2<f32>>> {
         let view = observations.as_array();
-        let (rows, width) = (view.nrows(), self.action_size());
-        let mut actions = Array2::<f32>::zeros((rows, width));
         let policy = &self.loaded.policy;
-        let run = || -> Result<(), String> {
-            for (i, (observation, mut action)) in
-                view.rows().into_iter().zip(actions.rows_mut()).enumerate()
-            {
-                let observation = observation.to_vec();
-                let out = action
-                    .as_slice_mut()
-                    .expect("a row of a fresh array is contiguous");
-                policy
-                    .act(&observation, out)
-                    .map_err(|e| format!("row {i}: {e}"))?;
+        let mut actions = Array2::<f32>::zeros((view.nrows(), policy.action_size()));
+        let run = || match view.as_slice() {
+            Some(rows) if view.ncols() == policy.observation_size() => {
+                let out = actions.as_slice_mut().expect("a fresh array is contiguous");
+                act_in_one_batch(policy, rows, view.nrows(), out)
             }
-            Ok(())
+            _ => act_row_by_row(policy, view, &mut actions),
         };
         py.allow_threads(run).map_err(FmuError::new_err)?;
         Ok(PyArray2::from_owned_array(py, actions))
     }
+}
+
+/// `policy.act_batch` over `rows` contiguous observations into `actions`; the first refused
+/// row's error as `act_row_by_row` words it.
+fn act_in_one_batch(
+    policy: &policy_runtime::Policy,
+    observations: &[f32],
+    rows: usize,
+    actions: &mut [f32],
+) -> Result<(), String> {
+    let batch = policy_runtime::Batch {
+        rows,
+        observation_stride: policy.observation_size(),
+        action_stride: policy.action_size(),
+    };
+    policy
+        .act_batch(observations, actions, batch)
+        .map_err(|e| format!("row {}: {}", e.row, e.error))
+}
+
+/// `policy.act` on each row of `observations` (any layout or width) into `actions`.
+fn act_row_by_row(
+    policy: &policy_runtime::Policy,
+    observations: numpy::ndarray::ArrayView2<f32>,
+    actions: &mut Array2<f32>,
+) -> Result<(), String> {
+    let rows = observations.rows().into_iter().zip(actions.rows_mut());
+    for (i, (observation, mut action)) in rows.enumerate() {
+        let observation = observation.to_vec();
+        let out = action
+            .as_slice_mut()
+            .expect("a row of a fresh array is contiguous");
+        policy
+            .act(&observation, out)
+            .map_err(|e| format!("row {i}: {e}"))?;
+    }
+    Ok(())
 }
 
 /// The module `fmu_sac._native`.

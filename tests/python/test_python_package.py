@@ -144,6 +144,13 @@ def test_policy_act_on_a_batch_is_row_by_row_act():
     for row, action in zip(batch, actions):
         np.testing.assert_array_equal(policy.act(row), action)
     np.testing.assert_array_equal(policy.act(batch.astype(np.float64)), actions)
+    # the native class row by row on an array that is not C-contiguous: the same bits
+    np.testing.assert_array_equal(policy._policy.act_batch(np.asfortranarray(batch)), actions)
+    batch[5, 2] = np.nan
+    with pytest.raises(fmu_sac.FmuError, match="row 5"):
+        policy.act(batch)
+    with pytest.raises(fmu_sac.FmuError, match="row 5"):
+        policy._policy.act_batch(np.asfortranarray(batch))
 
 
 def test_bad_inputs_raise_clear_exceptions(hopper_fmu, tmp_path):

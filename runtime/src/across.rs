@@ -183,6 +183,7 @@ impl Policy<'_> {
     /// [`Policy::act_batch`] in blocks of 16 lanes on the AVX-512 kernel; the policy is at most
     /// [`WIDE_BLOCK_WIDTH`] wide.
     #[cfg(target_arch = "x86_64")]
+    #[inline(never)]
     pub(crate) fn act_batch_in_lanes(
         &self,
         avx512: crate::simd512::Avx512,

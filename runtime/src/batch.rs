@@ -108,7 +108,9 @@ impl Policy<'_> {
         Ok(())
     }
 
-    /// Rows `start..end` (at most `BATCH_BLOCK`) of the batch.
+    /// Rows `start..end` (at most `BATCH_BLOCK`) of the batch (a frame of its own: its 64 KiB of
+    /// activations are not added to the lanes path's).
+    #[inline(never)]
     fn block(
         &self,
         kernel: Kernel,

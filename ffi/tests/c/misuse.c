@@ -537,6 +537,60 @@ static void floating_point_mode(PolicyHandle *golden, int emulated) {
 }
 #endif
 
+/* ---- a thread with a small stack: the ffi README's figures (policy_act 24 KiB, a batch 52 KiB
+ * for the Hopper policy; 36 and 76 KiB with 1024-wide layers, on Zen 5) with room to spare ---- */
+
+struct stack_call {
+    PolicyHandle *policy;
+    size_t observation_size;
+    int batch;
+    policy_status status;
+};
+
+static void *call_on_this_stack(void *arg) {
+    struct stack_call *call = arg;
+    static float observations[256 * 7], actions[256 * 3];
+    size_t i, failed = 0;
+    for (i = 0; i < 256 * 7; i++) {
+        observations[i] = 0.5f - 0.01f * (float)(i % 13);
+    }
+    call->status = call->batch ? policy_act_batch(call->policy, observations, 256, 7, actions, 3,
+                                                  &failed)
+                               : policy_act(call->policy, observations, 7, actions, 3);
+    return NULL;
+}
+
+/* policy_act (batch 0) or a policy_act_batch of 256 (batch 1) on a thread of `kib` KiB. */
+static policy_status on_a_stack_of(PolicyHandle *policy, size_t kib, int batch) {
+    struct stack_call call = {0};
+    pthread_attr_t attributes;
+    pthread_t thread;
+    call.policy = policy;
+    call.batch = batch;
+    call.status = POLICY_ERR_PANIC;
+    CHECK(pthread_attr_init(&attributes) == 0);
+    CHECK(pthread_attr_setstacksize(&attributes, kib * 1024) == 0);
+    CHECK(pthread_create(&thread, &attributes, call_on_this_stack, &call) == 0);
+    CHECK(pthread_join(thread, NULL) == 0);
+    pthread_attr_destroy(&attributes);
+    return call.status;
+}
+
+static void small_stacks(PolicyHandle *golden) {
+    const uint32_t widths[] = {7, 1024, 1024, 3};
+    size_t len = 0;
+    uint8_t *bytes = build_policy(3, widths, 1, 0.01f, &len); /* ReLU, 1024 wide: legal, widest */
+    PolicyHandle *wide = NULL;
+    CHECK(bytes != NULL);
+    EXPECT(policy_load_bytes(bytes, len, &wide), POLICY_OK);
+    EXPECT(on_a_stack_of(golden, 64, 0), POLICY_OK);
+    EXPECT(on_a_stack_of(golden, 128, 1), POLICY_OK);
+    EXPECT(on_a_stack_of(wide, 64, 0), POLICY_OK);
+    EXPECT(on_a_stack_of(wide, 128, 1), POLICY_OK);
+    EXPECT(policy_free(wide), POLICY_OK);
+    free(bytes);
+}
+
 /* The original checks: NULL and bogus handles, NULL buffers, lengths, non-finite input, names. */
 static void arguments(PolicyHandle *policy) {
     float observation[64] = {0}, action[64] = {0};
@@ -617,6 +671,7 @@ int main(int argc, char **argv) {
 #endif
     arguments(policy);
     batch_arguments(policy);
+    small_stacks(policy);
     EXPECT(policy_free(policy), POLICY_OK);
     EXPECT(policy_free(policy), POLICY_ERR_INVALID_HANDLE);
     free(golden);

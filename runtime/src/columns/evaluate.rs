@@ -28,12 +28,8 @@ impl<const B: usize, const W: usize, const STEPS: usize> Scratch<B, W, STEPS> {
     }
 }
 
-/// Scratch for one observation of any legal width (16 KiB).
-type Wide = Scratch<1, MAX_WIDTH, { MAX_WIDTH / LANES }>;
-/// The widest policy the small scratch holds.
+/// The widest policy the small scratch holds (4 KiB for one observation; any legal width: 16).
 const NARROW: usize = 256;
-/// Scratch for one observation of a policy at most 256 wide (4 KiB).
-type Narrow = Scratch<1, NARROW, { NARROW / LANES }>;
 /// Observations a batch block holds.
 const BATCH: usize = 8;
 /// Scratch for a batch block of a policy at most 256 wide: 8 x 4 KiB.
@@ -56,20 +52,21 @@ impl Packed<'_, '_> {
     ) -> Result<(), ActError> {
         self.policy.check_lengths(observation, action)?;
         match self.widest() <= NARROW {
-            true => self.act_in(kernel, observation, action, &mut Narrow::new()),
-            false => self.act_in(kernel, observation, action, &mut Wide::new()),
+            true => self.act_in::<NARROW, { NARROW / LANES }>(kernel, observation, action),
+            false => self.act_in::<MAX_WIDTH, { MAX_WIDTH / LANES }>(kernel, observation, action),
         }
     }
 
-    /// [`Packed::act_with`] in `scratch`.
-    #[inline(always)]
+    /// [`Packed::act_with`] in scratch for widths up to W (a frame of its own, so that a call
+    /// needs only its own width's stack).
+    #[inline(never)]
     fn act_in<const W: usize, const STEPS: usize>(
         &self,
         kernel: Kernel,
         observation: &[f32],
         action: &mut [f32],
-        scratch: &mut Scratch<1, W, STEPS>,
     ) -> Result<(), ActError> {
+        let scratch = &mut Scratch::<1, W, STEPS>::new();
         let [failed] = self.outputs(kernel, [Ok(observation)], scratch);
         if let Some(error) = failed {
             return Err(error);
@@ -112,20 +109,22 @@ impl Packed<'_, '_> {
                 .act_batch_with(kernel, observations, actions, batch);
         }
         self.policy.check_strides(batch)?;
-        self.in_blocks(kernel, (observations, actions), batch, &mut Block::new())
+        self.in_blocks(kernel, (observations, actions), batch)
     }
 
-    /// The batch in blocks of B rows, each in `scratch`.
-    fn in_blocks<const B: usize, const W: usize, const STEPS: usize>(
+    /// The batch in blocks of 8 rows, each in the same scratch (a frame of its own, so that the
+    /// other batch paths' buffers do not add to its stack).
+    #[inline(never)]
+    fn in_blocks(
         &self,
         kernel: Kernel,
         (observations, actions): (&[f32], &mut [f32]),
         batch: Batch,
-        scratch: &mut Scratch<B, W, STEPS>,
     ) -> Result<(), BatchError> {
+        let scratch = &mut Block::new();
         let mut start = 0;
         while start < batch.rows {
-            let rows = start..batch.rows.min(start + B);
+            let rows = start..batch.rows.min(start + BATCH);
             self.batch_block(
                 kernel,
                 rows.clone(),

@@ -104,8 +104,8 @@ unsafe fn columns_avx512<const STEPS: usize>(job: GroupJob<STEPS>) -> bool {
 /// [`Avx512::fill_entries`], compiled for AVX-512F.
 ///
 /// # Safety
-/// The CPU must run AVX-512F (`avx512_usable()`).
-#[target_feature(enable = "avx512f")]
+/// The CPU must run AVX-512F and POPCNT (`avx512_usable()`).
+#[target_feature(enable = "avx512f,popcnt")]
 unsafe fn fill_avx512<const STEPS: usize>(entries: &mut Entries<STEPS>, x: &[f32], n: usize) {
     entries.fill_with(x, n, |inputs, first, lane| {
         if inputs.len() > STEPS || first + inputs.len() > u32::MAX as usize {
@@ -218,20 +218,23 @@ impl Lanes<16> for __m512 {
     }
 }
 
-/// Whether this CPU and its OS run AVX-512F code.
+/// Whether this CPU and its OS run AVX-512F code (and POPCNT, which every AVX-512 CPU has and
+/// the compress counts with).
 fn avx512_usable() -> bool {
-    cfg!(target_feature = "avx512f") || crate::simd::cached(&AVX512_USABLE, detect_avx512)
+    let built_in = cfg!(all(target_feature = "avx512f", target_feature = "popcnt"));
+    built_in || crate::simd::cached(&AVX512_USABLE, detect_avx512)
 }
 
-/// CPUID.1:ECX has OSXSAVE (bit 27), CPUID.(7, 0):EBX has AVX512F (bit 16), and XCR0 enables
+/// CPUID.1:ECX has OSXSAVE (bit 27) and POPCNT (bit 23), CPUID.(7, 0):EBX has AVX512F (bit 16), and XCR0 enables
 /// the SSE, AVX, opmask and ZMM state (bits 1, 2, 5, 6, 7).
 fn detect_avx512() -> bool {
     use core::arch::x86_64::{__cpuid, __cpuid_count};
     let osxsave = __cpuid(1).ecx & (1 << 27) != 0;
+    let popcnt = __cpuid(1).ecx & (1 << 23) != 0;
     // leaf 7 is read only if the maximum leaf has it
     let avx512f = __cpuid(0).eax >= 7 && __cpuid_count(7, 0).ebx & (1 << 16) != 0;
     // SAFETY: OSXSAVE says the OS enabled XGETBV.
-    osxsave && avx512f && unsafe { crate::simd::xcr0() } & 0xe6 == 0xe6
+    osxsave && popcnt && avx512f && unsafe { crate::simd::xcr0() } & 0xe6 == 0xe6
 }
 
 /// [`forward_pairs`] on AVX-512 registers.

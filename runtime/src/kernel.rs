@@ -5,7 +5,8 @@
 //! The rule for choosing (no `std`, so no `is_x86_feature_detected!`): on x86-64 the AVX kernel
 //! runs if the build already enables `avx` (e.g. `-C target-cpu=native`), or else if CPUID
 //! reports AVX and OSXSAVE and XCR0 shows the OS saves the YMM registers; the AVX-512 kernel
-//! likewise with `avx512f`, CPUID's AVX512F and XCR0's opmask and ZMM state. Each answer is
+//! likewise with `avx512f` (and `popcnt`), CPUID's AVX512F and POPCNT and XCR0's opmask and ZMM
+//! state. Each answer is
 //! computed once and cached in an atomic. Each kernel holds a token (`simd::Avx`,
 //! `simd512::Avx512`) that only its check makes, which is what makes calling its
 //! `#[target_feature]` code sound. Other targets run the scalar kernel (which the compiler

@@ -39,9 +39,11 @@ pub(crate) trait Lanes<const B: usize>: Copy {
     unsafe fn lanes(self) -> [f32; B];
     /// `v` in every lane.
     unsafe fn splat(v: f32) -> Self;
+    /// Writes the lanes to `out` (one store).
+    unsafe fn store(self, out: &mut [f32; B]);
     /// `act(self + bias)` lane by lane ([`Activation::apply`]'s operations), and whether every
     /// lane's `self + bias` is finite.
-    unsafe fn finish(self, bias: Self, activation: Activation) -> ([f32; B], bool);
+    unsafe fn finish(self, bias: Self, activation: Activation) -> (Self, bool);
 }
 
 /// [`Lanes::finish`] one lane at a time.
@@ -82,7 +84,11 @@ impl<const B: usize> Lanes<B> for [f32; B] {
         [v; B]
     }
     #[inline(always)]
-    unsafe fn finish(self, bias: Self, activation: Activation) -> ([f32; B], bool) {
+    unsafe fn store(self, out: &mut [f32; B]) {
+        *out = self;
+    }
+    #[inline(always)]
+    unsafe fn finish(self, bias: Self, activation: Activation) -> (Self, bool) {
         finish_lanes(self, bias, activation)
     }
     #[inline(always)]
@@ -167,8 +173,8 @@ unsafe fn finish<const B: usize, L: Lanes<B>>(
         let pair = |a: L, b: L| a.add(b);
         let low = pair(pair(s[0], s[1]), pair(s[2], s[3]));
         let sum = pair(low, pair(pair(s[4], s[5]), pair(s[6], s[7])));
-        let finite;
-        (*y, finite) = sum.finish(L::splat(bias), layer.activation);
+        let (values, finite) = sum.finish(L::splat(bias), layer.activation);
+        values.store(y);
         if !finite {
             note_overflow(o, sum.lanes(), bias, overflow);
         }

@@ -197,7 +197,11 @@ impl Lanes<16> for __m512 {
         unsafe { _mm512_set1_ps(v) }
     }
     #[inline(always)]
-    unsafe fn finish(self, bias: Self, activation: Activation) -> ([f32; 16], bool) {
+    unsafe fn store(self, out: &mut [f32; 16]) {
+        unsafe { _mm512_storeu_ps(out.as_mut_ptr(), self) }
+    }
+    #[inline(always)]
+    unsafe fn finish(self, bias: Self, activation: Activation) -> (Self, bool) {
         unsafe {
             let z = _mm512_add_ps(self, bias);
             // |z| < inf is false for an infinity and for NaN
@@ -210,10 +214,12 @@ impl Lanes<16> for __m512 {
                     _mm512_maskz_mov_ps(_mm512_cmp_ps_mask::<_CMP_GT_OQ>(z, _mm512_setzero_ps()), z)
                 }
                 Activation::Tanh => {
-                    return crate::across::finish_lanes(self.lanes(), bias.lanes(), activation)
+                    let (y, finite) =
+                        crate::across::finish_lanes(self.lanes(), bias.lanes(), activation);
+                    return (_mm512_loadu_ps(y.as_ptr()), finite);
                 }
             };
-            (y.lanes(), finite == 0xffff)
+            (y, finite == 0xffff)
         }
     }
 }

@@ -1,5 +1,5 @@
-//! The sums of one group of blocks of a packed layer: 16 registers of sums in flight, each
-//! nonzero input's weights for the group read as one run.
+//! The sums of one group of blocks of a packed layer: each nonzero input's weights for the group
+//! read as one run, the lane sums folded by `dense`'s tree as they are done.
 #![allow(unsafe_code)]
 
 use super::{blocks, Entries, BLOCK, GROUP};
@@ -8,9 +8,11 @@ use crate::dense::{Dense, LANES};
 use crate::format::Activation;
 
 /// One group of `R` blocks of a packed layer: `y = act(W x + b)` for its rows, x given by its
-/// nonzero entries; `false` if a pre-activation is not finite. Lanes go a set at a time, 16 sums
-/// in registers (8 lanes x 2 blocks, 4 lanes x 4 blocks; sets of 4 lanes also pad each lane to
-/// the longest of 4 rather than of 8).
+/// nonzero entries; `false` if a pre-activation is not finite. A group of 4 blocks goes one lane
+/// at a time (4 sums in a loop, over exactly that lane's nonzero inputs; the next lane's loop
+/// overlaps it); a group of 1 or 2 blocks takes all 8 lanes in one loop (8 or 16 sums), each
+/// lane padded to the longest. Lane sums become quads `(s_0 + s_1) + (s_2 + s_3)` and
+/// `(s_4 + s_5) + (s_6 + s_7)` as soon as they are done, so few sums are ever held at once.
 ///
 /// # Safety
 /// The CPU must run `L`'s operations.
@@ -24,48 +26,122 @@ unsafe fn group<L: Lanes<BLOCK>, const R: usize, const STEPS: usize>(job: GroupJ
         y,
         ..
     } = job;
+    // SAFETY (each arm): the caller's promise.
+    let [low, high] = match R >= GROUP {
+        true => unsafe {
+            [
+                quad_by_lane::<L, R, STEPS>(weights, entries, 0),
+                quad_by_lane::<L, R, STEPS>(weights, entries, 4),
+            ]
+        },
+        false => unsafe {
+            let all = lane_sums::<L, R, STEPS, LANES>(weights, entries, 0);
+            let (low, high) = all.split_at(4);
+            [quad(low), quad(high)]
+        },
+    };
+    let mut finite = true;
+    let blocks = low.into_iter().zip(high).zip(y.chunks_mut(BLOCK).zip(bias));
+    for ((low, high), (y, bias)) in blocks {
+        // SAFETY: the caller's promise.
+        let (values, block_finite) = unsafe { low.add(high).finish(L::load(bias), activation) };
+        finite &= block_finite;
+        unsafe { store_block(y, values) };
+    }
+    finite
+}
+
+/// The quad of lanes `first..first + 4`, each lane's sums in a loop of its own.
+///
+/// # Safety
+/// The CPU must run `L`'s operations.
+#[inline(always)]
+unsafe fn quad_by_lane<L: Lanes<BLOCK>, const R: usize, const STEPS: usize>(
+    weights: &[[f32; BLOCK]],
+    entries: &Entries<STEPS>,
+    first: usize,
+) -> [L; R] {
+    // SAFETY: the caller's promise.
+    unsafe {
+        let [s0] = lane_sums::<L, R, STEPS, 1>(weights, entries, first);
+        let [s1] = lane_sums::<L, R, STEPS, 1>(weights, entries, first + 1);
+        let [s2] = lane_sums::<L, R, STEPS, 1>(weights, entries, first + 2);
+        let [s3] = lane_sums::<L, R, STEPS, 1>(weights, entries, first + 3);
+        quad(&[s0, s1, s2, s3])
+    }
+}
+
+/// Each block's `(s_0 + s_1) + (s_2 + s_3)` of the lane sums `s[0..4]` (plain loops: a closure
+/// here is not compiled for the caller's target features and may cost a call per block).
+///
+/// # Safety
+/// The CPU must run `L`'s operations.
+#[inline(always)]
+unsafe fn quad<L: Lanes<BLOCK>, const R: usize>(s: &[[L; R]]) -> [L; R] {
     // SAFETY (every `L` operation below): the caller's promise.
-    let mut sums = [[unsafe { L::zero() }; R]; LANES];
-    let (positions, values) = (&entries.positions, &entries.values);
+    let mut out = [unsafe { L::zero() }; R];
+    if let [s0, s1, s2, s3, ..] = s {
+        for (r, out) in out.iter_mut().enumerate() {
+            *out = unsafe { s0[r].add(s1[r]).add(s2[r].add(s3[r])) };
+        }
+    }
+    out
+}
+
+/// The lane sums `s_k` of the `N` lanes from `first`, for each of the `R` blocks: every nonzero
+/// input's product added in ascending order, the lanes padded to the longest of the `N` with
+/// (0, +0) entries.
+///
+/// # Safety
+/// The CPU must run `L`'s operations.
+#[inline(always)]
+unsafe fn lane_sums<L: Lanes<BLOCK>, const R: usize, const STEPS: usize, const N: usize>(
+    weights: &[[f32; BLOCK]],
+    entries: &Entries<STEPS>,
+    first: usize,
+) -> [[L; R]; N] {
+    // SAFETY (every `L` operation below): the caller's promise.
+    let mut sums = [[unsafe { L::zero() }; R]; N];
     // every position p < inputs, so [p * R, p * R + R) lies in `weights` (checked once here)
     let steps = match weights.len() >= entries.inputs * R {
         true => entries.steps.min(STEPS),
         false => 0,
     };
-    let set = (16 / R).clamp(1, LANES);
-    for first in (0..LANES).step_by(set) {
-        let lanes = first..(first + set).min(LANES);
-        let longest = entries
-            .lengths
-            .get(lanes.clone())
-            .unwrap_or(&[])
-            .iter()
-            .max();
-        for j in 0..longest.copied().unwrap_or(0).min(steps) {
-            for k in lanes.clone() {
-                let p = positions[k][j] as usize;
-                // SAFETY: p < entries.inputs (the `Entries` invariant) and the length check above.
-                let w = unsafe { &*weights.as_ptr().add(p * R).cast::<[[f32; BLOCK]; R]>() };
-                for (sum, w) in sums[k].iter_mut().zip(w) {
-                    *sum = unsafe { sum.add_product(values[k][j], L::load(w)) };
+    let lengths = entries.lengths.get(first..first + N).unwrap_or(&[]);
+    let longest = lengths.iter().max().copied().unwrap_or(0).min(steps);
+    let positions = entries.positions.get(first..).unwrap_or(&[]);
+    let values = entries.values.get(first..).unwrap_or(&[]);
+    for j in 0..longest {
+        for (sums, (positions, values)) in sums.iter_mut().zip(positions.iter().zip(values)) {
+            let p = positions[j] as usize;
+            // SAFETY: p < entries.inputs (the `Entries` invariant) and the length check above.
+            let w = unsafe { &*weights.as_ptr().add(p * R).cast::<[[f32; BLOCK]; R]>() };
+            for (sum, w) in sums.iter_mut().zip(w) {
+                *sum = unsafe { sum.add_product(values[j], L::load(w)) };
+            }
+        }
+    }
+    sums
+}
+
+/// A block's outputs into `y`: one 16-wide store where the block is whole, else as far as `y`
+/// reaches (the layer's last block; element by element every block cost a fifth of a batch).
+///
+/// # Safety
+/// The CPU must run `L`'s operations.
+#[inline(always)]
+unsafe fn store_block<L: Lanes<BLOCK>>(y: &mut [f32], values: L) {
+    // SAFETY: the caller's promise.
+    unsafe {
+        match y.first_chunk_mut::<BLOCK>() {
+            Some(whole) => values.store(whole),
+            None => {
+                for (y, v) in y.iter_mut().zip(values.lanes()) {
+                    *y = v;
                 }
             }
         }
     }
-    let mut finite = true;
-    // each block's 8 lane sums
-    let blocks: [[L; LANES]; R] = core::array::from_fn(|r| core::array::from_fn(|k| sums[k][r]));
-    for (s, (y, bias)) in blocks.iter().zip(y.chunks_mut(BLOCK).zip(bias)) {
-        let pair = |a: L, b: L| unsafe { a.add(b) };
-        let low = pair(pair(s[0], s[1]), pair(s[2], s[3]));
-        let sum = pair(low, pair(pair(s[4], s[5]), pair(s[6], s[7])));
-        let (values, block_finite) = unsafe { sum.finish(L::load(bias), activation) };
-        finite &= block_finite;
-        for (y, v) in y.iter_mut().zip(values) {
-            *y = v;
-        }
-    }
-    finite
 }
 
 /// One group of blocks of a packed layer for one observation: its weights and bias, the

@@ -4,7 +4,7 @@
 #![allow(unsafe_code)]
 
 use super::group::PackedWeights;
-use super::{blocks, group_of_size, groups, input_at, Entries, GroupJob, Packed, BLOCK};
+use super::{blocks, group_of_size, groups, lane_order, Entries, GroupJob, Packed, BLOCK};
 use crate::batch::{observation, Batch, BatchError};
 use crate::dense::{Dense, Overflow, LANES};
 use crate::error::ActError;
@@ -173,7 +173,7 @@ impl Packed<'_, '_> {
         observations: [Result<&[f32], usize>; B],
         [front, back]: &mut [[[f32; W]; B]; 2],
     ) -> [Option<ActError>; B] {
-        let lane_order = self.policy.layer_count() > 1;
+        let lanes_first = self.policy.layer_count() > 1;
         let n = self.policy.observation_size();
         let mut failed = [None; B];
         let buffers = front.iter_mut().zip(back.iter_mut());
@@ -181,9 +181,9 @@ impl Packed<'_, '_> {
             observations.into_iter().zip(&mut failed).zip(buffers)
         {
             *failed = self.policy.input(observation, natural).err();
-            for (p, x) in x.iter_mut().enumerate().take(n) {
-                let i = if lane_order { input_at(n, p) } else { p };
-                *x = natural.get(i).copied().unwrap_or(0.0);
+            match lanes_first {
+                true => copy_in(lane_order(n), natural, x),
+                false => copy_in(0..n, natural, x),
             }
         }
         failed
@@ -239,6 +239,14 @@ impl Packed<'_, '_> {
             core::mem::swap(front, back);
         }
         failed
+    }
+}
+
+/// `x[p] = natural[i]` for the p-th input i of `order`.
+#[inline(always)]
+fn copy_in(order: impl Iterator<Item = usize>, natural: &[f32], x: &mut [f32]) {
+    for (x, i) in x.iter_mut().zip(order) {
+        *x = natural.get(i).copied().unwrap_or(0.0);
     }
 }
 
@@ -306,8 +314,8 @@ fn group_on<const STEPS: usize>(kernel: Kernel, job: GroupJob<STEPS>) -> bool {
 #[inline(never)]
 fn first_overflow(layer: &Dense, x: &[f32]) -> usize {
     let mut natural = [0.0f32; MAX_WIDTH];
-    for (p, x) in x.iter().enumerate().take(layer.inputs) {
-        if let Some(slot) = natural.get_mut(input_at(layer.inputs, p)) {
+    for (i, x) in lane_order(layer.inputs).zip(x) {
+        if let Some(slot) = natural.get_mut(i) {
             *slot = *x;
         }
     }

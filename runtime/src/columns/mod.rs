@@ -56,6 +56,12 @@ pub struct Packed<'a, 'b> {
     floats: &'b [f32],
 }
 
+/// The inputs of a layer with `n` inputs in lane order: `input_at(n, p)` for p = 0, 1, .. in
+/// turn, without its search per position.
+pub(crate) fn lane_order(n: usize) -> impl Iterator<Item = usize> {
+    (0..LANES).flat_map(move |k| (k..n).step_by(LANES))
+}
+
 /// Input i of a layer with `n` inputs read at position `p` in lane order (`p` past the end:
 /// `n`).
 pub(crate) fn input_at(n: usize, mut p: usize) -> usize {
@@ -134,8 +140,7 @@ fn pack_layer(layer: &Dense, lane_ordered_outputs: bool, out: &mut [f32]) -> Opt
     };
     let mut at = 0;
     for (first, size) in groups(blocks(m)) {
-        for p in 0..n {
-            let i = input_at(n, p);
+        for i in lane_order(n) {
             for q in first * BLOCK..(first + size) * BLOCK {
                 *out.get_mut(at)? = weight(q, i);
                 at += 1;
@@ -148,4 +153,18 @@ fn pack_layer(layer: &Dense, lane_ordered_outputs: bool, out: &mut [f32]) -> Opt
         at += 1;
     }
     Some(at)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::{input_at, lane_order};
+
+    #[test]
+    fn lane_order_is_input_at_in_turn() {
+        for n in 0..100 {
+            assert!(lane_order(n).eq((0..n).map(|p| input_at(n, p))), "n = {n}");
+            assert_eq!(lane_order(n).count(), n);
+            assert_eq!(input_at(n, n), n, "past the end");
+        }
+    }
 }

@@ -1,10 +1,12 @@
 //! The shipped Hopper controller (models/hopper/policies/hopper-sac.fpol) on a freshly built
 //! hopper.fmu: solved (mean >= 2500 over the 10 fixed seeds), deterministic (two evaluations, same
-//! bytes), equal to its committed golden returns, and the same through the C ABI.
+//! bytes), equal to its committed golden returns on those seeds and on the first 20 test seeds
+//! (1000-1019, models/hopper/policies/README.md), and the same through the C ABI.
 //!
-//! Regenerate the golden file after a deliberate change (new policy, changed physics):
+//! Regenerate the golden files after a deliberate change (new policy, changed physics):
 //! `cargo run --release -p trainer -- eval models/hopper/policies/hopper-sac.fpol
-//! target/fmu/hopper.fmu --json > models/hopper/policies/hopper-sac.golden.json`
+//! target/fmu/hopper.fmu --json > models/hopper/policies/hopper-sac.golden.json` and the same with
+//! `--episodes 20 --seed 1000` into `hopper-sac.golden-test.json`.
 
 mod c_policy;
 mod common;
@@ -21,6 +23,17 @@ fn evaluate() -> String {
     eval_json(&shipped("hopper-sac.fpol"), "hopper.fmu", &[])
 }
 
+/// Asserts that `measured`'s episodes equal those of the golden file `file`, bit for bit.
+fn assert_golden(measured: &serde_json::Value, file: &str) {
+    let golden_text = std::fs::read(shipped(file)).unwrap();
+    let golden: serde_json::Value = serde_json::from_slice(&golden_text).unwrap();
+    assert_eq!(
+        episodes(measured),
+        episodes(&golden),
+        "per-episode returns differ from {file} (see this file's header to regenerate)"
+    );
+}
+
 #[test]
 fn shipped_hopper_policy_is_solved_deterministic_and_golden() {
     let (first, second) = (evaluate(), evaluate());
@@ -33,13 +46,7 @@ fn shipped_hopper_policy_is_solved_deterministic_and_golden() {
     assert_eq!(seeds, (0..10).collect::<Vec<_>>());
     assert!(mean >= SOLVED, "mean return {mean} < {SOLVED}: {returns:?}");
 
-    let golden_text = std::fs::read(shipped("hopper-sac.golden.json")).unwrap();
-    let golden: serde_json::Value = serde_json::from_slice(&golden_text).unwrap();
-    assert_eq!(
-        returns,
-        episodes(&golden),
-        "per-episode returns differ from the golden file (see this file's header to regenerate)"
-    );
+    assert_golden(&measured, "hopper-sac.golden.json");
 
     let policy = CPolicy::load(&shipped("hopper-sac.fpol"));
     let (seed, ret, length) = &returns[0];
@@ -49,4 +56,17 @@ fn shipped_hopper_policy_is_solved_deterministic_and_golden() {
         (ret.clone(), *length),
         "seed {seed} through the C ABI"
     );
+}
+
+#[test]
+fn shipped_hopper_policy_is_golden_on_the_first_20_test_seeds() {
+    let text = eval_json(
+        &shipped("hopper-sac.fpol"),
+        "hopper.fmu",
+        &["--episodes", "20", "--seed", "1000"],
+    );
+    let measured: serde_json::Value = serde_json::from_str(&text).unwrap();
+    let seeds: Vec<u64> = episodes(&measured).iter().map(|e| e.0).collect();
+    assert_eq!(seeds, (1000..1020).collect::<Vec<_>>());
+    assert_golden(&measured, "hopper-sac.golden-test.json");
 }

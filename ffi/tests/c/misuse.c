@@ -537,8 +537,8 @@ static void floating_point_mode(PolicyHandle *golden, int emulated) {
 }
 #endif
 
-/* ---- a thread with a small stack: the ffi README's figures (policy_act 24 KiB, a batch 52 KiB
- * for the Hopper policy; 36 and 76 KiB with 1024-wide layers, on Zen 5) with room to spare ---- */
+/* ---- a thread with a small stack: the ffi README's figures (policy_act 16 KiB, a batch 48 KiB
+ * for the Hopper policy; 28 and 76 KiB with 1024-wide layers, on Zen 5) with room to spare ---- */
 
 struct stack_call {
     PolicyHandle *policy;

@@ -46,6 +46,17 @@ pub(crate) trait Lanes<const B: usize>: Copy {
     unsafe fn finish(self, bias: Self, activation: Activation) -> (Self, bool);
 }
 
+/// `(s_0 + s_1) + (s_2 + s_3)` lane by lane: a half of [`crate::dense::pairwise_sum`]'s tree, the
+/// one home of that order for every kernel written over [`Lanes`].
+///
+/// # Safety
+/// The CPU must run `L`'s operations.
+#[inline(always)]
+pub(crate) unsafe fn quad_sum<const B: usize, L: Lanes<B>>([s0, s1, s2, s3]: [L; 4]) -> L {
+    // SAFETY: the caller's promise.
+    unsafe { s0.add(s1).add(s2.add(s3)) }
+}
+
 /// [`Lanes::finish`] one lane at a time.
 #[inline(always)]
 pub(crate) fn finish_lanes<const B: usize>(
@@ -170,9 +181,8 @@ unsafe fn finish<const B: usize, L: Lanes<B>>(
     let bias = layer.bias.get(o).map_or(0.0, f32_at);
     // SAFETY: the caller's promise.
     unsafe {
-        let pair = |a: L, b: L| a.add(b);
-        let low = pair(pair(s[0], s[1]), pair(s[2], s[3]));
-        let sum = pair(low, pair(pair(s[4], s[5]), pair(s[6], s[7])));
+        let [s0, s1, s2, s3, s4, s5, s6, s7] = s;
+        let sum = quad_sum([s0, s1, s2, s3]).add(quad_sum([s4, s5, s6, s7]));
         let (values, finite) = sum.finish(L::splat(bias), layer.activation);
         values.store(y);
         if !finite {

@@ -3,7 +3,7 @@
 #![allow(unsafe_code)]
 
 use super::{blocks, Entries, BLOCK, GROUP};
-use crate::across::Lanes;
+use crate::across::{quad_sum, Lanes};
 use crate::dense::{Dense, LANES};
 use crate::format::Activation;
 
@@ -71,7 +71,7 @@ unsafe fn quad_by_lane<L: Lanes<BLOCK>, const R: usize, const STEPS: usize>(
     }
 }
 
-/// Each block's `(s_0 + s_1) + (s_2 + s_3)` of the lane sums `s[0..4]` (plain loops: a closure
+/// Each block's [`quad_sum`] of the lane sums `s[0..4]` (plain loops: a closure
 /// here is not compiled for the caller's target features and may cost a call per block).
 ///
 /// # Safety
@@ -82,7 +82,7 @@ unsafe fn quad<L: Lanes<BLOCK>, const R: usize>(s: &[[L; R]]) -> [L; R] {
     let mut out = [unsafe { L::zero() }; R];
     if let [s0, s1, s2, s3, ..] = s {
         for (r, out) in out.iter_mut().enumerate() {
-            *out = unsafe { s0[r].add(s1[r]).add(s2[r].add(s3[r])) };
+            *out = unsafe { quad_sum([s0[r], s1[r], s2[r], s3[r]]) };
         }
     }
     out
